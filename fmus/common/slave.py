@@ -1,0 +1,202 @@
+"""The one FMI plumbing layer shared by every FMU of the project (pythonfmu 0.7).
+
+A concrete FMU subclasses `TableSlave`, declares its `VARIABLES` table and implements two hooks:
+
+* `setup()`: read parameters (and inputs) from `self.values`, build the model and its state,
+  write the initial outputs. Called in initialization mode whenever outputs are read after a
+  value changed, and once more on leaving initialization mode. It must be idempotent.
+* `step(t, h)`: advance the model from `t` to `t + h` with the inputs in `self.values` and write
+  the outputs back.
+
+Both may raise `ModelError`; the slave logs the message with status fmi2Error and reports failure
+to the host (fmi2Error), so a host never receives garbage.
+
+Call order seen from the host: instantiate -> set parameters/inputs -> enterInitializationMode
+-> (set/get)* -> exitInitializationMode -> (set inputs, doStep, get outputs)* -> terminate.
+
+The saved FMU state (fmi2GetFMUstate) is a deep copy of every attribute of the instance except the
+plumbing listed in `_PLUMBING`, so a subclass's internal state is covered without registration.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+from collections.abc import Sequence
+from typing import Any, ClassVar
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
+from pythonfmu.fmi2slave import Fmi2Slave
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+from fmus.common.errors import ModelError
+from fmus.common.variables import UNIT_BASE, Variable, check_table
+
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_PLUMBING = frozenset({"vars", "log_queue", "_in_init", "_dirty", "resources", "instance_name", "guid"})
+
+
+class TableSlave(Fmi2Slave):
+    """Base class: registers `VARIABLES` and writes a complete FMI 2.0 modelDescription."""
+
+    VARIABLES: ClassVar[Sequence[Variable]] = ()
+    author = "Stewart co-simulation project"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        check_table(self.VARIABLES)
+        self.values: dict[str, Any] = {v.name: v.start for v in self.VARIABLES}
+        self._in_init = False
+        self._dirty = True
+        self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
+        for var in self.VARIABLES:
+            self.register_variable(self._fmi_variable(var), nested=False)
+
+    # ----------------------------------------------------------------- hooks for subclasses
+    def setup(self) -> None:  # pragma: no cover - overridden
+        """Build the model from the parameters in `self.values` and write the initial outputs."""
+
+    def step(self, t: float, h: float) -> None:  # pragma: no cover - overridden
+        """Advance from t to t + h and write the outputs."""
+        raise NotImplementedError
+
+    # ----------------------------------------------------------------- helpers for subclasses
+    def vec(self, name: str, n: int) -> np.ndarray:
+        """The values of `name[1]`..`name[n]` as a float array."""
+        return np.array([self.values[f"{name}[{i + 1}]"] for i in range(n)], dtype=float)
+
+    def set_vec(self, name: str, values: Sequence[float]) -> None:
+        """Write `name[1]`..`name[len(values)]`."""
+        for i, x in enumerate(values):
+            self.values[f"{name}[{i + 1}]"] = float(x)
+
+    def fail(self, message: str) -> None:
+        """Log an error message for the host (status fmi2Error)."""
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+
+    # ----------------------------------------------------------------- FMI life cycle
+    def enter_initialization_mode(self) -> None:
+        self._in_init = True
+
+    def exit_initialization_mode(self) -> None:
+        self._in_init = False
+        self._ensure_setup()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self._ensure_setup()
+            self._check_inputs()
+            self.step(current_time, step_size)
+        except ModelError as err:
+            self.fail(f"t={current_time:.9g} s: {err}")
+            return False
+        return True
+
+    def _ensure_setup(self) -> None:
+        if self._dirty:
+            self.setup()
+            self._dirty = False
+
+    def _check_inputs(self) -> None:
+        for name in self._real_inputs:
+            if not math.isfinite(self.values[name]):
+                raise ModelError(f"input {name} is not finite ({self.values[name]})")
+
+    # ----------------------------------------------------------------- value access
+    def _fmi_variable(self, var: Variable):
+        causality = Fmi2Causality[var.causality]
+        initial = {"parameter": Fmi2Initial.exact, "input": None, "output": Fmi2Initial.calculated}.get(
+            var.causality, Fmi2Initial.calculated
+        )
+        name = var.name
+        values = self.values
+
+        def getter() -> Any:
+            if self._in_init and self._dirty:
+                self._setup_in_init()
+            return values[name]
+
+        def setter(value: Any) -> None:
+            values[name] = value
+            if self._in_init or var.causality == "parameter":
+                self._dirty = True
+
+        return _TYPES[var.type](
+            name,
+            causality=causality,
+            variability=Fmi2Variability[var.fmi_variability],
+            initial=initial,
+            description=var.description,
+            getter=getter,
+            setter=setter,
+        )
+
+    def _setup_in_init(self) -> None:
+        try:
+            self._ensure_setup()
+        except ModelError as err:
+            self.fail(str(err))
+            raise
+
+    # ----------------------------------------------------------------- FMU state
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return copy.deepcopy({k: v for k, v in self.__dict__.items() if k not in _PLUMBING})
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        restored = copy.deepcopy(state)
+        values = restored.pop("values")
+        for key, value in restored.items():
+            setattr(self, key, value)
+        self.values.clear()  # in place: the registered getters and setters hold this dict
+        self.values.update(values)
+        self._dirty = False
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        return pickle.dumps(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+        return pickle.loads(state)
+
+    # ----------------------------------------------------------------- modelDescription
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
+        options.update(model_options or {})
+        root = super().to_xml(options)
+        self._add_units(root)
+        self._write_model_structure(root)
+        return root
+
+    def _add_units(self, root: Element) -> None:
+        used = sorted({v.unit for v in self.VARIABLES if v.type == "Real"})
+        unit_defs = Element("UnitDefinitions")
+        for unit in used:
+            unit_el = SubElement(unit_defs, "Unit", name=unit)
+            exponents = UNIT_BASE[unit]
+            if exponents or unit == "1":
+                SubElement(unit_el, "BaseUnit", {k: str(e) for k, e in exponents.items()})
+        root.insert(1, unit_defs)  # after CoSimulation, before LogCategories (schema order)
+        for var, element in zip(self.VARIABLES, root.find("ModelVariables"), strict=True):
+            if var.type == "Real":
+                element.find("Real").set("unit", var.unit)
+
+    def _write_model_structure(self, root: Element) -> None:
+        index = {v.name: i + 1 for i, v in enumerate(self.VARIABLES)}
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = [v for v in self.VARIABLES if v.causality == "output"]
+        if outputs:
+            out_el = SubElement(structure, "Outputs")
+            for v in outputs:
+                deps = " ".join(str(index[d]) for d in v.depends_on)
+                SubElement(out_el, "Unknown", index=str(index[v.name]), dependencies=deps)
+            init_el = SubElement(structure, "InitialUnknowns")
+            for v in outputs:
+                SubElement(init_el, "Unknown", index=str(index[v.name]))

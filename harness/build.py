@@ -1,0 +1,80 @@
+"""Build every FMU of the project with pythonfmu's builder into `build/fmus/<ModelName>.fmu`."""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+FMUS_PACKAGE = REPO_ROOT / "fmus"
+BUILD_DIR = REPO_ROOT / "build"
+
+
+@dataclass(frozen=True)
+class FmuSource:
+    """One FMU: its model name and the adapter script that defines it."""
+
+    model_name: str
+    script: Path
+    readme: Path
+
+
+FMU_SOURCES: tuple[FmuSource, ...] = tuple(
+    FmuSource(name, FMUS_PACKAGE / folder / script, FMUS_PACKAGE / folder / "README.md")
+    for name, folder, script in (
+        ("PlatformDynamics", "platform_dynamics", "platform_dynamics_fmu.py"),
+        ("HydraulicActuator", "hydraulics", "hydraulic_actuator_fmu.py"),
+        ("Setpoint", "controllers", "setpoint_fmu.py"),
+        ("RateController", "controllers", "rate_controller_fmu.py"),
+        ("ForceController", "controllers", "force_controller_fmu.py"),
+    )
+)
+
+
+def fmu_path(model_name: str, build_dir: Path = BUILD_DIR) -> Path:
+    """Where `harness build` puts the FMU of `model_name`."""
+    return build_dir / "fmus" / f"{model_name}.fmu"
+
+
+def _copy_package(dest: Path) -> Path:
+    """A clean copy of the `fmus` package (no caches) to bundle into an FMU."""
+    target = dest / "fmus"
+    shutil.copytree(FMUS_PACKAGE, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.md"))
+    return target
+
+
+def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
+    """Build one FMU; the whole `fmus` package is bundled so the FMU runs from the archive alone."""
+    from pythonfmu.builder import FmuBuilder  # build-time only dependency
+
+    out_dir = build_dir / "fmus"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="fmu_build_") as tmp:
+        package = _copy_package(Path(tmp))
+        docs = Path(tmp) / "documentation"
+        docs.mkdir()
+        if source.readme.exists():
+            shutil.copy2(source.readme, docs / "README.md")
+        path = FmuBuilder.build_FMU(
+            source.script,
+            dest=fmu_path(source.model_name, build_dir),
+            project_files=[package],
+            documentation_folder=docs,
+        )
+    return Path(path)
+
+
+def build_all(build_dir: Path = BUILD_DIR, only: set[str] | None = None) -> list[Path]:
+    """Build every FMU whose adapter exists (or the ones named in `only`)."""
+    built = []
+    for source in FMU_SOURCES:
+        if only is not None and source.model_name not in only:
+            continue
+        if not source.script.exists():
+            if only is not None:
+                raise FileNotFoundError(f"{source.model_name}: adapter {source.script} does not exist")
+            continue
+        built.append(build_fmu(source, build_dir))
+    return built
