@@ -41,7 +41,8 @@ def fmu_path(model_name: str, build_dir: Path = BUILD_DIR) -> Path:
 def _copy_package(dest: Path) -> Path:
     """A clean copy of the `fmus` package (no caches) to bundle into an FMU."""
     target = dest / "fmus"
-    shutil.copytree(FMUS_PACKAGE, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.md"))
+    skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.md", "*.png")
+    shutil.copytree(FMUS_PACKAGE, target, ignore=skip)
     return target
 
 

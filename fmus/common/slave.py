@@ -36,7 +36,9 @@ from fmus.common.errors import ModelError
 from fmus.common.variables import UNIT_BASE, Variable, check_table
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
-_PLUMBING = frozenset({"vars", "log_queue", "_in_init", "_dirty", "resources", "instance_name", "guid"})
+_PLUMBING = frozenset(
+    {"vars", "log_queue", "_in_init", "_dirty", "resources", "instance_name", "guid", "_has_feedthrough"}
+)
 
 
 class TableSlave(Fmi2Slave):
@@ -54,6 +56,7 @@ class TableSlave(Fmi2Slave):
         self._in_init = False
         self._dirty = True
         self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
+        self._has_feedthrough = type(self).feedthrough is not TableSlave.feedthrough
         for var in self.VARIABLES:
             self.register_variable(self._fmi_variable(var), nested=False)
 
@@ -64,6 +67,12 @@ class TableSlave(Fmi2Slave):
     def step(self, t: float, h: float) -> None:  # pragma: no cover - overridden
         """Advance from t to t + h and write the outputs."""
         raise NotImplementedError
+
+    def feedthrough(self) -> None:
+        """Recompute the outputs that depend directly on inputs (their `depends_on`) from the current
+        inputs and state. Called after Real inputs are set outside initialisation, so a master that
+        sets new inputs and reads such an output sees them (FMI 2.0 direct feed-through). Default:
+        nothing (an FMU without feed-through outputs)."""
 
     # ----------------------------------------------------------------- helpers for subclasses
     def vec(self, name: str, n: int) -> np.ndarray:
@@ -108,6 +117,11 @@ class TableSlave(Fmi2Slave):
                 raise ModelError(f"input {name} is not finite ({self.values[name]})")
 
     # ----------------------------------------------------------------- value access
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        super().set_real(vrs, values)
+        if self._has_feedthrough and not self._in_init and not self._dirty:
+            self.feedthrough()
+
     def _fmi_variable(self, var: Variable):
         causality = Fmi2Causality[var.causality]
         initial = {"parameter": Fmi2Initial.exact, "input": None, "output": Fmi2Initial.calculated}.get(

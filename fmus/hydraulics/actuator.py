@@ -1,0 +1,344 @@
+"""Hydraulic actuator of one limb: cylinder (Appendix B) + valve, pure model (no FMI).
+
+Public interface (a contract with the monolithic ODE and the FMU adapter):
+
+* `ActuatorParams`: every constant, SI, validated (`ModelError` names the parameter).
+* `ActuatorState(p1, p2, xs, vs)`, `ActuatorInputs(i, xs_cmd, L, Ldot)`.
+* `derivatives(state, inputs, params) -> ActuatorRates`: the right-hand side d/dt of the state.
+* `force(state, L, Ldot, params)`: actuator force along the limb (b10) plus the end stops.
+* `measured_force(state, params)`: what the chamber pressure transducers report.
+* `initial_state(params, L, ...)`: given pressures or equilibrium holding a force.
+* `ActuatorStepper(params).advance(state, inputs, h)`: the FMU's internal integrator.
+
+Integrator: the spool is advanced with its exact zero-order-hold transition; the two stiff pressure
+states with the 2-stage L-stable Rosenbrock method ROS2 (Verwer, Spee, Blom, Hundsdorfer 1999,
+gamma = 1 + 1/sqrt(2); second order for any Jacobian approximation, so the time dependence of the
+opening and volumes needs no extra term) using the analytic 2x2 Jacobian, on `ceil(h / h_sub)`
+equal sub-steps. Within a step the limb length is extrapolated with the held rate,
+L(t) = L + Ldot (t - t_n), so the volumes stay consistent with the flow term A Ldot.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from fmus.common.errors import ModelError
+from fmus.common.parameters import REFERENCE
+from fmus.hydraulics.cylinder import end_stop_force, hydraulic_force, pressure_rates, valve_flows
+from fmus.hydraulics.valves import PROPORTIONAL, SERVO, VALVE_TYPES, SpoolTransition, opening, spool_rates
+from fmus.hydraulics.valves import spool_target as _spool_target
+
+_CYL = REFERENCE.cylinder
+_VALVE = REFERENCE.valve
+_SERVO = REFERENCE.servo_valve
+_PROP = REFERENCE.proportional_valve
+
+#: ROS2 constant gamma = 1 + 1/sqrt(2)
+_GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+
+INIT_GIVEN_PRESSURES = 0
+INIT_EQUILIBRIUM = 1
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """Constants of one actuator (SI). Field names are the FMU parameter names."""
+
+    A1: float = _CYL.area_rod_side  # m^2: rod-side (annulus) area
+    A2: float = _CYL.area_cap  # m^2: cap-side area
+    b1: float = _CYL.b1  # m: stroke
+    b2: float = _CYL.b2  # m: limb length with the cap chamber empty
+    V01: float = _CYL.dead_volume_rod  # m^3: dead volume of chamber 1 (rod side)
+    V02: float = _CYL.dead_volume_cap  # m^3: dead volume of chamber 2 (cap side)
+    beta: float = _CYL.bulk_modulus  # Pa: effective bulk modulus
+    ps: float = _CYL.supply_pressure  # Pa (absolute): supply pressure
+    pr: float = _CYL.return_pressure  # Pa (absolute): return pressure
+    K1: float = _CYL.leakage  # m^3/(s Pa): laminar cross-piston leakage coefficient
+    c: float = _CYL.damping  # N s/m: viscous damping of the prismatic joint
+    Ks: float = _VALVE.flow_gain  # m^2/(s Pa^0.5): orifice flow gain per unit opening
+    x_max: float = _VALVE.max_opening  # m: maximum spool opening (both valves)
+    dp_reg: float = _VALVE.pressure_regularisation  # Pa: width of the regularised square root
+    valve_type: int = SERVO  # 1 = two-stage servovalve (input i), 2 = proportional (input xs_cmd)
+    i_rated: float = _SERVO.rated_current  # A: servovalve rated current (-> x_max)
+    omega_v: float = float(_SERVO.natural_frequency)  # rad/s: servovalve natural frequency
+    zeta_v: float = _SERVO.damping_ratio  # 1: servovalve damping ratio
+    tau_v: float = _PROP.time_constant  # s: proportional valve time constant
+    k_stop: float = 2.0e7  # N/m: end-stop stiffness (~2x the mid-stroke oil stiffness)
+    c_stop: float = 3.0e4  # N s/m: end-stop damping (damping ratio ~0.5 on a 50 kg share)
+    p_cav: float = 0.0  # Pa (absolute): cavitation pressure, the floor of both chambers
+    dp_cav: float = 1.0e5  # Pa: band above p_cav over which air release softens the oil
+    p_relief: float = 25.0e6  # Pa: port relief (anti-shock) valve setting, ~1.2 ps
+    K_relief: float = 1.0e-9  # m^3/(s Pa): relief conductance: 1 l/s (~max valve flow) at 1 MPa override
+    h_sub: float = 1.0e-4  # s: largest internal sub-step of the pressure integrator
+    k: tuple[float, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "k":
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                raise ModelError(f"parameter {f.name} must be a finite number (got {value!r})")
+        positive = ("A1", "A2", "b1", "b2", "V01", "V02", "beta", "Ks", "x_max", "dp_reg", "i_rated",
+                    "omega_v", "zeta_v", "tau_v", "dp_cav", "h_sub")
+        for name in ("K1", "c", "k_stop", "c_stop", "p_cav", "K_relief"):
+            if getattr(self, name) < 0.0:
+                raise ModelError(f"parameter {name} must be >= 0 (got {getattr(self, name)!r})")
+        for name in positive:
+            if getattr(self, name) <= 0.0:
+                raise ModelError(f"parameter {name} must be > 0 (got {getattr(self, name)!r})")
+        if self.valve_type not in VALVE_TYPES:
+            raise ModelError(
+                f"parameter valve_type must be one of {sorted(VALVE_TYPES)} (got {self.valve_type!r})"
+            )
+        if not self.pr > self.p_cav:
+            raise ModelError(f"parameter pr ({self.pr!r} Pa) must be above p_cav ({self.p_cav!r} Pa)")
+        if not self.ps > self.pr:
+            raise ModelError(f"parameter ps ({self.ps!r} Pa) must be above pr ({self.pr!r} Pa)")
+        if not self.p_relief > self.pr:
+            raise ModelError(f"parameter p_relief ({self.p_relief!r} Pa) must be above pr ({self.pr!r} Pa)")
+        k = (float(self.A1), float(self.A2), float(self.b1), float(self.b2), float(self.V01), float(self.V02),
+             float(self.beta), float(self.ps), float(self.pr), float(self.K1), float(self.Ks),
+             float(self.dp_reg) ** 2, float(self.p_cav), float(self.dp_cav), float(self.p_relief),
+             float(self.K_relief))
+        object.__setattr__(self, "k", k)
+
+    @property
+    def L_min(self) -> float:
+        """Shortest limb length of the stroke (m): b2."""
+        return self.b2
+
+    @property
+    def L_max(self) -> float:
+        """Longest limb length of the stroke (m): b1 + b2."""
+        return self.b1 + self.b2
+
+    def volumes(self, L: float) -> tuple[float, float]:
+        """(V1, V2) chamber volumes (m^3) at limb length L."""
+        x = min(max(L - self.b2, 0.0), self.b1)
+        return self.A1 * (self.b1 - x) + self.V01, self.A2 * x + self.V02
+
+    def hydraulic_stiffness(self, L: float) -> float:
+        """Oil-column stiffness beta (A2^2/V2 + A1^2/V1) (N/m) at limb length L, valve closed."""
+        V1, V2 = self.volumes(L)
+        return self.beta * (self.A2**2 / V2 + self.A1**2 / V1)
+
+
+@dataclass(frozen=True)
+class ActuatorState:
+    """State of one actuator: chamber pressures (Pa), spool position (m) and velocity (m/s).
+
+    `vs` is a state of the servovalve only; it stays 0 for the first-order proportional valve.
+    """
+
+    p1: float
+    p2: float
+    xs: float = 0.0
+    vs: float = 0.0
+
+
+@dataclass(frozen=True)
+class ActuatorRates:
+    """Time derivative of an `ActuatorState`: Pa/s, Pa/s, m/s, m/s^2."""
+
+    dp1: float
+    dp2: float
+    dxs: float
+    dvs: float
+
+
+@dataclass(frozen=True)
+class ActuatorInputs:
+    """Inputs: servovalve current `i` (A), proportional spool command `xs_cmd` (m), limb length
+    `L` (m) and rate `Ldot` (m/s). Only the command of the active valve type is used."""
+
+    i: float = 0.0
+    xs_cmd: float = 0.0
+    L: float = 1.4
+    Ldot: float = 0.0
+
+
+def check_inputs(inputs: ActuatorInputs) -> None:
+    """Raise ModelError naming the first non-finite input."""
+    for name in ("i", "xs_cmd", "L", "Ldot"):
+        value = getattr(inputs, name)
+        if not math.isfinite(value):
+            raise ModelError(f"input {name} is not finite ({value})")
+
+
+def spool_target(inputs: ActuatorInputs, params: ActuatorParams) -> float:
+    """Steady spool position (m) commanded by the active input, after saturation."""
+    return _spool_target(params.valve_type, inputs.i, inputs.xs_cmd, params.x_max, params.i_rated)
+
+
+def derivatives(state: ActuatorState, inputs: ActuatorInputs, params: ActuatorParams) -> ActuatorRates:
+    """d/dt of the state at the given inputs (pure; for a monolithic ODE solver).
+
+    The pressure rates are `fmus.hydraulics.cylinder.pressure_rates` at the hydraulic opening
+    clip(xs, +-x_max); the spool follows `fmus.hydraulics.valves.spool_rates`.
+    """
+    dp1, dp2 = pressure_rates(state.p1, state.p2, opening(state.xs, params.x_max), inputs.L, inputs.Ldot,
+                              params.k)
+    dxs, dvs = spool_rates(params.valve_type, state.xs, state.vs, spool_target(inputs, params),
+                           params.omega_v, params.zeta_v, params.tau_v)
+    return ActuatorRates(dp1, dp2, dxs, dvs)
+
+
+def force(state: ActuatorState, L: float, Ldot: float, params: ActuatorParams) -> float:
+    """Actuator force along the limb (N), positive extends: (b10) plus the end stops,
+    F = p2 A2 - p1 A1 - c Ldot + F_stop(L, Ldot)."""
+    return (
+        hydraulic_force(state.p1, state.p2, params.A1, params.A2)
+        - params.c * Ldot
+        + end_stop_force(L, Ldot, params.b1, params.b2, params.k_stop, params.c_stop)
+    )
+
+
+def measured_force(state: ActuatorState, params: ActuatorParams) -> float:
+    """Force (N) computed from ideal chamber pressure transducers, p2 A2 - p1 A1.
+
+    It excludes the joint damping and the end stops (they act outside the chambers) and depends on
+    the state only, so a force loop closed on it has no direct feed-through.
+    """
+    return hydraulic_force(state.p1, state.p2, params.A1, params.A2)
+
+
+def flows(state: ActuatorState, params: ActuatorParams) -> tuple[float, float]:
+    """(Q1, Q2) (m^3/s): Q1 net flow out of chamber 1 into the valve, Q2 net valve flow into chamber 2."""
+    return valve_flows(state.p1, state.p2, opening(state.xs, params.x_max), params.k)
+
+
+def equilibrium_pressures(F_hold: float, params: ActuatorParams) -> tuple[float, float]:
+    """(p1, p2) holding `F_hold` (N) at rest with the valve centred.
+
+    Force balance p2 A2 - p1 A1 = F_hold plus the equal-drop rule ps - p2 = p1 - pr (both metering
+    lands of a matched valve see the same pressure drop, so both chambers sit near mid pressure:
+    F_hold = 0 gives p2 = 8.6 MPa, p1 = 12.7 MPa with the reference set):
+        p2 = (F_hold + (ps + pr) A1) / (A1 + A2),  p1 = ps + pr - p2.
+    """
+    ps, pr, A1, A2 = params.ps, params.pr, params.A1, params.A2
+    F_max = ps * A2 - pr * A1
+    F_min = pr * A2 - ps * A1
+    if not (math.isfinite(F_hold) and F_min <= F_hold <= F_max):
+        raise ModelError(
+            f"parameter F_hold = {F_hold!r} N cannot be held with pressures between pr and ps: "
+            f"range [{F_min:.6g}, {F_max:.6g}] N"
+        )
+    p2 = (F_hold + (ps + pr) * A1) / (A1 + A2)
+    return ps + pr - p2, p2
+
+
+def initial_state(
+    params: ActuatorParams,
+    L: float,
+    init_mode: int = INIT_EQUILIBRIUM,
+    p1_0: float = 0.0,
+    p2_0: float = 0.0,
+    F_hold: float = 0.0,
+) -> ActuatorState:
+    """Initial state at limb length `L` (m), spool centred and at rest.
+
+    init_mode 0: the given pressures p1_0, p2_0 (Pa); 1: equilibrium holding F_hold (N), see
+    `equilibrium_pressures`.
+    """
+    if not (math.isfinite(L) and params.L_min <= L <= params.L_max):
+        raise ModelError(
+            f"initial limb length L = {L!r} m is outside the stroke [b2, b1 + b2] = "
+            f"[{params.L_min:.6g}, {params.L_max:.6g}] m"
+        )
+    if init_mode == INIT_GIVEN_PRESSURES:
+        for name, p in (("p1_0", p1_0), ("p2_0", p2_0)):
+            if not (math.isfinite(p) and p > params.p_cav):
+                raise ModelError(f"parameter {name} must be a finite pressure above p_cav (got {p!r} Pa)")
+        return ActuatorState(float(p1_0), float(p2_0), 0.0, 0.0)
+    if init_mode == INIT_EQUILIBRIUM:
+        p1, p2 = equilibrium_pressures(F_hold, params)
+        return ActuatorState(p1, p2, 0.0, 0.0)
+    raise ModelError(
+        f"parameter init_mode must be 0 (given pressures) or 1 (equilibrium) (got {init_mode!r})"
+    )
+
+
+class ActuatorStepper:
+    """The FMU's internal integrator: advances an `ActuatorState` over a communication step."""
+
+    def __init__(self, params: ActuatorParams) -> None:
+        self.params = params
+        self.spool = SpoolTransition(params.valve_type, params.omega_v, params.zeta_v, params.tau_v)
+        self._n_sub: dict[float, int] = {}
+
+    def substeps(self, h: float) -> int:
+        """Number of equal sub-steps used for a step h: ceil(h / h_sub)."""
+        n = self._n_sub.get(h)
+        if n is None:
+            n = max(1, math.ceil(h / self.params.h_sub - 1e-9))
+            self._n_sub[h] = n
+        return n
+
+    def advance(self, state: ActuatorState, inputs: ActuatorInputs, h: float) -> ActuatorState:
+        """State after `h` seconds with the inputs held (L extrapolated with Ldot)."""
+        check_inputs(inputs)
+        if not (h > 0.0 and math.isfinite(h)):
+            raise ModelError(f"step size h must be > 0 (got {h!r})")
+        P = self.params
+        k = P.k
+        x_max = P.x_max
+        p_cav = P.p_cav
+        target = _spool_target(P.valve_type, inputs.i, inputs.xs_cmd, x_max, P.i_rated)
+        L, Ldot = inputs.L, inputs.Ldot
+        n = self.substeps(h)
+        hs = h / n
+        gh = _GAMMA * hs
+        p1, p2, xs, vs = state.p1, state.p2, state.xs, state.vs
+        spool = self.spool.advance
+        for j in range(n):
+            L0 = L + Ldot * (j * hs)
+            L1 = L0 + Ldot * hs
+            x0 = -x_max if xs < -x_max else (x_max if xs > x_max else xs)
+            xs, vs = spool(xs, vs, target, hs)
+            x1 = -x_max if xs < -x_max else (x_max if xs > x_max else xs)
+            f1, f2, j11, j12, j21, j22 = pressure_rates(p1, p2, x0, L0, Ldot, k, True)
+            # W = I - gamma hs J, solved by Cramer's rule
+            w11 = 1.0 - gh * j11
+            w12 = -gh * j12
+            w21 = -gh * j21
+            w22 = 1.0 - gh * j22
+            det = w11 * w22 - w12 * w21
+            a1 = (w22 * f1 - w12 * f2) / det
+            a2 = (w11 * f2 - w21 * f1) / det
+            g1, g2 = pressure_rates(p1 + hs * a1, p2 + hs * a2, x1, L1, Ldot, k)
+            g1 -= 2.0 * a1
+            g2 -= 2.0 * a2
+            b1 = (w22 * g1 - w12 * g2) / det
+            b2 = (w11 * g2 - w21 * g1) / det
+            p1 += hs * (1.5 * a1 + 0.5 * b1)
+            p2 += hs * (1.5 * a2 + 0.5 * b2)
+            if p1 < p_cav:
+                p1 = p_cav
+            if p2 < p_cav:
+                p2 = p_cav
+        if not (math.isfinite(p1) and math.isfinite(p2)):
+            raise ModelError(f"pressure integration failed (p1={p1}, p2={p2}); check the parameters")
+        return ActuatorState(p1, p2, xs, vs)
+
+
+__all__ = [
+    "INIT_EQUILIBRIUM",
+    "INIT_GIVEN_PRESSURES",
+    "PROPORTIONAL",
+    "SERVO",
+    "ActuatorInputs",
+    "ActuatorParams",
+    "ActuatorRates",
+    "ActuatorState",
+    "ActuatorStepper",
+    "check_inputs",
+    "derivatives",
+    "equilibrium_pressures",
+    "flows",
+    "force",
+    "initial_state",
+    "measured_force",
+    "spool_target",
+]
