@@ -64,7 +64,13 @@ def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
             project_files=[package],
             documentation_folder=docs,
         )
-    return Path(path)
+    from harness.fmu_postprocess import adapter_variables, add_documentation, patch_fmu_binary
+
+    path = Path(path)
+    patch_fmu_binary(path)  # NEEDED libpython + RUNPATH, so non-Python hosts can load the binary
+    if source.readme.exists():  # documentation/index.html with the variable table and README images
+        add_documentation(path, source.readme, adapter_variables(source.script))
+    return path
 
 
 def build_all(build_dir: Path = BUILD_DIR, only: set[str] | None = None) -> list[Path]:

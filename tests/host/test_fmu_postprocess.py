@@ -1,0 +1,118 @@
+"""Post-processing of built FMUs: patched binary, generated documentation, fmpy validation."""
+
+from __future__ import annotations
+
+import shlex
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+from conftest import BuiltFmu, real_fmu
+
+from fmus.common.variables import Variable
+from harness.build import FMU_SOURCES
+from harness.fmu_postprocess import (
+    _patchelf,
+    documentation_html,
+    markdown_to_html,
+    patch_fmu_binary,
+    readme_images,
+)
+from harness.host_env import format_shell, host_environment, libpython_soname
+
+
+def members(fmu: Path) -> dict[str, bytes]:
+    with zipfile.ZipFile(fmu) as zf:
+        return {name: zf.read(name) for name in zf.namelist()}
+
+
+def test_patched_binary_needs_libpython_and_has_the_runpath(toy_fmu: BuiltFmu) -> None:
+    so = toy_fmu.unzipped / "binaries" / "linux64" / f"{toy_fmu.identifier}.so"
+    assert libpython_soname() in _patchelf("--print-needed", str(so)).split()
+    assert _patchelf("--print-rpath", str(so)).strip() == str(Path(host_environment()["LD_LIBRARY_PATH"]))
+
+
+def test_post_processing_changes_only_the_binary_and_documentation(
+    toy_unpatched: BuiltFmu, toy_fmu: BuiltFmu
+) -> None:
+    before, after = members(toy_unpatched.fmu), members(toy_fmu.fmu)
+    so = f"binaries/linux64/{toy_fmu.identifier}.so"
+    added = set(after) - set(before)
+    assert added == {"documentation/index.html", "documentation/toy_plot.png"}
+    assert after[so] != before[so]
+    assert {n: d for n, d in after.items() if n != so and n not in added} == {
+        n: d for n, d in before.items() if n != so
+    }
+    assert after["documentation/toy_plot.png"].startswith(b"\x89PNG")
+
+
+def test_patching_is_idempotent(toy_fmu: BuiltFmu, tmp_path: Path) -> None:
+    copy = tmp_path / "again.fmu"
+    copy.write_bytes(toy_fmu.fmu.read_bytes())
+    patch_fmu_binary(copy)
+    assert members(copy) == members(toy_fmu.fmu)
+
+
+def test_toy_documentation_page(toy_fmu: BuiltFmu) -> None:
+    page = members(toy_fmu.fmu)["documentation/index.html"].decode()
+    assert "<title>ToyHost</title>" in page
+    assert '<img src="toy_plot.png" alt="response of x to a ramp input">' in page
+    assert "<td><code>u</code></td><td>input</td><td>continuous</td><td>Real</td><td>m/s</td>" in page
+    assert "x = x + k * u * h" in page and "<strong>direct feed-through</strong>" in page
+    assert "y = k\\,u" in page  # the equation block, verbatim
+
+
+@pytest.mark.parametrize("source", FMU_SOURCES, ids=lambda s: s.model_name)
+def test_every_fmu_validates_after_post_processing(source, tmp_path_factory, toy_fmu: BuiltFmu) -> None:
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(toy_fmu.fmu)) == []
+    fmu = real_fmu(source.model_name, tmp_path_factory)
+    assert validate_fmu(str(fmu.fmu)) == []
+    names = members(fmu.fmu)
+    if source.readme.exists():
+        assert "documentation/index.html" in names
+        for img in readme_images(source.readme.read_text()):
+            assert f"documentation/{img}" in names
+
+
+def test_markdown_subset() -> None:
+    md = "\n".join([
+        "# Title <x>", "", "Some *em* and **bold** `a<b` [link](http://e.org).", "continued", "",
+        "| a | b |", "|---|:-:|", "| 1 | `x|y` |", "", "```", "if a < b:", "```", "",
+        "- one", "- two", "", "1. first", "", "![plot](fig/p.png)",
+    ])
+    out = markdown_to_html(md)
+    assert "<h1>Title &lt;x&gt;</h1>" in out
+    assert ("<p>Some <em>em</em> and <strong>bold</strong> <code>a&lt;b</code> "
+            '<a href="http://e.org">link</a>. continued</p>') in out
+    assert "<thead><tr><th>a</th><th>b</th></tr></thead>" in out and "<td>1</td>" in out
+    assert "<pre><code>if a &lt; b:</code></pre>" in out
+    assert "<ul><li>one</li><li>two</li></ul>" in out and "<ol><li>first</li></ol>" in out
+    assert '<img src="fig/p.png" alt="plot">' in out
+    assert readme_images(md + "\n![remote](https://x/y.png)") == ["fig/p.png"]
+
+
+def test_unreferenced_images_go_to_figures() -> None:
+    v = (Variable("p", "parameter", 1.0, "m", "a & b"),)
+    page = documentation_html("M", v, "text", ["extra.png"])
+    assert "<h2>Figures</h2>" in page and '<img src="extra.png"' in page
+    assert "<td>a &amp; b</td>" in page
+
+
+def test_host_environment_is_this_installation() -> None:
+    env = host_environment()
+    assert (Path(env["PYTHONHOME"]) / "lib").is_dir()
+    assert (Path(env["PYTHONPATH"]) / "numpy").is_dir()
+    assert Path(env["LD_PRELOAD"]).is_file()
+    assert Path(env["LD_PRELOAD"]).parent == Path(env["LD_LIBRARY_PATH"])
+
+
+def test_format_shell_round_trips_through_sh() -> None:
+    env = {"PYTHONHOME": "/opt/py 3", "PYTHONPATH": "/a'b/site-packages", "OTHER": "$HOME;x"}
+    text = format_shell(env)
+    assert text.splitlines()[0] == f"export PYTHONHOME={shlex.quote('/opt/py 3')}"
+    script = text + 'printf "%s\\n" "$PYTHONHOME" "$PYTHONPATH" "$OTHER"'
+    out = subprocess.run(["sh", "-c", script], capture_output=True, text=True, check=True).stdout
+    assert out.splitlines() == ["/opt/py 3", "/a'b/site-packages", "$HOME;x"]
