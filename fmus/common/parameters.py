@@ -113,7 +113,11 @@ class Cylinder:
     supply_pressure: float = 21.0e6  # Pa: 210 bar, common industrial supply
     return_pressure: float = 0.3e6  # Pa: 3 bar return line back pressure
     leakage: float = 2.0e-13  # m^3/(s Pa): laminar cross-piston leakage K1 (0.12 l/min at 10 MPa)
-    damping: float = 1500.0  # N s/m: viscous friction c of the prismatic joint (seal friction)
+    # N s/m: viscous friction c of the prismatic joint. The paper adjusted c to match its real
+    # mechanism; 8 kN s/m (1.3 kN of seal friction at the 0.16 m/s full-flow speed, 2% of the 65 kN
+    # stall force) gives the oil column a damping ratio of ~0.15 along the limb, the usual 0.1..0.2
+    # of servo cylinders (Merritt 1967, sec. 6.2).
+    damping: float = 8000.0
 
 
 @dataclass(frozen=True)
