@@ -1,0 +1,82 @@
+"""Declared variables of the PlatformDynamics FMU (no FMI imports) and their model mapping."""
+
+from __future__ import annotations
+
+import math
+
+from fmus.common.parameters import REFERENCE
+from fmus.common.variables import Variable, names, vector
+
+_J = REFERENCE.joints
+_T = REFERENCE.top
+_L = REFERENCE.limb
+
+#: Default internal integration step (s): one RK4 sub-step per 1 ms communication step.
+H_INTERNAL = 1e-3
+
+POSE_OUTPUTS = ("x", "y", "z", "alpha", "beta", "gamma")
+TWIST_OUTPUTS = ("vx", "vy", "vz", "wx", "wy", "wz")
+POSE0 = ("x0", "y0", "z0", "alpha0", "beta0", "gamma0")
+
+VARIABLES: tuple[Variable, ...] = (
+    # geometry: the joint circles that generate the joint positions (fmus.common.parameters.JointLayout)
+    Variable("base_radius", "parameter", _J.base_radius, "m", "Radius of the base joint circle"),
+    Variable("top_radius", "parameter", _J.top_radius, "m", "Radius of the top joint circle"),
+    Variable("base_half_spread", "parameter", math.radians(_J.base_half_spread_deg), "rad",
+             "Half the angle between the two joints of a base pair"),
+    Variable("top_half_spread", "parameter", math.radians(_J.top_half_spread_deg), "rad",
+             "Half the angle between the two joints of a top pair"),
+    Variable("top_joint_height", "parameter", _J.top_joint_height, "m",
+             "Height of the top joint plane above the top member's CoM (top frame z)"),
+    # top member
+    Variable("top_mass", "parameter", _T.mass, "kg", "Mass of the top member"),
+    Variable("top_Jxx", "parameter", _T.Jxx, "kg.m2", "Top member inertia about its CoM, top frame xx"),
+    Variable("top_Jyy", "parameter", _T.Jyy, "kg.m2", "Top member inertia, yy"),
+    Variable("top_Jzz", "parameter", _T.Jzz, "kg.m2", "Top member inertia, zz"),
+    Variable("top_Jxy", "parameter", _T.Jxy, "kg.m2", "Top member product of inertia Jxy (J[0,1] = -Jxy)"),
+    Variable("top_Jxz", "parameter", _T.Jxz, "kg.m2", "Top member product of inertia Jxz (J[0,2] = -Jxz)"),
+    Variable("top_Jyz", "parameter", _T.Jyz, "kg.m2", "Top member product of inertia Jyz (J[1,2] = -Jyz)"),
+    # limbs (all six identical)
+    Variable("m_lower", "parameter", _L.m_lower, "kg", "Mass of a lower limb part (cylinder barrel)"),
+    Variable("b_lower", "parameter", _L.b_lower, "m", "Base joint -> lower part CoM distance"),
+    Variable("J_lower", "parameter", _L.J_lower, "kg.m2", "Transverse inertia of a lower part, CoM"),
+    Variable("m_upper", "parameter", _L.m_upper, "kg", "Mass of an upper limb part (piston and rod)"),
+    Variable("b_upper", "parameter", _L.b_upper, "m", "Top joint -> upper part CoM distance"),
+    Variable("J_upper", "parameter", _L.J_upper, "kg.m2", "Transverse inertia of an upper part, CoM"),
+    Variable("J_upper_axial", "parameter", _L.J_upper_axial, "kg.m2", "Axial inertia of an upper part"),
+    Variable("gravity", "parameter", REFERENCE.gravity, "m/s2", "Gravitational acceleration (along -z)"),
+    # initial pose (at rest) and integration
+    *(
+        Variable(n, "parameter", float(v), u, f"Initial pose: {d}")
+        for n, v, u, d in zip(
+            POSE0,
+            REFERENCE.nominal_pose,
+            ("m", "m", "m", "rad", "rad", "rad"),
+            ("CoM x", "CoM y", "CoM z", "roll alpha", "pitch beta", "yaw gamma"),
+            strict=True,
+        )
+    ),
+    Variable("h_internal", "parameter", H_INTERNAL, "s",
+             "Maximum internal RK4 step; a communication step h uses ceil(h/h_internal) equal sub-steps"),
+    # inputs
+    *vector("F", 6, "input", 0.0, "N", "Actuator force of limb {i} (positive extends the limb)"),
+    # outputs (functions of the state only)
+    Variable("x", "output", REFERENCE.nominal_pose[0], "m", "Top member CoM x, base frame"),
+    Variable("y", "output", REFERENCE.nominal_pose[1], "m", "Top member CoM y, base frame"),
+    Variable("z", "output", REFERENCE.nominal_pose[2], "m", "Top member CoM z, base frame"),
+    Variable("alpha", "output", 0.0, "rad", "Z-Y-X Euler angle about x (roll)"),
+    Variable("beta", "output", 0.0, "rad", "Z-Y-X Euler angle about y (pitch)"),
+    Variable("gamma", "output", 0.0, "rad", "Z-Y-X Euler angle about z (yaw)"),
+    Variable("vx", "output", 0.0, "m/s", "CoM velocity x, base frame"),
+    Variable("vy", "output", 0.0, "m/s", "CoM velocity y, base frame"),
+    Variable("vz", "output", 0.0, "m/s", "CoM velocity z, base frame"),
+    Variable("wx", "output", 0.0, "rad/s", "Angular velocity x, base frame"),
+    Variable("wy", "output", 0.0, "rad/s", "Angular velocity y, base frame"),
+    Variable("wz", "output", 0.0, "rad/s", "Angular velocity z, base frame"),
+    *vector("L", 6, "output", 0.0, "m", "Length of limb {i} (base joint -> top joint)"),
+    *vector("Ldot", 6, "output", 0.0, "m/s", "Extension rate of limb {i}"),
+)
+
+FORCE_INPUTS = names("F", 6)
+LENGTH_OUTPUTS = names("L", 6)
+RATE_OUTPUTS = names("Ldot", 6)
