@@ -1,0 +1,67 @@
+"""Gravity feed-forward estimator of the force scheme (pure, no FMI).
+
+The paper: "the mechanism in the beginning of the move can estimate the weight of the top member and
+then use this information in the feedforward term". While the platform holds still before the move,
+the wrench that the limbs apply to the top member, w = H F_meas (base frame, moments about the CoM),
+is the load they carry: the weight of the top member plus the share of the upper limb parts that the
+actuators carry. `GravityEstimator` averages w over the samples with t_start <= t <= t_end; after the
+window (t > t_end) the estimate is frozen and returned as w_ff, and the controller adds the limb
+forces F_ff = H^-1 w_ff at the current pose. Before and during the window w_ff = 0 (the controller
+holds the platform with its PD law alone).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fmus.common.errors import ModelError
+
+
+@dataclass(frozen=True)
+class EstimationWindow:
+    """The averaging window [t_start, t_end] (s) of the weight estimate."""
+
+    t_start: float
+    t_end: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.t_start) and math.isfinite(self.t_end)):
+            raise ModelError(
+                f"gravity feed-forward: t_ff_start, t_ff_end must be finite ({self.t_start}, {self.t_end})"
+            )
+        if self.t_end < self.t_start:
+            raise ModelError(
+                f"gravity feed-forward: t_ff_end ({self.t_end}) is before t_ff_start ({self.t_start})"
+            )
+
+
+@dataclass
+class GravityEstimator:
+    """State of the estimate: running sum of the sampled wrenches and their count."""
+
+    window: EstimationWindow
+    wrench_sum: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    samples: int = 0
+
+    @property
+    def estimate(self) -> np.ndarray | None:
+        """Mean sampled wrench (N, N m), or None before the first sample."""
+        return None if self.samples == 0 else self.wrench_sum / self.samples
+
+    def update(self, t: float, wrench_measured: np.ndarray) -> np.ndarray:
+        """Take the sample of time t (if inside the window) and return the feed-forward wrench w_ff."""
+        if self.window.t_start <= t <= self.window.t_end:
+            self.wrench_sum = self.wrench_sum + np.asarray(wrench_measured, dtype=float)
+            self.samples += 1
+            return np.zeros(6)
+        if t > self.window.t_end:
+            if self.samples == 0:
+                raise ModelError(
+                    f"gravity feed-forward: no sample fell in the estimation window [t_ff_start, t_ff_end] = "
+                    f"[{self.window.t_start}, {self.window.t_end}] s (communication step too long?)"
+                )
+            return self.wrench_sum / self.samples
+        return np.zeros(6)

@@ -1,0 +1,31 @@
+"""The default controller gains, in one place (chosen with `linear_analysis`, see README).
+
+Both sets are the rounded output of the gain proposal at the nominal pose with the reference
+parameters (fmus.common.parameters.REFERENCE), full linear models (cylinders and valves included):
+
+* rate scheme: `propose_rate_gains(linear_model(), zeta=0.7, zeta_min=0.0)`: the fastest slowest pole
+  with damping >= 0.7 while every pole stays stable. The lightly damped hydraulic modes (cylinder
+  damping c = 8000 N s/m gives zeta ~ 0.04 on the lateral modes at 121 rad/s) limit kp; kv > 0 only
+  destabilises them further (servovalve phase lag), so kv = 0.
+* force scheme: `propose_force_gains(linear_model(), zeta=0.7, zeta_min=0.2)`: rigid-body poles of
+  eq. (8) placed at omega_n = 178.5 rad/s, zeta = 0.7 per axis (Kp = M6_jj omega_n^2,
+  Kv = 2 zeta omega_n M6_jj), kf from the full model, no pole less damped than 0.2.
+"""
+
+from __future__ import annotations
+
+from fmus.controllers.force_control import ForceGains
+from fmus.controllers.rate_control import RateGains
+
+RATE_ZETA, RATE_ZETA_MIN = 0.7, 0.0
+FORCE_ZETA, FORCE_ZETA_MIN = 0.7, 0.2
+
+#: Re-run the proposals (and update these numbers and the README) when REFERENCE changes: the test
+#: tests/unit/test_linear_analysis.py::test_default_gains_are_the_rounded_proposals checks them.
+DEFAULT_RATE_GAINS = RateGains(kp=0.141, kv=0.0)  # A/m, A.s/m
+
+DEFAULT_FORCE_GAINS = ForceGains(
+    Kp=(8.81e6, 8.81e6, 9.07e6, 9.42e5, 9.42e5, 1.65e6),  # N/m (x, y, z), N.m/rad (alpha, beta, gamma)
+    Kv=(6.91e4, 6.91e4, 7.12e4, 7.39e3, 7.39e3, 1.29e4),  # N.s/m, N.m.s/rad
+    kf=2.16e-7,  # m/N
+)

@@ -1,0 +1,43 @@
+"""RateController FMU: eq. (9) of the paper (fmus.controllers.rate_control) as an FMU."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from fmus.common.kinematics import Geometry
+from fmus.common.slave import TableSlave
+from fmus.controllers.rate_control import RateGains, desired_limbs, rate_control
+from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, RATE_CONTROLLER_VARIABLES
+
+
+class RateController(TableSlave):
+    """Static law sampled at each doStep with the inputs at the start of the step (zero-order hold)."""
+
+    VARIABLES = RATE_CONTROLLER_VARIABLES
+    description = "Rate-based scheme: six servovalve currents from limb length and rate errors"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.geometry = Geometry.reference()
+        self.gains: RateGains | None = None
+
+    def setup(self) -> None:
+        v = self.values
+        self.gains = RateGains(float(v["kp"]), float(v["kv"]), float(v["rated_current"]))
+        self._evaluate()
+
+    def step(self, t: float, h: float) -> None:
+        self._evaluate()
+
+    def _evaluate(self) -> None:
+        pose_d = np.array([self.values[n] for n in DESIRED_POSE], dtype=float)
+        twist_d = np.array([self.values[n] for n in DESIRED_TWIST], dtype=float)
+        current = rate_control(
+            self.geometry, self.gains, pose_d, twist_d, self.vec("L", 6), self.vec("Ldot", 6)
+        )
+        L_d, Ldot_d = desired_limbs(self.geometry, pose_d, twist_d)
+        self.set_vec("i", current)
+        self.set_vec("L_d", L_d)
+        self.set_vec("Ldot_d", Ldot_d)

@@ -1,0 +1,129 @@
+"""Desired pose and twist of the top member as a function of time (pure, no FMI).
+
+Pose = [x, y, z, alpha, beta, gamma] (m, rad, Z-Y-X Euler angles), twist = [v; omega] (m/s, rad/s),
+both in the base frame (docs/CONVENTIONS.md). The angular velocity is computed from the Euler-angle
+rates with `fmus.common.kinematics.omega_from_euler_rates`, so the twist is the true time derivative of
+the pose for every profile (not the Euler-angle rates).
+
+Profiles (`SetpointParameters.profile`):
+
+* 0 `STEP`: `pose_0` before `t_start`, `pose_1` from `t_start` on (t >= t_start - 1 ns). The twist is zero
+  (the derivative of a step is an impulse that a sampled reference cannot carry).
+* 1 `SMOOTH`: quintic point-to-point from `pose_0` at `t_start` to `pose_1` at `t_start + duration`,
+  s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5: zero velocity and zero acceleration at both ends.
+* 2 `SINE`: `pose_0 + amplitude * sin(2 pi frequency (t - t_start) + phase)` per axis from `t_start`
+  on, `pose_0` before (with a non-zero phase the reference jumps at `t_start`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fmus.common.errors import ModelError
+from fmus.common.kinematics import omega_from_euler_rates
+from fmus.common.parameters import REFERENCE
+
+STEP, SMOOTH, SINE = 0, 1, 2
+PROFILES = {STEP: "step", SMOOTH: "smooth point-to-point (quintic)", SINE: "sine"}
+AXES = ("x", "y", "z", "alpha", "beta", "gamma")
+
+_NOMINAL = tuple(float(v) for v in REFERENCE.nominal_pose)
+#: The paper's move: z from 1.400 m to 1.402 m (its (0,0,140.0) -> (0,0,140.2) read as cm).
+PAPER_FINAL_POSE = (_NOMINAL[0], _NOMINAL[1], _NOMINAL[2] + 0.002, *_NOMINAL[3:])
+PAPER_T_START = 0.1  # s: "the move was commanded at 0.1 s"
+#: The step counts as reached within this time before t_start (accumulated communication times such as
+#: 0.09 + 0.01 = 0.09999999999999999 must not delay the step by one communication step).
+TIME_TOLERANCE = 1e-9  # s
+
+
+def _six(name: str, values: tuple[float, ...] | np.ndarray) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (6,):
+        raise ModelError(f"setpoint: {name} needs six values (x..gamma), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ModelError(f"setpoint: {name} has non-finite values {arr.tolist()}")
+    return arr
+
+
+@dataclass(frozen=True)
+class SetpointParameters:
+    """Every value of the three profiles (SI: m, rad, s, Hz)."""
+
+    profile: int = STEP
+    pose_0: tuple[float, ...] = _NOMINAL
+    pose_1: tuple[float, ...] = PAPER_FINAL_POSE
+    t_start: float = PAPER_T_START
+    duration: float = 0.05  # s: point-to-point move time (profile SMOOTH)
+    amplitude: tuple[float, ...] = (0.0,) * 6  # m, rad (profile SINE)
+    frequency: tuple[float, ...] = (1.0,) * 6  # Hz (profile SINE)
+    phase: tuple[float, ...] = (0.0,) * 6  # rad (profile SINE)
+    _arrays: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.profile not in PROFILES:
+            raise ModelError(
+                f"setpoint: profile must be one of {sorted(PROFILES)} ({PROFILES}), got {self.profile}"
+            )
+        if not math.isfinite(self.t_start):
+            raise ModelError(f"setpoint: t_start must be finite, got {self.t_start}")
+        if self.profile == SMOOTH and not (self.duration > 0 and math.isfinite(self.duration)):
+            raise ModelError(
+                f"setpoint: duration must be positive for the point-to-point profile, got {self.duration}"
+            )
+        for name in ("pose_0", "pose_1", "amplitude", "frequency", "phase"):
+            self._arrays[name] = _six(name, getattr(self, name))
+        if np.any(self._arrays["frequency"] < 0):
+            raise ModelError("setpoint: frequency must be >= 0 on every axis")
+        for name in ("pose_0", "pose_1"):
+            if abs(self._arrays[name][4]) >= 0.5 * math.pi:
+                raise ModelError(f"setpoint: {name} beta must be inside (-90, 90) deg (Euler singularity)")
+
+    def array(self, name: str) -> np.ndarray:
+        """One of the six-vectors as a (copied) float array."""
+        return self._arrays[name].copy()
+
+
+def quintic(tau: float) -> tuple[float, float, float]:
+    """s, ds/dtau, d2s/dtau2 of the quintic 10 tau^3 - 15 tau^4 + 6 tau^5, clamped to [0, 1]."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (
+        tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2),
+        30.0 * tau**2 * (1.0 - tau) ** 2,
+        60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau),
+    )
+
+
+def pose_and_rates(params: SetpointParameters, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Desired pose and its time derivative d(pose)/dt (Euler-angle rates, not omega) at time t."""
+    p0 = params.array("pose_0")
+    if params.profile == STEP:
+        return (params.array("pose_1") if t >= params.t_start - TIME_TOLERANCE else p0), np.zeros(6)
+    if params.profile == SMOOTH:
+        s, ds, _ = quintic((t - params.t_start) / params.duration)
+        delta = params.array("pose_1") - p0
+        return p0 + s * delta, delta * ds / params.duration
+    if t < params.t_start:
+        return p0, np.zeros(6)
+    w = 2.0 * math.pi * params.array("frequency")
+    arg = w * (t - params.t_start) + params.array("phase")
+    amp = params.array("amplitude")
+    return p0 + amp * np.sin(arg), amp * w * np.cos(arg)
+
+
+def setpoint(params: SetpointParameters, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Desired pose [x, y, z, alpha, beta, gamma] and twist [v; omega] (base frame) at time t."""
+    if not math.isfinite(t):
+        raise ModelError(f"setpoint: time must be finite, got {t}")
+    pose, rates = pose_and_rates(params, t)
+    if abs(pose[4]) >= 0.5 * math.pi - 1e-9:
+        raise ModelError(
+            f"setpoint: desired beta = {pose[4]:.6g} rad reaches the Euler singularity (+-90 deg)"
+        )
+    twist = np.concatenate([rates[:3], omega_from_euler_rates(pose[3:], rates[3:])])
+    return pose, twist
