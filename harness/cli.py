@@ -1,10 +1,16 @@
-"""The `harness` command: a thin argparse layer over library functions."""
+"""The `harness` command: a thin argparse layer over library functions.
+
+Errors a user can cause (bad archives, bad options, failing FMUs) are printed as one line
+`harness: error: <file>: <element>: <message>` with a non-zero exit code, never a traceback.
+`harness validate` exits with the number of problems (capped at 125).
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -21,6 +27,73 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return run_platform_demo()
 
 
+def _run_options(args: argparse.Namespace):
+    from harness.run import RunOptions
+
+    return RunOptions(
+        stop_time=args.stop_time,
+        step=args.step,
+        algorithm=args.algorithm,
+        output=args.output,
+        interval=args.interval,
+        variables=_split(args.variables),
+        sets=args.set or (),
+        plot=args.plot,
+        progress=not args.quiet,
+    )
+
+
+def _split(values: Sequence[str] | None) -> list[str] | None:
+    if not values:
+        return None
+    return [v for item in values for v in item.split(",") if v]
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from harness.run import run_scenario
+
+    result = run_scenario(args.archive, _run_options(args))
+    _print_summary(result)
+    return 0
+
+
+def _print_summary(result) -> None:
+    print(f"wrote {result.output} ({result.rows} rows, {len(result.columns) - 1} variables)")
+    print(
+        f"simulated {result.start_time:g} .. {result.end_time:g} s in {result.steps_done} steps of "
+        f"{result.step:g} s ({result.algorithm}; order {', '.join(result.order)})"
+    )
+    print(f"wall time {result.wall_time:.3f} s, real-time factor {result.real_time_factor:.3g}")
+    if result.metrics is not None:
+        print(result.metrics.summary())
+    if result.plot is not None:
+        print(f"plot {result.plot}")
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from harness.run import describe_archive
+
+    print(describe_archive(args.archive))
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from harness.run import RunOptions, validate_archive
+
+    problems = validate_archive(args.archive, RunOptions(algorithm=args.algorithm))
+    for p in problems:
+        print(p)
+    print(f"{args.archive}: {'valid' if not problems else f'{len(problems)} problem(s)'}")
+    return min(len(problems), 125)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="harness", description="Stewart platform co-simulation harness")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -29,12 +102,56 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_build)
     p = sub.add_parser("demo", help="simulate the PlatformDynamics FMU alone under fmpy")
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("run", help="run an SSP archive (.ssp or folder) and record a CSV")
+    p.add_argument("archive", type=Path)
+    p.add_argument("--stop-time", type=_positive_float, help="stop time in s (default: the archive's)")
+    p.add_argument("--step", type=_positive_float, help="communication step in s (default: the archive's)")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--output", type=Path, help="CSV file (default: <archive>.csv next to the archive)")
+    p.add_argument("--interval", type=_positive_float, help="output interval in s (a multiple of the step)")
+    p.add_argument(
+        "--variables",
+        action="append",
+        metavar="COMP.VAR[,...]",
+        help="variables to record (fnmatch patterns allowed; default: all outputs)",
+    )
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter")
+    p.add_argument("--plot", type=Path, metavar="FILE.png", help="also plot the recorded columns")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("info", help="components, parameters and connections of an archive")
+    p.add_argument("archive", type=Path)
+    p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser("validate", help="every check of run, without running; exit code = problems")
+    p.add_argument("archive", type=Path)
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.set_defaults(func=_cmd_validate)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from harness.errors import HarnessError, StepFailedError
+
     args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except StepFailedError as err:
+        result = getattr(err, "result", None)
+        if result is not None:
+            print(
+                f"wrote {result.output} ({result.rows} rows up to t={result.end_time:g} s)", file=sys.stderr
+            )
+        print(f"harness: error: {err}", file=sys.stderr)
+        return 2
+    except HarnessError as err:
+        print(f"harness: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("harness: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

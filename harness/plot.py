@@ -1,0 +1,44 @@
+"""PNG plots of a recorder CSV file (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from harness.metrics import PoseStepMetrics
+from harness.recorder import read_csv
+
+MAX_PANELS = 8
+
+
+def plot_csv(csv: Path, png: Path, metrics: PoseStepMetrics | None = None) -> Path:
+    """One panel per component (its recorded columns against time); the commanded axis first."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cols = read_csv(csv)
+    t = cols.pop("time")
+    groups: dict[str, list[str]] = {}
+    for name in cols:
+        groups.setdefault(name.split(".", 1)[0], []).append(name)
+    panels: list[tuple[str, list[str]]] = []
+    if metrics is not None:
+        ax = metrics.axis
+        panels.append(
+            (f"commanded axis {ax}", [c for c in (f"platform.{ax}", f"setpoint.{ax}") if c in cols])
+        )
+    panels += list(groups.items())[: MAX_PANELS - len(panels)]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
+    for axis, (title, names) in zip(axes[:, 0], panels, strict=True):
+        for name in names[:12]:
+            axis.plot(t, cols[name], label=name)
+        axis.set_title(title, fontsize=9)
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize=7, loc="best", ncol=2)
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return png

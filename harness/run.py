@@ -1,0 +1,344 @@
+"""Library entry points behind the CLI: `run_scenario`, `validate_archive`, `describe_archive`."""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+import tempfile
+import time as _time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from harness.errors import HarnessError, Problem, ProblemsError
+from harness.master import (
+    ALGORITHMS,
+    NUMERIC,
+    Connection,
+    Execution,
+    InputOverride,
+    gauss_seidel_order,
+    n_steps_for,
+)
+from harness.metrics import PoseStepMetrics, pose_step_metrics
+from harness.recorder import CsvRecorder
+from harness.ssp import MAX_UNPACKED_BYTES, Scenario, open_archive, read_scenario
+from harness.validate import (
+    LoadedModels,
+    _Shape,
+    check_connections,
+    check_connectors,
+    check_experiment,
+    check_loops,
+    check_parameters,
+    coerce,
+    decimations,
+    load_models,
+)
+
+
+@dataclass
+class RunOptions:
+    """Options of a run; None = take the value from the archive's DefaultExperiment."""
+
+    stop_time: float | None = None
+    step: float | None = None
+    algorithm: str = "gauss-seidel"
+    output: Path | None = None
+    interval: float | None = None
+    variables: Sequence[str] | None = None
+    sets: Sequence[str] = ()
+    plot: Path | None = None
+    progress: bool = True
+    events: Sequence[InputOverride] = ()
+    max_archive_bytes: int = MAX_UNPACKED_BYTES
+
+
+@dataclass
+class RunResult:
+    """What a run produced; on failure the StepFailedError carries the partial result as `.result`."""
+
+    output: Path
+    columns: list[str]
+    rows: int
+    n_steps: int
+    steps_done: int
+    start_time: float
+    end_time: float
+    step: float
+    algorithm: str
+    order: list[str]
+    wall_time: float
+    real_time_factor: float
+    metrics: PoseStepMetrics | None = None
+    plot: Path | None = None
+
+
+@dataclass
+class Prepared:
+    """A read and checked archive, ready to instantiate."""
+
+    path: Path
+    scenario: Scenario
+    loaded: LoadedModels
+    connections: list[Connection]
+    parameters: dict[str, list[tuple[str, object]]]
+    decimation: dict[str, int]
+    start: float
+    stop: float | None
+    step: float | None
+    variables: list[tuple[str, str]]
+    problems: list[Problem] = field(default_factory=list)
+
+    def order(self, algorithm: str = "gauss-seidel") -> list[str]:
+        names = list(self.scenario.components)
+        if algorithm != "gauss-seidel" or any(
+            c.source not in self.loaded.models for c in self.scenario.components.values()
+        ):
+            return names
+        shapes = [
+            _Shape(c.name, self.loaded.models[c.source].variables) for c in self.scenario.components.values()
+        ]
+        try:
+            return gauss_seidel_order(shapes, self.connections)  # type: ignore[arg-type]
+        except HarnessError:
+            return names
+
+
+def _parse_set(spec: str, scenario: Scenario, loaded: LoadedModels) -> tuple[str, str, object]:
+    if "=" not in spec or "." not in spec.split("=", 1)[0]:
+        raise HarnessError("expected component.parameter=value", "--set", spec)
+    target, raw = spec.split("=", 1)
+    comp_name, var = target.split(".", 1)
+    comp = scenario.components.get(comp_name)
+    if comp is None:
+        raise HarnessError(f"unknown component {comp_name!r}", "--set", spec)
+    model = loaded.models.get(comp.source)
+    if model is None:
+        raise HarnessError(f"the FMU of {comp_name} could not be loaded", "--set", spec)
+    info = model.variables.get(var)
+    if info is None:
+        raise HarnessError(
+            f"FMU {model.model_name} of component {comp_name} has no variable {var!r}", "--set", spec
+        )
+    if info.causality not in ("parameter", "input") or info.variability == "constant":
+        raise HarnessError(f"{comp_name}.{var} is {info.causality}, not a settable parameter", "--set", spec)
+    try:
+        value = coerce(raw.strip() if info.type in ("Boolean", "Integer", "String") else float(raw), info)
+    except ValueError:
+        raise HarnessError(f"{raw!r} is not a valid {info.type} value", "--set", spec) from None
+    return comp_name, var, value
+
+
+def _select_variables(
+    patterns: Sequence[str] | None, scenario: Scenario, loaded: LoadedModels
+) -> tuple[list[tuple[str, str]], list[Problem]]:
+    """Recorded variables: `component.variable` names or fnmatch patterns; default all outputs."""
+    allv = []
+    for comp in scenario.components.values():
+        model = loaded.models.get(comp.source)
+        if model is not None:
+            allv.extend((comp.name, v.name, v) for v in model.variables.values())
+    if not patterns:
+        return [(c, n) for c, n, v in allv if v.causality == "output" and v.type in NUMERIC], []
+    chosen: list[tuple[str, str]] = []
+    problems = []
+    for pat in patterns:
+        hits = [(c, n) for c, n, v in allv if fnmatch.fnmatchcase(f"{c}.{n}", pat) and v.type in NUMERIC]
+        if not hits:
+            problems.append(Problem("--variables", pat, "matches no numeric variable of the system"))
+        chosen.extend(h for h in hits if h not in chosen)
+    return chosen, problems
+
+
+def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
+    """Extract, read and check the archive at `path`; the problems found are in `Prepared.problems`."""
+    root = open_archive(path, workdir, options.max_archive_bytes)
+    scenario = read_scenario(root, path.name)
+    problems = list(scenario.problems)
+    loaded, found = load_models(scenario, workdir)
+    problems += found
+    problems += check_connectors(scenario, loaded)
+    connections, found = check_connections(scenario, loaded)
+    problems += found
+    params, found = check_parameters(scenario, loaded)
+    problems += found
+    for spec in options.sets:
+        try:
+            comp, var, value = _parse_set(spec, scenario, loaded)
+        except HarnessError as err:
+            problems.append(err.problem)
+            continue
+        params.setdefault(comp, []).append((var, value))
+    start = scenario.start_time if scenario.start_time is not None else 0.0
+    stop = options.stop_time if options.stop_time is not None else scenario.stop_time
+    step = options.step if options.step is not None else scenario.step_size
+    exp_label = "options" if options.stop_time is not None or options.step is not None else scenario.ssd_file
+    problems += check_experiment(exp_label, start, stop, step)
+    dec, found = decimations(scenario, step)
+    problems += found
+    if options.algorithm not in ALGORITHMS:
+        problems.append(
+            Problem("--algorithm", options.algorithm, f"unknown algorithm (one of {', '.join(ALGORITHMS)})")
+        )
+    if options.algorithm == "gauss-seidel":
+        problems += check_loops(scenario, loaded, connections)
+    variables, found = _select_variables(options.variables, scenario, loaded)
+    problems += found
+    if options.interval is not None and step is not None and step > 0:
+        n = options.interval / step
+        if not (math.isfinite(n) and round(n) >= 1 and abs(n - round(n)) < 1e-6):
+            problems.append(
+                Problem(
+                    "--interval",
+                    f"{options.interval:g}",
+                    f"the output interval must be a positive multiple of the step {step:g} s",
+                )
+            )
+    return Prepared(path, scenario, loaded, connections, params, dec, start, stop, step, variables, problems)
+
+
+def validate_archive(path: Path | str, options: RunOptions | None = None) -> list[Problem]:
+    """Every check of `harness run`, without running: the list of problems (empty = valid)."""
+    options = options or RunOptions()
+    with tempfile.TemporaryDirectory(prefix="harness_") as tmp:
+        try:
+            return prepare(Path(path), Path(tmp), options).problems
+        except ProblemsError as err:
+            return err.problems
+        except HarnessError as err:
+            return [err.problem]
+
+
+def describe_archive(path: Path | str) -> str:
+    """Components (FMU, step), parameters, connections and the Gauss-Seidel order, as text."""
+    with tempfile.TemporaryDirectory(prefix="harness_") as tmp:
+        prep = prepare(Path(path), Path(tmp), RunOptions())
+        sc = prep.scenario
+        lines = [f"system {sc.name}: {len(sc.components)} components, {len(sc.connections)} connections"]
+        lines.append(
+            f"experiment: start {prep.start:g} s, stop {prep.stop if prep.stop is not None else '-'} s, "
+            f"step {prep.step if prep.step is not None else '-'} s"
+        )
+        lines.append("components:")
+        for comp in sc.components.values():
+            model = prep.loaded.models.get(comp.source)
+            every = prep.decimation.get(comp.name, 1)
+            lines.append(
+                f"  {comp.name}: {model.model_name if model else '?'} ({comp.source})"
+                + (f", steps every {every} base steps" if every > 1 else "")
+            )
+            if model:
+                n_in = sum(v.causality == "input" for v in model.variables.values())
+                n_out = sum(v.causality == "output" for v in model.variables.values())
+                lines.append(
+                    f"    {n_in} inputs, {n_out} outputs, {len(comp.connectors)} connectors declared"
+                )
+            for name, value in prep.parameters.get(comp.name, []):
+                lines.append(f"    parameter {name} = {value!r}")
+        lines.append("connections:")
+        lines.extend(f"  {c}" for c in prep.connections)
+        lines.append(f"gauss-seidel order: {', '.join(prep.order())}")
+        if prep.problems:
+            lines.append(f"{len(prep.problems)} problem(s):")
+            lines.extend(f"  {p}" for p in prep.problems)
+        return "\n".join(lines)
+
+
+def default_output(path: Path) -> Path:
+    """`<archive name without .ssp>.csv` next to the archive."""
+    name = path.name[:-4] if path.name.lower().endswith(".ssp") else path.name
+    return path.parent / f"{name}.csv"
+
+
+def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResult:
+    """Check, initialise and run an SSP archive; record to CSV as it goes; return the summary.
+
+    Raises HarnessError (ProblemsError) before anything runs if the archive has problems, and
+    StepFailedError (with `.result`, the partial RunResult) if a component fails mid-run.
+    """
+    from harness.fmu import FmuSlave
+
+    options = options or RunOptions()
+    path = Path(path)
+    output = Path(options.output) if options.output is not None else default_output(path)
+    with tempfile.TemporaryDirectory(prefix="harness_") as tmp:
+        prep = prepare(path, Path(tmp), options)
+        if prep.problems:
+            raise ProblemsError(prep.problems)
+        assert prep.step is not None and prep.stop is not None
+        n_steps = n_steps_for(prep.start, prep.stop, prep.step)
+        slaves: list[FmuSlave] = []
+        try:
+            for comp in prep.scenario.components.values():
+                slaves.append(
+                    FmuSlave(comp.name, prep.loaded.unzipdirs[comp.source], prep.loaded.models[comp.source])
+                )
+            for s in slaves:
+                for name, value in prep.parameters.get(s.name, []):
+                    s.set_value(name, value)
+        except BaseException:
+            for s in slaves:
+                s.free()
+            raise
+        algorithm = ALGORITHMS[options.algorithm]()
+        ex = Execution(slaves, prep.connections, prep.step, prep.start, algorithm, prep.decimation)
+        every = 1 if options.interval is None else round(options.interval / prep.step)
+        recorder = CsvRecorder(output, prep.variables, every)
+        ex.add_observer(recorder)
+        if options.progress:
+            from harness.progress import ProgressBar
+
+            ex.add_observer(ProgressBar(n_steps))
+        for event in options.events:
+            ex.add_manipulator(event)
+        error: HarnessError | None = None
+        wall0 = _time.perf_counter()
+        try:
+            ex.initialize(prep.stop)
+            ex.run(n_steps)
+        except HarnessError as err:
+            error = err
+        finally:
+            ex.terminate()
+        wall = _time.perf_counter() - wall0
+    steps_done = ex.k
+    end_time = ex.time(steps_done)
+    result = RunResult(
+        output,
+        recorder.columns,
+        recorder.rows,
+        n_steps,
+        steps_done,
+        prep.start,
+        end_time,
+        prep.step,
+        algorithm.name,
+        list(algorithm.order),
+        wall,
+        (end_time - prep.start) / wall if wall > 0 else math.inf,
+    )
+    if recorder.rows >= 2:
+        result.metrics = _metrics_from_csv(output, recorder.columns)
+    if options.plot is not None and recorder.rows >= 1:
+        from harness.plot import plot_csv
+
+        result.plot = plot_csv(output, Path(options.plot), result.metrics)
+    if error is not None:
+        error.result = result  # type: ignore[attr-defined]
+        raise error
+    return result
+
+
+def _metrics_from_csv(output: Path, columns: list[str]) -> PoseStepMetrics | None:
+    import numpy as np
+
+    wanted = [i for i, c in enumerate(columns) if c == "time" or c.startswith(("platform.", "setpoint."))]
+    if len(wanted) < 3:
+        return None
+    data = np.loadtxt(output, delimiter=",", skiprows=1, usecols=wanted, ndmin=2)
+    cols = {columns[i]: data[:, j] for j, i in enumerate(wanted)}
+    try:
+        return pose_step_metrics(cols)
+    except ValueError:
+        return None

@@ -1,0 +1,309 @@
+"""Composition checks of a parsed archive against its FMUs; each returns a list of `Problem`s.
+
+Checked before anything runs: every component's FMU exists and is a valid FMI 2.0 co-simulation
+FMU; every declared connector exists in the FMU with the same kind, type and unit, and its unit is
+defined in `ssd:Units`; every connection names declared connectors of existing components and
+goes from an output to an input of the same type and unit; no input is fed twice; every bound
+parameter exists in the FMU as a settable variable of the same type; a component has at most one
+ParameterBinding (libcosim reads only the first); step-size hints are multiples of the base step;
+the experiment has a positive step and a stop time after the start; and (Gauss-Seidel) there is no
+algebraic loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from harness.errors import HarnessError, Problem
+from harness.fmu import ModelInfo, read_model
+from harness.master import NUMERIC, Connection, VarInfo, describe_loop, find_algebraic_loops
+from harness.ssp import ComponentDecl, Scenario, _resolve_source, binding_parameters, safe_extract
+
+_KIND_CAUSALITY = {
+    "input": "input",
+    "output": "output",
+    "parameter": "parameter",
+    "calculatedParameter": "calculatedParameter",
+}
+
+
+@dataclass
+class LoadedModels:
+    """The FMUs of a scenario, extracted: by component source."""
+
+    models: dict[str, ModelInfo]
+    unzipdirs: dict[str, Path]
+
+
+def _where(comp: ComponentDecl) -> str:
+    return f"Component {comp.name} (line {comp.line})"
+
+
+def load_models(scenario: Scenario, workdir: Path) -> tuple[LoadedModels, list[Problem]]:
+    """Extract and read each distinct FMU once; a missing or broken FMU is a problem."""
+    problems: list[Problem] = []
+    loaded = LoadedModels({}, {})
+    failed: set[str] = set()
+    for i, comp in enumerate(scenario.components.values()):
+        src = comp.source
+        if src in loaded.models or src in failed:
+            continue
+        path = _resolve_source(scenario.root, src)
+        if path is None or not src:
+            problems.append(
+                Problem(scenario.ssd_file, _where(comp), f"source {src!r} is not a path inside the archive")
+            )
+            failed.add(src)
+            continue
+        if not path.is_file():
+            problems.append(Problem(scenario.ssd_file, _where(comp), f"missing FMU {src}"))
+            failed.add(src)
+            continue
+        label = scenario.file_label(src)
+        try:
+            unzip = safe_extract(path, workdir / "fmus" / f"{i}_{path.stem}", label)
+            loaded.models[src] = read_model(unzip, label)
+            loaded.unzipdirs[src] = unzip
+        except HarnessError as err:
+            problems.append(err.problem)
+            failed.add(src)
+    return loaded, problems
+
+
+def _unit_of(comp: ComponentDecl, var: str, info: VarInfo | None) -> str | None:
+    conn = comp.connectors.get(var)
+    if conn is not None and conn.unit:
+        return conn.unit
+    return info.unit if info is not None else None
+
+
+def check_connectors(scenario: Scenario, loaded: LoadedModels) -> list[Problem]:
+    """Declared connectors against the FMU variables; units against ssd:Units."""
+    problems: list[Problem] = []
+    f = scenario.ssd_file
+    for comp in scenario.components.values():
+        model = loaded.models.get(comp.source)
+        for con in comp.connectors.values():
+            where = f"Connector {comp.name}.{con.name} (line {con.line})"
+            if con.unit and con.unit not in scenario.units:
+                problems.append(Problem(f, where, f"unit {con.unit!r} is not defined in ssd:Units"))
+            if model is None:
+                continue
+            info = model.variables.get(con.name)
+            if info is None:
+                problems.append(Problem(f, where, f"FMU {model.model_name} has no variable {con.name!r}"))
+                continue
+            if con.kind in _KIND_CAUSALITY and _KIND_CAUSALITY[con.kind] != info.causality:
+                problems.append(
+                    Problem(f, where, f"kind {con.kind} but the FMU variable is {info.causality}")
+                )
+            if con.type is not None and con.type != info.type:
+                problems.append(Problem(f, where, f"type {con.type} but the FMU variable is {info.type}"))
+            if con.unit and info.unit and con.unit != info.unit:
+                problems.append(
+                    Problem(f, where, f"unit {con.unit} but the FMU variable has unit {info.unit}")
+                )
+    return problems
+
+
+def check_connections(scenario: Scenario, loaded: LoadedModels) -> tuple[list[Connection], list[Problem]]:
+    """Connections: existing declared connectors, output -> input, same type and unit, fed once."""
+    problems: list[Problem] = []
+    good: list[Connection] = []
+    fed: dict[tuple[str, str], int] = {}
+    f = scenario.ssd_file
+    for c in scenario.connections:
+        where = f"Connection {c} (line {c.line})"
+        ends = []
+        for element, connector, kind in (
+            (c.start_element, c.start_connector, "output"),
+            (c.end_element, c.end_connector, "input"),
+        ):
+            comp = scenario.components.get(element)
+            if comp is None:
+                problems.append(Problem(f, where, f"unknown component {element!r}"))
+                ends.append(None)
+                continue
+            con = comp.connectors.get(connector)
+            model = loaded.models.get(comp.source)
+            info = model.variables.get(connector) if model else None
+            if con is None:
+                problems.append(Problem(f, where, f"component {element} declares no connector {connector!r}"))
+                ends.append(None)
+                continue
+            if model is not None and info is None:
+                ends.append(None)  # reported by check_connectors
+                continue
+            actual = info.causality if info is not None else con.kind
+            if actual != kind:
+                problems.append(Problem(f, where, f"{element}.{connector} is {actual}, expected an {kind}"))
+                ends.append(None)
+                continue
+            ends.append(
+                (comp, con.type or (info.type if info else None), _unit_of(comp, connector, info), info)
+            )
+        if None in ends:
+            continue
+        (_, t_start, u_start, i_start), (_, t_end, u_end, _) = ends
+        if t_start != t_end:
+            problems.append(Problem(f, where, f"type mismatch: {t_start} -> {t_end}"))
+            continue
+        if t_start not in NUMERIC:
+            problems.append(Problem(f, where, f"type {t_start} connections are not supported"))
+            continue
+        if (u_start or "") != (u_end or ""):
+            problems.append(Problem(f, where, f"unit mismatch: {u_start or 'none'} -> {u_end or 'none'}"))
+            continue
+        key = (c.end_element, c.end_connector)
+        if key in fed:
+            problems.append(
+                Problem(
+                    f,
+                    where,
+                    f"input {c.end_element}.{c.end_connector} is fed twice "
+                    f"(also by the connection at line {fed[key]})",
+                )
+            )
+            continue
+        fed[key] = c.line
+        if i_start is not None:
+            good.append(Connection(c.start_element, c.start_connector, c.end_element, c.end_connector))
+    return good, problems
+
+
+def coerce(value: object, info: VarInfo) -> float | int | bool | str:
+    """A bound or --set value converted to the FMU variable's type (ValueError if impossible)."""
+    if info.type == "Real":
+        if isinstance(value, bool):
+            raise ValueError("a Boolean for a Real")
+        return float(value)  # type: ignore[arg-type]
+    if info.type in ("Integer", "Enumeration"):
+        if isinstance(value, float) and not value.is_integer():
+            raise ValueError(f"{value} is not an integer")
+        if isinstance(value, str):
+            return int(value.strip())
+        return int(value)  # type: ignore[arg-type]
+    if info.type == "Boolean":
+        if isinstance(value, str):
+            v = value.strip().lower()
+            if v not in ("true", "false", "1", "0"):
+                raise ValueError(f"{value!r} is not a Boolean")
+            return v in ("true", "1")
+        return bool(value)
+    return str(value)
+
+
+def check_parameters(scenario: Scenario, loaded: LoadedModels) -> tuple[dict[str, list], list[Problem]]:
+    """Bound parameters against the FMUs: {component: [(name, value)]} in binding order."""
+    problems: list[Problem] = []
+    values: dict[str, list] = {}
+    for comp in scenario.components.values():
+        if len(comp.bindings) > 1:
+            problems.append(
+                Problem(
+                    scenario.ssd_file,
+                    f"ParameterBindings of {comp.name}",
+                    "more than one ParameterBinding (libcosim would apply only the first)",
+                )
+            )
+        model = loaded.models.get(comp.source)
+        out = values.setdefault(comp.name, [])
+        for name, p, file in binding_parameters(scenario, comp):
+            where = f"Parameter {p.name} (line {p.line})"
+            if model is None:
+                continue
+            info = model.variables.get(name)
+            if info is None:
+                problems.append(
+                    Problem(
+                        file,
+                        where,
+                        f"FMU {model.model_name} of component {comp.name} has no variable {name!r}",
+                    )
+                )
+                continue
+            if info.causality not in ("parameter", "input") or info.variability == "constant":
+                problems.append(
+                    Problem(
+                        file,
+                        where,
+                        f"{comp.name}.{name} is {info.causality}/"
+                        f"{info.variability}, not a settable parameter",
+                    )
+                )
+                continue
+            if p.type != info.type:
+                problems.append(Problem(file, where, f"type {p.type} but {comp.name}.{name} is {info.type}"))
+                continue
+            if p.unit and info.unit and p.unit != info.unit:
+                problems.append(
+                    Problem(file, where, f"unit {p.unit} but {comp.name}.{name} has unit {info.unit}")
+                )
+                continue
+            out.append((name, coerce(p.value, info)))
+    return values, problems
+
+
+def check_experiment(label: str, start: float, stop: float | None, step: float | None) -> list[Problem]:
+    """A positive finite step and a finite stop time after the start."""
+    problems: list[Problem] = []
+    if step is None:
+        problems.append(
+            Problem(label, "DefaultExperiment", "no step: give --step or osp:FixedStepAlgorithm baseStepSize")
+        )
+    elif not (math.isfinite(step) and step > 0):
+        problems.append(Problem(label, "step", f"the step must be positive, got {step:g}"))
+    if not math.isfinite(start):
+        problems.append(Problem(label, "startTime", f"the start time must be finite, got {start}"))
+    if stop is None:
+        problems.append(Problem(label, "DefaultExperiment", "no stop time: give --stop-time or stopTime"))
+    elif not math.isfinite(stop) or not stop > start:
+        problems.append(
+            Problem(label, "stopTime", f"the stop time {stop:g} is not after the start time {start:g}")
+        )
+    return problems
+
+
+def decimations(scenario: Scenario, step: float | None) -> tuple[dict[str, int], list[Problem]]:
+    """Steps of each component in base steps, from osp:StepSizeHint (a multiple of the base step)."""
+    problems: list[Problem] = []
+    out: dict[str, int] = {}
+    for comp in scenario.components.values():
+        hint = comp.step_size_hint
+        if hint is None or step is None or not step > 0:
+            continue
+        n = round(hint / step)
+        if n < 1 or abs(n * step - hint) > 1e-9 * max(hint, step):
+            problems.append(
+                Problem(
+                    scenario.ssd_file,
+                    _where(comp),
+                    f"osp:StepSizeHint {hint:g} s is not a multiple of the step {step:g} s",
+                )
+            )
+            continue
+        out[comp.name] = n
+    return out, problems
+
+
+class _Shape:
+    """Just enough of a Slave for the loop check."""
+
+    def __init__(self, name: str, variables: dict[str, VarInfo]) -> None:
+        self.name = name
+        self.variables = variables
+
+
+def check_loops(scenario: Scenario, loaded: LoadedModels, connections: list[Connection]) -> list[Problem]:
+    """Algebraic loops (cycles of direct dependencies), one problem each."""
+    shapes = [
+        _Shape(c.name, loaded.models[c.source].variables)
+        for c in scenario.components.values()
+        if c.source in loaded.models
+    ]
+    return [
+        Problem(scenario.ssd_file, "Connections", describe_loop(loop))
+        for loop in find_algebraic_loops(shapes, connections)
+    ]  # type: ignore[arg-type]

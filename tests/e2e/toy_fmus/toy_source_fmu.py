@@ -1,0 +1,41 @@
+"""Toy FMU for the harness tests: a step source y = y0 + amplitude * (t >= t_step).
+
+Fault injection: from `t_fail` on, do_step fails with a ModelError (host sees fmi2Discard); from
+`t_crash` on, do_step raises a plain Python exception (host sees fmi2Fatal).
+"""
+
+from __future__ import annotations
+
+from fmus.common.errors import ModelError
+from fmus.common.slave import TableSlave
+from fmus.common.variables import Variable
+
+INF = 1e300
+
+
+class ToySource(TableSlave):
+    """Step source (no inputs)."""
+
+    VARIABLES = (
+        Variable("y0", "parameter", 0.0, "m", "value before the step"),
+        Variable("amplitude", "parameter", 1.0, "m", "step height"),
+        Variable("t_step", "parameter", 0.0, "s", "step time"),
+        Variable("t_fail", "parameter", INF, "s", "time from which do_step reports a model error"),
+        Variable("t_crash", "parameter", INF, "s", "time from which do_step raises"),
+        Variable("y", "output", 0.0, "m", "source output"),
+    )
+
+    def setup(self) -> None:
+        self._output(0.0)
+
+    def _output(self, t: float) -> None:
+        v = self.values
+        v["y"] = v["y0"] + (v["amplitude"] if t >= v["t_step"] - 1e-12 else 0.0)
+
+    def step(self, t: float, h: float) -> None:
+        t1 = t + h
+        if t1 > self.values["t_fail"] + 1e-12:
+            raise ModelError(f"toy failure requested at t_fail={self.values['t_fail']}")
+        if t1 > self.values["t_crash"] + 1e-12:
+            raise RuntimeError("toy crash requested")
+        self._output(t1)
