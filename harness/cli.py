@@ -94,6 +94,13 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
 
 
+def _cmd_env(args: argparse.Namespace) -> int:
+    from harness.host_env import format_shell, host_environment
+
+    sys.stdout.write(format_shell(host_environment()))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="harness", description="Stewart platform co-simulation harness")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -121,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
 
+    p = sub.add_parser("env", help='environment a non-Python FMI host needs (eval "$(harness env)")')
+    p.set_defaults(func=_cmd_env)
     p = sub.add_parser("info", help="components, parameters and connections of an archive")
     p.add_argument("archive", type=Path)
     p.set_defaults(func=_cmd_info)
