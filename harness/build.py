@@ -73,8 +73,27 @@ def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
     return path
 
 
+SSP_SOURCES = REPO_ROOT / "ssp"
+SCENARIOS = ("step_rate", "step_force", "step_force_ff")
+
+
+def scenario_path(name: str, build_dir: Path = BUILD_DIR) -> Path:
+    """Where `harness build` puts the archive of scenario `name`."""
+    return build_dir / "ssp" / f"{name}.ssp"
+
+
+def build_scenarios(build_dir: Path = BUILD_DIR) -> list[Path]:
+    """Pack every scenario of ssp/ with the FMUs it uses into build/ssp/<scenario>.ssp."""
+    from harness.ssp_pack import pack_scenario
+
+    return [
+        pack_scenario(SSP_SOURCES / f"{name}.ssd", build_dir / "fmus", scenario_path(name, build_dir))
+        for name in SCENARIOS
+    ]
+
+
 def build_all(build_dir: Path = BUILD_DIR, only: set[str] | None = None) -> list[Path]:
-    """Build every FMU whose adapter exists (or the ones named in `only`)."""
+    """Build every FMU (or the ones named in `only`); a full build also packs the scenarios."""
     built = []
     for source in FMU_SOURCES:
         if only is not None and source.model_name not in only:
@@ -84,4 +103,6 @@ def build_all(build_dir: Path = BUILD_DIR, only: set[str] | None = None) -> list
                 raise FileNotFoundError(f"{source.model_name}: adapter {source.script} does not exist")
             continue
         built.append(build_fmu(source, build_dir))
+    if only is None:
+        built += build_scenarios(build_dir)
     return built

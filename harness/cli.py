@@ -63,7 +63,8 @@ def _print_summary(result) -> None:
         f"simulated {result.start_time:g} .. {result.end_time:g} s in {result.steps_done} steps of "
         f"{result.step:g} s ({result.algorithm}; order {', '.join(result.order)})"
     )
-    print(f"wall time {result.wall_time:.3f} s, real-time factor {result.real_time_factor:.3g}")
+    rtf = result.real_time_factor
+    print(f"wall time {result.wall_time:.3f} s, real-time factor {rtf:.3g} (wall / simulated time)")
     if result.metrics is not None:
         print(result.metrics.summary())
     if result.plot is not None:

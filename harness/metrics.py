@@ -1,13 +1,16 @@
 """Step-response metrics of recorded signals (numpy only).
 
-Definitions (step of height d = y_final - y0 at t_step, normalised response r = (y - y0) / d):
+Definitions (commanded step of height d = y_final - y0 at t_step; y_end = the response at the last
+sample; the response is measured against where it settles, as MATLAB's stepinfo does, so a scheme
+with a steady-state error still has a settling time; r = (y - y0) / (y_end - y0)):
 
 * rise time: time between r first reaching 0.1 and r first reaching 0.9 (linear interpolation
   between samples); NaN if 0.9 is never reached.
-* settling time: from t_step to the last instant |y - y_final| > band * |d| (band = 2 %),
-  interpolated to the crossing of the band; 0 if never outside; NaN if still outside at the end.
-* overshoot: max(0, max r - 1) as a fraction of the step (0.05 = 5 %).
-* steady-state error: y_final - y at the last sample.
+* settling time: from t_step to the last instant |y - y_end| > band * |d| (band = 2 % of the
+  commanded step), interpolated to the crossing of the band; 0 if never outside; NaN if that is in
+  the last 10 % of the record (the response has not shown that it stays settled).
+* overshoot: max(0, max r - 1) as a fraction of the response's final change (0.05 = 5 %).
+* steady-state error: y_final - y_end, the commanded final value minus the response at the end.
 * peak deviation of another axis: max |q(t) - q(t_step)| over t >= t_step.
 """
 
@@ -94,20 +97,22 @@ def step_metrics(
     if sel.sum() < 2:
         raise ValueError(f"fewer than two samples at or after t_step={t_step}")
     t, yy = t[sel], yy[sel]
-    r = (yy - y0) / d
+    y_end = float(yy[-1])
+    change = y_end - y0 if y_end != y0 else d
+    r = (yy - y0) / change
     t10, t90 = _first_crossing(t, r, 0.1), _first_crossing(t, r, 0.9)
     rise = t90 - t10 if math.isfinite(t90) else math.nan
-    err = np.abs(yy - y_final) / abs(d)
+    err = np.abs(yy - y_end) / abs(d)
     outside = np.nonzero(err > band)[0]
     if len(outside) == 0:
         settling = 0.0
-    elif outside[-1] == len(t) - 1:
-        settling = math.nan
     else:
         i = int(outside[-1])
         e0, e1 = err[i], err[i + 1]
         frac = (e0 - band) / (e0 - e1) if e0 != e1 else 1.0
         settling = float(t[i] + frac * (t[i + 1] - t[i]) - t_step)
+        if settling > 0.9 * (t[-1] - t_step):
+            settling = math.nan
     overshoot = max(0.0, float(np.max(r)) - 1.0)
     return StepMetrics(
         float(t_step), float(y0), float(y_final), float(rise), settling, overshoot, float(y_final - yy[-1])

@@ -316,7 +316,7 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         algorithm.name,
         list(algorithm.order),
         wall,
-        (end_time - prep.start) / wall if wall > 0 else math.inf,
+        wall / (end_time - prep.start) if end_time > prep.start else math.inf,
     )
     if recorder.rows >= 2:
         result.metrics = _metrics_from_csv(output, recorder.columns)

@@ -30,17 +30,23 @@ def test_second_order_overshoot_and_settling_of_a_negative_step():
     y = 2.0 - 0.5 * r  # step from 2.0 down to 1.5
     m = step_metrics(T, y, 0.0, 2.0, 1.5)
     assert m.overshoot == pytest.approx(math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)), rel=1e-4)
-    # settling: last time the envelope-bounded response leaves the 2 % band (brute force check)
-    outside = np.nonzero(np.abs(r - 1) > 0.02)[0][-1]
+    # settling: last time the response leaves the 2 % band around its final value (brute force)
+    outside = np.nonzero(np.abs(y - y[-1]) > 0.02 * 0.5)[0][-1]
     assert T[outside] <= m.settling_time <= T[outside + 1]
     assert m.settling_time < 4 / (zeta * wn) * 1.2
 
 
-def test_never_reaching_gives_nan():
-    y = np.where(T >= 0.1, 0.5, 0.0)
+def test_steady_state_error_does_not_hide_settling():
+    y = np.where(T >= 0.1, 0.5, 0.0)  # settles at once, half-way to the command
     m = step_metrics(T, y, 0.1, 0.0, 1.0)
-    assert math.isnan(m.rise_time) and math.isnan(m.settling_time)
+    assert m.rise_time == 0.0 and m.settling_time == 0.0
     assert m.steady_state_error == pytest.approx(0.5)
+
+
+def test_still_moving_at_the_end_gives_nan():
+    y = np.where(T >= 0.1, (T - 0.1) / (T[-1] - 0.1), 0.0)  # a ramp that reaches the end value last
+    m = step_metrics(T, y, 0.1, 0.0, 1.0)
+    assert math.isnan(m.settling_time)
 
 
 def test_bad_step_is_refused():

@@ -1,0 +1,195 @@
+"""Generate the scenario sources in ssp/ (SSD and SSV files) from the FMUs' declared tables.
+
+    .venv/bin/python ssp/generate.py          # rewrite the files
+    .venv/bin/python ssp/generate.py --check  # exit 1 if a committed file differs (used by the tests)
+
+Every value comes from one place: the reference parameter set (fmus/common/parameters.py) through
+the FMUs' variable tables, plus the holding forces of the initial pose from the rigid-body model.
+libcosim applies only the first ParameterBinding of a component, so every component has exactly one
+.ssv; files are shared where the values are the same (one `actuator_*.ssv` for all six actuators,
+one setpoint file for all scenarios). The geometry appears in the platform's and in the
+controllers' files: the generator writes it from one source and a test checks the copies agree.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fmus.common.kinematics import Geometry
+from fmus.common.parameters import REFERENCE
+from fmus.common.variables import Variable
+from fmus.controllers.tables import (
+    FORCE_CONTROLLER_VARIABLES,
+    RATE_CONTROLLER_VARIABLES,
+    SETPOINT_VARIABLES,
+)
+from fmus.hydraulics.table import VARIABLES as ACTUATOR_VARIABLES
+from fmus.platform_dynamics.rigid_body import holding_forces
+from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
+from harness.ssp_write import SystemWriter, write_ssv
+
+SSP_DIR = Path(__file__).resolve().parent
+N_LIMBS = 6
+SERVO, PROPORTIONAL = 1, 2
+
+#: Scenario defaults: the paper's move (z 1.400 -> 1.402 m at t = 0.1 s).
+STOP_TIME = {"step_rate": 2.5, "step_force": 0.4, "step_force_ff": 0.4}
+BASE_STEP = 1e-4  # s: chosen by the accuracy study against the monolithic reference (README, Results)
+
+POSE = ("x", "y", "z", "alpha", "beta", "gamma")
+TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
+DESIRED = tuple(f"{a}_d" for a in POSE + TWIST)
+
+
+@dataclass(frozen=True)
+class Model:
+    """One FMU type as the scenarios use it."""
+
+    name: str  # model name: resources/<name>.fmu
+    variables: Sequence[Variable]
+
+    @property
+    def source(self) -> str:
+        return f"resources/{self.name}.fmu"
+
+    def connectors(self) -> list[tuple[str, str, str, str | None]]:
+        """Every input and output, with its type and unit."""
+        return [
+            (v.name, v.causality, v.type, v.unit if v.type == "Real" else None)
+            for v in self.variables
+            if v.causality in ("input", "output")
+        ]
+
+    def parameters(self, overrides: dict[str, object] | None = None) -> list[tuple[str, object, str | None]]:
+        """All parameters with their start values (or overrides), as SSV entries."""
+        overrides = dict(overrides or {})
+        unknown = set(overrides) - {v.name for v in self.variables if v.causality == "parameter"}
+        if unknown:
+            raise KeyError(f"{self.name}: unknown parameters {sorted(unknown)}")
+        rows = []
+        for v in self.variables:
+            if v.causality != "parameter":
+                continue
+            value = overrides.get(v.name, v.start)
+            value = type(v.start)(value) if not isinstance(v.start, bool) else bool(value)
+            rows.append((v.name, value, v.unit if v.type == "Real" else None))
+        return rows
+
+
+PLATFORM = Model("PlatformDynamics", PLATFORM_VARIABLES)
+ACTUATOR = Model("HydraulicActuator", ACTUATOR_VARIABLES)
+SETPOINT = Model("Setpoint", SETPOINT_VARIABLES)
+RATE = Model("RateController", RATE_CONTROLLER_VARIABLES)
+FORCE = Model("ForceController", FORCE_CONTROLLER_VARIABLES)
+
+
+def holding_force() -> float:
+    """The force each actuator holds at the nominal pose (equal on all limbs by symmetry)."""
+    forces = holding_forces(Geometry.reference(), REFERENCE, np.array(REFERENCE.nominal_pose))
+    if not np.allclose(forces, forces[0], rtol=1e-9):
+        raise ValueError(f"holding forces differ between limbs: {forces}")
+    return float(forces[0])
+
+
+def parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
+    """SSV file name -> (model, parameter overrides)."""
+    hold = {"init_mode": 1, "F_hold": holding_force()}
+    return {
+        "platform.ssv": (PLATFORM, {}),
+        "setpoint_paper_move.ssv": (SETPOINT, {}),
+        "actuator_servovalve.ssv": (ACTUATOR, {**hold, "valve_type": SERVO}),
+        "actuator_proportional.ssv": (ACTUATOR, {**hold, "valve_type": PROPORTIONAL}),
+        "rate_controller.ssv": (RATE, {}),
+        "force_controller.ssv": (FORCE, {"gravity_ff": False}),
+        "force_controller_ff.ssv": (FORCE, {"gravity_ff": True}),
+    }
+
+
+def _limb(name: str, k: int) -> str:
+    return f"{name}[{k}]"
+
+
+def scenario(name: str) -> SystemWriter:
+    """The system structure of one scenario."""
+    scheme = "rate" if name == "step_rate" else "force"
+    controller = RATE if scheme == "rate" else FORCE
+    controller_ssv = {
+        "step_rate": "rate_controller.ssv",
+        "step_force": "force_controller.ssv",
+        "step_force_ff": "force_controller_ff.ssv",
+    }[name]
+    actuator_ssv = "actuator_servovalve.ssv" if scheme == "rate" else "actuator_proportional.ssv"
+    system = SystemWriter(name, start=0.0, stop=STOP_TIME[name], step=BASE_STEP)
+    system.component("setpoint", SETPOINT.source, SETPOINT.connectors(), parameters="setpoint_paper_move.ssv")
+    system.component("controller", controller.source, controller.connectors(), parameters=controller_ssv)
+    for k in range(1, N_LIMBS + 1):
+        system.component(f"actuator{k}", ACTUATOR.source, ACTUATOR.connectors(), parameters=actuator_ssv)
+    system.component("platform", PLATFORM.source, PLATFORM.connectors(), parameters="platform.ssv")
+
+    for signal in DESIRED:
+        system.connect("setpoint", signal, "controller", signal)
+    for k in range(1, N_LIMBS + 1):
+        actuator = f"actuator{k}"
+        system.connect("platform", _limb("L", k), actuator, "L")
+        system.connect("platform", _limb("Ldot", k), actuator, "Ldot")
+        system.connect(actuator, "F", "platform", _limb("F", k))
+        if scheme == "rate":
+            system.connect("platform", _limb("L", k), "controller", _limb("L", k))
+            system.connect("platform", _limb("Ldot", k), "controller", _limb("Ldot", k))
+            system.connect("controller", _limb("i", k), actuator, "i")
+        else:
+            system.connect(actuator, "F_meas", "controller", _limb("F_meas", k))
+            system.connect("platform", _limb("L", k), "controller", _limb("L", k))
+            system.connect("platform", _limb("Ldot", k), "controller", _limb("Ldot", k))
+            system.connect("controller", _limb("xs", k), actuator, "xs_cmd")
+    if scheme == "force":
+        for signal in POSE + TWIST:
+            system.connect("platform", signal, "controller", signal)
+    return system
+
+
+SCENARIOS = ("step_rate", "step_force", "step_force_ff")
+
+
+def write_all(folder: Path) -> list[Path]:
+    """Write every SSD (<scenario>.ssd) and SSV into `folder`."""
+    written = []
+    for filename, (model, overrides) in parameter_files().items():
+        name = filename.removesuffix(".ssv")
+        written.append(write_ssv(folder / filename, name, model.parameters(overrides)))
+    for name in SCENARIOS:
+        written.append(scenario(name).write(folder, f"{name}.ssd"))
+    return written
+
+
+def differences(folder: Path = SSP_DIR) -> list[str]:
+    """Files in `folder` that differ from what the generator writes now."""
+    with tempfile.TemporaryDirectory() as tmp:
+        fresh = write_all(Path(tmp))
+        return [p.name for p in fresh if not (folder / p.name).exists()
+                or (folder / p.name).read_bytes() != p.read_bytes()]
+
+
+def main(argv: Iterable[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="only compare, exit 1 on a difference")
+    args = parser.parse_args(list(argv) if argv is not None else None)
+    if args.check:
+        diff = differences()
+        for name in diff:
+            print(f"ssp/{name} is out of date: run ssp/generate.py")
+        return 1 if diff else 0
+    for path in write_all(SSP_DIR):
+        print(f"wrote {path.relative_to(SSP_DIR.parent)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
