@@ -139,6 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("archive", type=Path)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     p.set_defaults(func=_cmd_validate)
+    from harness.sweep.cli import add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 

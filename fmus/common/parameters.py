@@ -34,6 +34,11 @@ class JointLayout:
     base_half_spread_deg: float = 15.0  # deg: half the angle between the two joints of a base pair
     top_half_spread_deg: float = 10.0  # deg: half the angle between the two joints of a top pair
     top_joint_height: float = -0.10  # m: top joint plane below the top member's centre of mass
+    # m: centre of the top joint circle relative to the top member's centre of mass (top frame x, y):
+    # the payload sits 5 cm / 3 cm off-centre, as on a real rig; it breaks the three-fold symmetry,
+    # so the limbs carry different loads and a z move can couple into x and y.
+    top_offset_x: float = 0.05
+    top_offset_y: float = 0.03
 
     def base_joints(self) -> np.ndarray:
         """p_base_joint, shape (6, 3): base joint positions in the base frame (m)."""
@@ -49,8 +54,8 @@ class JointLayout:
         angles = np.roll(angles, 1)
         return np.column_stack(
             [
-                self.top_radius * np.cos(angles),
-                self.top_radius * np.sin(angles),
+                self.top_offset_x + self.top_radius * np.cos(angles),
+                self.top_offset_y + self.top_radius * np.sin(angles),
                 np.full(6, self.top_joint_height),
             ]
         )

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from pythonfmu.enums import Fmi2Status
 
+from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
 from fmus.controllers.force_control import ConditionLimits, ForceControlLaw, ForceControlOptions, ForceGains
@@ -55,6 +56,7 @@ class ForceController(TableSlave):
             pose_from_fk=bool(v["pose_from_fk"]),
         )
         limits = ConditionLimits(float(v["cond_H_warn"]), float(v["cond_H_max"]))
+        self.geometry = geometry_from_values(v)
         self.law = ForceControlLaw(self.geometry, gains, limits, options, self._get(MEASURED_POSE))
         self.cond_warned = False
         self._evaluate(None)

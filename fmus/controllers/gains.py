@@ -8,7 +8,7 @@ parameters (fmus.common.parameters.REFERENCE), full linear models (cylinders and
   damping c = 8000 N s/m gives zeta ~ 0.04 on the lateral modes at 121 rad/s) limit kp; kv > 0 only
   destabilises them further (servovalve phase lag), so kv = 0.
 * force scheme: `propose_force_gains(linear_model(), zeta=0.7, zeta_min=0.2)`: rigid-body poles of
-  eq. (8) placed at omega_n = 178.5 rad/s, zeta = 0.7 per axis (Kp = M6_jj omega_n^2,
+  eq. (8) placed at omega_n = 200 rad/s, zeta = 0.7 per axis (Kp = M6_jj omega_n^2,
   Kv = 2 zeta omega_n M6_jj), kf from the full model, no pole less damped than 0.2.
 """
 
@@ -25,7 +25,7 @@ FORCE_ZETA, FORCE_ZETA_MIN = 0.7, 0.2
 DEFAULT_RATE_GAINS = RateGains(kp=0.141, kv=0.0)  # A/m, A.s/m
 
 DEFAULT_FORCE_GAINS = ForceGains(
-    Kp=(8.81e6, 8.81e6, 9.07e6, 9.42e5, 9.42e5, 1.65e6),  # N/m (x, y, z), N.m/rad (alpha, beta, gamma)
-    Kv=(6.91e4, 6.91e4, 7.12e4, 7.39e3, 7.39e3, 1.29e4),  # N.s/m, N.m.s/rad
-    kf=2.16e-7,  # m/N
+    Kp=(1.11e7, 1.11e7, 1.14e7, 1.19e6, 1.19e6, 2.08e6),  # N/m (x, y, z), N.m/rad (alpha, beta, gamma)
+    Kv=(7.75e4, 7.75e4, 7.98e4, 8.30e3, 8.31e3, 1.45e4),  # N.s/m, N.m.s/rad
+    kf=1.71e-7,  # m/N
 )

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
 from fmus.controllers.rate_control import RateGains, desired_limbs, rate_control
@@ -25,6 +26,7 @@ class RateController(TableSlave):
 
     def setup(self) -> None:
         v = self.values
+        self.geometry = geometry_from_values(v)
         self.gains = RateGains(float(v["kp"]), float(v["kv"]), float(v["rated_current"]))
         self._evaluate()
 

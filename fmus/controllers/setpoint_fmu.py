@@ -6,7 +6,7 @@ from typing import Any
 
 from fmus.common.slave import TableSlave
 from fmus.controllers.setpoint import SetpointParameters, setpoint
-from fmus.controllers.tables import AXES, DESIRED_POSE, DESIRED_TWIST, SETPOINT_VARIABLES
+from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, SETPOINT_VARIABLES, setpoint_parameters
 
 
 class Setpoint(TableSlave):
@@ -25,17 +25,7 @@ class Setpoint(TableSlave):
         self._dirty = True
 
     def setup(self) -> None:
-        v = self.values
-        self.params = SetpointParameters(
-            profile=int(v["profile"]),
-            pose_0=tuple(float(v[f"{a}_0"]) for a in AXES),
-            pose_1=tuple(float(v[f"{a}_1"]) for a in AXES),
-            t_start=float(v["t_start"]),
-            duration=float(v["duration"]),
-            amplitude=tuple(float(v[f"amplitude_{a}"]) for a in AXES),
-            frequency=tuple(float(v[f"frequency_{a}"]) for a in AXES),
-            phase=tuple(float(v[f"phase_{a}"]) for a in AXES),
-        )
+        self.params = setpoint_parameters(self.values)
         self._write(self.start_time)
 
     def step(self, t: float, h: float) -> None:

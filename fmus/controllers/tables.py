@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
+from fmus.common.geometry_table import GEOMETRY_VARIABLES
 from fmus.common.kinematics import Geometry, inverse_kinematics
 from fmus.common.parameters import REFERENCE
 from fmus.common.variables import Variable, names, vector
-from fmus.controllers.force_control import ConditionLimits, ForceControlOptions
+from fmus.controllers.force_control import ConditionLimits, ForceControlOptions, ForceGains
 from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
+from fmus.controllers.rate_control import RateGains
 from fmus.controllers.setpoint import SetpointParameters
 
 AXES = ("x", "y", "z", "alpha", "beta", "gamma")
@@ -99,7 +103,7 @@ SETPOINT_VARIABLES = _setpoint_table()
 # --------------------------------------------------------------------------- RateController
 def _rate_table() -> tuple[Variable, ...]:
     g = DEFAULT_RATE_GAINS
-    params = (
+    params = GEOMETRY_VARIABLES + (
         Variable("kp", "parameter", g.kp, "A/m", "current per metre of limb length error (eq. 9)"),
         Variable("kv", "parameter", g.kv, "A.s/m", "current per m/s of limb rate error (eq. 9)"),
         Variable("rated_current", "parameter", g.rated_current, "A", "saturation of the valve currents"),
@@ -147,7 +151,7 @@ RATE_CONTROLLER_VARIABLES = _rate_table()
 # --------------------------------------------------------------------------- ForceController
 def _force_table() -> tuple[Variable, ...]:
     g, lim, opt = DEFAULT_FORCE_GAINS, ConditionLimits(), ForceControlOptions()
-    params: list[Variable] = []
+    params: list[Variable] = list(GEOMETRY_VARIABLES)
     for k, a in enumerate(AXES):
         params.append(
             Variable(
@@ -271,3 +275,44 @@ def _force_table() -> tuple[Variable, ...]:
 
 
 FORCE_CONTROLLER_VARIABLES = _force_table()
+
+
+# --------------------------------------------------------------------------- parameter mapping
+def setpoint_parameters(values: Mapping[str, object]) -> SetpointParameters:
+    """The Setpoint profile from FMU parameter values."""
+    v = values
+    return SetpointParameters(
+        profile=int(v["profile"]),
+        pose_0=tuple(float(v[f"{a}_0"]) for a in AXES),
+        pose_1=tuple(float(v[f"{a}_1"]) for a in AXES),
+        t_start=float(v["t_start"]),
+        duration=float(v["duration"]),
+        amplitude=tuple(float(v[f"amplitude_{a}"]) for a in AXES),
+        frequency=tuple(float(v[f"frequency_{a}"]) for a in AXES),
+        phase=tuple(float(v[f"phase_{a}"]) for a in AXES),
+    )
+
+
+def rate_gains(values: Mapping[str, object]) -> RateGains:
+    """The rate scheme's gains (eq. 9) from FMU parameter values."""
+    return RateGains(float(values["kp"]), float(values["kv"]), float(values["rated_current"]))
+
+
+def force_settings(values: Mapping[str, object]) -> tuple[ForceGains, ConditionLimits, ForceControlOptions]:
+    """The force scheme's gains, condition limits and switches from FMU parameter values."""
+    v = values
+    gains = ForceGains(
+        tuple(float(v[f"Kp_{a}"]) for a in AXES),
+        tuple(float(v[f"Kv_{a}"]) for a in AXES),
+        float(v["kf"]),
+        float(v["xs_max"]),
+    )
+    limits = ConditionLimits(float(v["cond_H_warn"]), float(v["cond_H_max"]))
+    options = ForceControlOptions(
+        gravity_ff=bool(v["gravity_ff"]),
+        t_ff_start=float(v["t_ff_start"]),
+        t_ff_end=float(v["t_ff_end"]),
+        force_mode=tuple(bool(v[f"force_mode_{a}"]) for a in AXES),
+        pose_from_fk=bool(v["pose_from_fk"]),
+    )
+    return gains, limits, options

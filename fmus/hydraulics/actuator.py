@@ -39,6 +39,9 @@ _GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
 INIT_GIVEN_PRESSURES = 0
 INIT_EQUILIBRIUM = 1
+#: equilibrium holding the force given at initialisation by the FMU input F_init (e.g. connected to
+#: the platform's holding forces), so the load need not be known when the scenario is written
+INIT_EQUILIBRIUM_INPUT = 2
 
 
 @dataclass(frozen=True)
@@ -239,7 +242,8 @@ def initial_state(
 ) -> ActuatorState:
     """Initial state at limb length `L` (m), spool centred and at rest.
 
-    init_mode 0: the given pressures p1_0, p2_0 (Pa); 1: equilibrium holding F_hold (N), see
+    init_mode 0: the given pressures p1_0, p2_0 (Pa); 1 and 2: equilibrium holding F_hold (N) (the
+    FMU passes its parameter F_hold for 1 and its input F_init for 2), see
     `equilibrium_pressures`.
     """
     if not (math.isfinite(L) and params.L_min <= L <= params.L_max):
@@ -252,11 +256,12 @@ def initial_state(
             if not (math.isfinite(p) and p > params.p_cav):
                 raise ModelError(f"parameter {name} must be a finite pressure above p_cav (got {p!r} Pa)")
         return ActuatorState(float(p1_0), float(p2_0), 0.0, 0.0)
-    if init_mode == INIT_EQUILIBRIUM:
+    if init_mode in (INIT_EQUILIBRIUM, INIT_EQUILIBRIUM_INPUT):
         p1, p2 = equilibrium_pressures(F_hold, params)
         return ActuatorState(p1, p2, 0.0, 0.0)
     raise ModelError(
-        f"parameter init_mode must be 0 (given pressures) or 1 (equilibrium) (got {init_mode!r})"
+        f"parameter init_mode must be 0 (given pressures), 1 (equilibrium holding F_hold) or 2 "
+        f"(equilibrium holding the input F_init) (got {init_mode!r})"
     )
 
 
@@ -325,6 +330,7 @@ class ActuatorStepper:
 
 __all__ = [
     "INIT_EQUILIBRIUM",
+    "INIT_EQUILIBRIUM_INPUT",
     "INIT_GIVEN_PRESSURES",
     "PROPORTIONAL",
     "SERVO",

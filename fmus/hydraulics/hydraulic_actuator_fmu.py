@@ -6,6 +6,7 @@ from typing import Any
 
 from fmus.common.slave import TableSlave
 from fmus.hydraulics.actuator import (
+    INIT_EQUILIBRIUM_INPUT,
     ActuatorInputs,
     ActuatorParams,
     ActuatorState,
@@ -15,7 +16,7 @@ from fmus.hydraulics.actuator import (
     initial_state,
     measured_force,
 )
-from fmus.hydraulics.table import PARAMETER_NAMES, VARIABLES
+from fmus.hydraulics.table import VARIABLES, actuator_parameters
 
 
 class HydraulicActuator(TableSlave):
@@ -32,8 +33,9 @@ class HydraulicActuator(TableSlave):
 
     def setup(self) -> None:
         v = self.values
-        self.params = ActuatorParams(**{name: v[name] for name in PARAMETER_NAMES})
-        self.state = initial_state(self.params, v["L"], v["init_mode"], v["p1_0"], v["p2_0"], v["F_hold"])
+        self.params = actuator_parameters(v)
+        F_hold = v["F_init"] if v["init_mode"] == INIT_EQUILIBRIUM_INPUT else v["F_hold"]
+        self.state = initial_state(self.params, v["L"], v["init_mode"], v["p1_0"], v["p2_0"], F_hold)
         self.stepper = ActuatorStepper(self.params)
         self._write_outputs()
 

@@ -1,11 +1,12 @@
 """Declared variable table of the HydraulicActuator FMU (pure: no FMI imports).
 
 The single source of the FMU's variables, units, start values, feed-through (`depends_on`) and
-of the variable table in fmus/hydraulics/README.md (see `fmus.hydraulics.make_readme`).
+of the variable table in fmus/hydraulics/README.md (see `harness.readme_tables`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import fields
 
 from fmus.common.variables import Variable
@@ -48,7 +49,8 @@ PARAMETER_NAMES: tuple[str, ...] = tuple(name for name, _, _ in _PARAMETERS)
 VARIABLES: tuple[Variable, ...] = (
     *(Variable(name, "parameter", getattr(_P, name), unit, desc) for name, unit, desc in _PARAMETERS),
     Variable("init_mode", "parameter", INIT_EQUILIBRIUM, "",
-             "initial pressures: 0 = p1_0 and p2_0; 1 = equilibrium holding F_hold at the initial L"),
+             "initial pressures: 0 = p1_0 and p2_0; 1 = equilibrium holding F_hold at the initial L; "
+             "2 = equilibrium holding the input F_init"),
     Variable("p1_0", "parameter", 10.65e6, "Pa", "initial pressure of chamber 1 (init_mode 0)"),
     Variable("p2_0", "parameter", 10.65e6, "Pa", "initial pressure of chamber 2 (init_mode 0)"),
     Variable("F_hold", "parameter", 0.0, "N", "force held at rest at the start (init_mode 1)"),
@@ -57,6 +59,8 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("L", "input", _P.b2 + 0.5 * _P.b1, "m",
              "limb length, base joint to top joint; its value at initialisation is the initial length"),
     Variable("Ldot", "input", 0.0, "m/s", "limb length rate"),
+    Variable("F_init", "input", 0.0, "N",
+             "force to hold at rest, read at initialisation only (init_mode 2): the platform's F_hold"),
     Variable("F", "output", 0.0, "N",
              "actuator force along the limb, positive extends: p2 A2 - p1 A1 - c Ldot + end stops",
              depends_on=("L", "Ldot")),
@@ -69,3 +73,8 @@ VARIABLES: tuple[Variable, ...] = (
 )
 
 assert set(PARAMETER_NAMES) == {f.name for f in fields(ActuatorParams) if f.init}, "table out of sync"
+
+
+def actuator_parameters(values: Mapping[str, object]) -> ActuatorParams:
+    """The model constants from FMU parameter values (validated by ActuatorParams)."""
+    return ActuatorParams(**{name: values[name] for name in PARAMETER_NAMES})

@@ -8,8 +8,7 @@ from typing import Any
 import numpy as np
 
 from fmus.common.errors import ModelError
-from fmus.common.kinematics import Geometry
-from fmus.common.parameters import JointLayout
+from fmus.common.geometry_table import geometry_from_values
 from fmus.common.slave import TableSlave
 from fmus.platform_dynamics.rigid_body import MAX_H_CONDITION, RigidBodyModel, RigidBodyParameters
 from fmus.platform_dynamics.table import (
@@ -23,6 +22,7 @@ from fmus.platform_dynamics.table import (
 )
 
 _STATE_OUTPUTS = POSE_OUTPUTS + TWIST_OUTPUTS
+_OUTPUTS = (*_STATE_OUTPUTS, *LENGTH_OUTPUTS, *RATE_OUTPUTS)  # the layout of RigidBodyModel.advance
 DESCRIPTION = "Rigid-body dynamics of a 6-6 Stewart platform (Nanua 1990, compact 6x6 form)"
 
 
@@ -47,17 +47,7 @@ class PlatformDynamics(TableSlave):
     # ------------------------------------------------------------------ hooks
     def setup(self) -> None:
         v = self.values
-        layout = JointLayout(
-            base_radius=float(v["base_radius"]),
-            top_radius=float(v["top_radius"]),
-            base_half_spread_deg=math.degrees(float(v["base_half_spread"])),
-            top_half_spread_deg=math.degrees(float(v["top_half_spread"])),
-            top_joint_height=float(v["top_joint_height"]),
-        )
-        for name in ("base_radius", "top_radius", "base_half_spread", "top_half_spread", "top_joint_height"):
-            if not math.isfinite(float(v[name])):
-                raise ModelError(f"parameter {name} is not finite ({v[name]})")
-        geometry = Geometry.from_layout(layout)
+        geometry = geometry_from_values(v)
         params = RigidBodyParameters(
             mass=v["top_mass"],
             J_top=np.array(
@@ -94,23 +84,17 @@ class PlatformDynamics(TableSlave):
         v = self.values
         forces = np.array([v[n] for n in FORCE_INPUTS], dtype=float)
         n = substeps(h, self.h_internal)
-        dt = h / n
-        y = self.y
-        for _ in range(n):
-            y = self.model.rk4_step(y, forces, dt)
-        if not np.all(np.isfinite(y)):
-            raise ModelError("the state became non-finite")
-        self.y = y  # committed only after the whole step succeeded
-        self._write_outputs()
+        # n RK4 sub-steps + L, Ldot at the end (numba kernel, numpy fallback); raises ModelError
+        # (state non-finite, singular pose) before anything is committed
+        out = self.model.advance(self.y, forces, h / n, n)
+        self.y = out[:12]  # committed only after the whole step succeeded
+        for name, value in zip(_OUTPUTS, out.tolist(), strict=True):
+            v[name] = value
 
     # ------------------------------------------------------------------ outputs
     def _write_outputs(self) -> None:
         y = self.y
         L, Ldot = self.model.limb_lengths_and_rates(y[:6], y[6:])
         v = self.values
-        for name, value in zip(_STATE_OUTPUTS, y.tolist(), strict=True):
-            v[name] = value
-        for name, value in zip(LENGTH_OUTPUTS, L.tolist(), strict=True):
-            v[name] = value
-        for name, value in zip(RATE_OUTPUTS, Ldot.tolist(), strict=True):
+        for name, value in zip(_OUTPUTS, [*y.tolist(), *L.tolist(), *Ldot.tolist()], strict=True):
             v[name] = value

@@ -28,12 +28,18 @@ positive definite 6x6 matrix (eq. 18 in the base frame)::
 
 ``K = A I + (m_u - A) u u^T`` makes the assembly cheap: ``sum B^T K B = A-part + H diag(m_u - A) H^T``
 with ``H`` the limb Jacobian (column ``[u; rho x u]``).
+
+This numpy implementation is the readable reference. `RigidBodyModel.advance` (the FMU's hot path)
+runs the same equations in the numba kernels of `fmus.platform_dynamics.kernels` when numba is
+available (``backend="auto"``), and falls back to this code otherwise or on any kernel failure.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 
@@ -150,6 +156,24 @@ def _as_params(params: RigidBodyParameters | PlatformParameters) -> RigidBodyPar
     raise ModelError(f"params must be RigidBodyParameters or PlatformParameters, got {type(params)}")
 
 
+_KERNELS: ModuleType | None | bool = None  # the kernels module once loaded, False when unavailable
+BACKENDS = ("auto", "numba", "numpy")
+
+
+def _kernels() -> ModuleType | None:
+    """`fmus.platform_dynamics.kernels` if numba can be used (imported on first use: importing
+    numba costs ~0.5 s), else None (numba missing, or STEWART_NO_NUMBA=1)."""
+    global _KERNELS
+    if _KERNELS is None:
+        _KERNELS = False
+        if os.environ.get("STEWART_NO_NUMBA", "").strip() in ("", "0"):
+            from fmus.platform_dynamics import kernels
+
+            if kernels.AVAILABLE:
+                _KERNELS = kernels
+    return _KERNELS or None
+
+
 _ONES3 = np.ones(3)
 _ONES6 = np.ones(6)
 _P1 = np.array([1, 2, 0])
@@ -159,11 +183,16 @@ _P2 = np.array([2, 0, 1])
 class RigidBodyModel:
     """The compact model for one geometry and parameter set.
 
-    `accelerations(pose, twist, forces)` is the hot path: one vectorised evaluation of the six
-    limbs, the 6x6 assembly and a Cholesky-free dense solve.
+    `accelerations(pose, twist, forces)`, `ode_rhs` and `rk4_step` are the numpy reference: one
+    vectorised evaluation of the six limbs, the 6x6 assembly and a dense solve. `advance` (n RK4
+    steps plus the limb outputs) is the fast path: numba kernels with ``backend`` "auto" (numba if
+    importable) or "numba" (ModelError if it is not), numpy with "numpy".
     """
 
-    def __init__(self, geometry: Geometry, params: RigidBodyParameters | PlatformParameters) -> None:
+    def __init__(self, geometry: Geometry, params: RigidBodyParameters | PlatformParameters,
+                 backend: str = "auto") -> None:
+        if backend not in BACKENDS:
+            raise ModelError(f"backend must be one of {BACKENDS}, got {backend!r}")
         self.geometry = geometry
         self.params = p = _as_params(params)
         self._pT = np.ascontiguousarray(geometry.p_base_joint.T)
@@ -175,6 +204,23 @@ class RigidBodyModel:
         self._Is_const = p.m_lower * p.b_lower**2 + p.J_lower + p.J_upper
         self._mlbl = p.m_lower * p.b_lower
         self._m_u_b_u = p.m_upper * p.b_upper
+        kernels = None if backend == "numpy" else _kernels()
+        if backend == "numba" and kernels is None:
+            raise ModelError("backend 'numba' requested but numba is unavailable (or STEWART_NO_NUMBA=1)")
+        #: the packed model vector of the numba kernels, None on the numpy backend
+        self.packed: np.ndarray | None = None
+        if kernels is not None:
+            self.packed = kernels.pack_model(
+                geometry.p_base_joint, geometry.q_top_joint, p.J_top, p.mass, p.m_upper, p.b_upper,
+                p.J_upper_axial, self._g_z, self._Is_const, self._mlbl, self._m_u_b_u,
+                MIN_LIMB_LENGTH, EULER_SINGULARITY_COS,
+            )
+        self._out = np.empty(24)
+
+    @property
+    def backend(self) -> str:
+        """"numba" or "numpy": the implementation `advance` uses."""
+        return "numpy" if self.packed is None else "numba"
 
     # ------------------------------------------------------------------ building blocks
     def _limbs(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -349,6 +395,27 @@ class RigidBodyModel:
         k3 = self.ode_rhs(y + (0.5 * dt) * k2, forces)
         k4 = self.ode_rhs(y + dt * k3, forces)
         return y + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    def advance(self, y: np.ndarray, forces: np.ndarray, dt: float, n: int = 1) -> np.ndarray:
+        """`n` RK4 steps of `dt` from y (12,) with constant forces: [y_end (12); L (6); Ldot (6)]
+        (24,), a new array.
+
+        The numba kernel when available, else (or when the kernel reports any failure) the numpy
+        reference `rk4_step` / `limb_lengths_and_rates`, which raises the usual ModelError (the
+        state non-finite, a singular pose, ...). The result of the numba path equals the numpy one
+        to rounding (tests/unit/test_kernels_platform.py)."""
+        y = np.ascontiguousarray(y, dtype=float)
+        forces = np.ascontiguousarray(forces, dtype=float)
+        if self.packed is not None:
+            status = _kernels().advance(y, forces, float(dt), int(n), self.packed, self._out)
+            if status == 0:
+                return self._out.copy()
+        for _ in range(n):
+            y = self.rk4_step(y, forces, dt)
+        if not np.all(np.isfinite(y)):
+            raise ModelError("the state became non-finite")
+        L, Ldot = self.limb_lengths_and_rates(y[:6], y[6:])
+        return np.concatenate([y, L, Ldot])
 
     def limb_lengths_and_rates(self, pose: np.ndarray, twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """L (6,) and Ldot = H^T twist (6,)."""

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-import math
+from collections.abc import Mapping
 
+import numpy as np
+
+from fmus.common.geometry_table import GEOMETRY_VARIABLES
 from fmus.common.parameters import REFERENCE
 from fmus.common.variables import Variable, names, vector
+from fmus.platform_dynamics.rigid_body import RigidBodyParameters
 
-_J = REFERENCE.joints
 _T = REFERENCE.top
 _L = REFERENCE.limb
 
@@ -19,16 +22,8 @@ TWIST_OUTPUTS = ("vx", "vy", "vz", "wx", "wy", "wz")
 POSE0 = ("x0", "y0", "z0", "alpha0", "beta0", "gamma0")
 
 VARIABLES: tuple[Variable, ...] = (
-    # geometry: the joint circles that generate the joint positions (fmus.common.parameters.JointLayout)
-    Variable("base_radius", "parameter", _J.base_radius, "m", "Radius of the base joint circle"),
-    Variable("top_radius", "parameter", _J.top_radius, "m", "Radius of the top joint circle"),
-    Variable("base_half_spread", "parameter", math.radians(_J.base_half_spread_deg), "rad",
-             "Half the angle between the two joints of a base pair"),
-    Variable("top_half_spread", "parameter", math.radians(_J.top_half_spread_deg), "rad",
-             "Half the angle between the two joints of a top pair"),
-    Variable("top_joint_height", "parameter", _J.top_joint_height, "m",
-             "Height of the top joint plane above the top member's CoM (top frame z)"),
-    # top member
+    # geometry: the joint circles that generate the joint positions (shared with the controllers)
+    *GEOMETRY_VARIABLES,
     Variable("top_mass", "parameter", _T.mass, "kg", "Mass of the top member"),
     Variable("top_Jxx", "parameter", _T.Jxx, "kg.m2", "Top member inertia about its CoM, top frame xx"),
     Variable("top_Jyy", "parameter", _T.Jyy, "kg.m2", "Top member inertia, yy"),
@@ -75,8 +70,41 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("wz", "output", 0.0, "rad/s", "Angular velocity z, base frame"),
     *vector("L", 6, "output", 0.0, "m", "Length of limb {i} (base joint -> top joint)"),
     *vector("Ldot", 6, "output", 0.0, "m/s", "Extension rate of limb {i}"),
+    *vector("F_hold", 6, "output", 0.0, "N",
+            "Actuator force of limb {i} that holds the platform at rest at its initial pose (constant; "
+            "feeds the actuators' equilibrium start, init_mode 2)"),
 )
 
 FORCE_INPUTS = names("F", 6)
 LENGTH_OUTPUTS = names("L", 6)
 RATE_OUTPUTS = names("Ldot", 6)
+HOLD_OUTPUTS = names("F_hold", 6)
+
+
+def rigid_body_parameters(values: Mapping[str, float]) -> RigidBodyParameters:
+    """Masses, inertias and gravity from FMU parameter values (validated by RigidBodyParameters)."""
+    v = values
+    return RigidBodyParameters(
+        mass=v["top_mass"],
+        J_top=np.array(
+            [
+                [v["top_Jxx"], -v["top_Jxy"], -v["top_Jxz"]],
+                [-v["top_Jxy"], v["top_Jyy"], -v["top_Jyz"]],
+                [-v["top_Jxz"], -v["top_Jyz"], v["top_Jzz"]],
+            ],
+            dtype=float,
+        ),
+        m_lower=v["m_lower"],
+        b_lower=v["b_lower"],
+        J_lower=v["J_lower"],
+        m_upper=v["m_upper"],
+        b_upper=v["b_upper"],
+        J_upper=v["J_upper"],
+        J_upper_axial=v["J_upper_axial"],
+        gravity=v["gravity"],
+    )
+
+
+def initial_pose(values: Mapping[str, float]) -> np.ndarray:
+    """The initial pose [x0, y0, z0, alpha0, beta0, gamma0] from FMU parameter values."""
+    return np.array([float(values[n]) for n in POSE0])

@@ -1,14 +1,22 @@
 """The controller FMU classes in process: parameter/input plumbing, sampling, state, errors."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_H
+from fmus.common.parameters import REFERENCE
 from fmus.controllers.force_controller_fmu import ForceController
 from fmus.controllers.rate_controller_fmu import RateController
 from fmus.controllers.setpoint_fmu import Setpoint
 
 GEOM = Geometry.reference()
+#: the three-fold symmetric layout (payload centred): each limb then carries the same share
+CENTRED = {"top_offset_x": 0.0, "top_offset_y": 0.0}
+CENTRED_GEOM = Geometry.from_layout(
+    dataclasses.replace(REFERENCE.joints, top_offset_x=0.0, top_offset_y=0.0)
+)
 NOMINAL = np.array([0.0, 0.0, 1.40, 0.0, 0.0, 0.0])
 L_NOM = inverse_kinematics(GEOM, NOMINAL).length
 
@@ -68,15 +76,15 @@ def test_rate_controller_sample_and_hold():
 
 
 def test_force_controller_hand_checked_output_and_condition_number():
-    fc = start(ForceController, Kp_z=1e6, kf=1e-7)
+    fc = start(ForceController, Kp_z=1e6, kf=1e-7, **CENTRED)
     _set(fc, "z", 1.398)
     fc.do_step(0.0, 0.001)
-    u_z = inverse_kinematics(GEOM, NOMINAL - [0, 0, 0.002, 0, 0, 0]).unit[:, 2]
+    u_z = inverse_kinematics(CENTRED_GEOM, NOMINAL - [0, 0, 0.002, 0, 0, 0]).unit[:, 2]
     F = [get(fc, f"F_des[{k}]") for k in range(1, 7)]
     np.testing.assert_allclose(F, 2000.0 / (6 * u_z), rtol=1e-9)
     assert get(fc, "xs[1]") == pytest.approx(1e-7 * F[0])
     assert get(fc, "cond_H") == pytest.approx(
-        np.linalg.cond(jacobian_H(GEOM, NOMINAL - [0, 0, 0.002, 0, 0, 0]))
+        np.linalg.cond(jacobian_H(CENTRED_GEOM, NOMINAL - [0, 0, 0.002, 0, 0, 0]))
     )
 
 
@@ -93,7 +101,7 @@ def test_force_controller_refuses_a_bad_pose_and_warns_once():
 
 
 def test_feed_forward_state_is_saved_and_restored():
-    fc = start(ForceController, gravity_ff=True, t_ff_start=0.0, t_ff_end=0.0025)
+    fc = start(ForceController, gravity_ff=True, t_ff_start=0.0, t_ff_end=0.0025, **CENTRED)
     for k in range(1, 7):
         _set(fc, f"F_meas[{k}]", 500.0)
     t = 0.0
@@ -112,7 +120,7 @@ def test_feed_forward_state_is_saved_and_restored():
     fc.do_step(t, 0.001)
     fc.do_step(t + 0.001, 0.001)
     assert get(fc, "ff_z") == after
-    u_z = inverse_kinematics(GEOM, NOMINAL).unit[:, 2]
+    u_z = inverse_kinematics(CENTRED_GEOM, NOMINAL).unit[:, 2]
     assert after == pytest.approx(6 * u_z[0] * (500 + 500 + 900) / 3, rel=1e-12)
 
 

@@ -9,7 +9,6 @@ import pytest
 from scipy.optimize import brentq
 
 from fmus.common.errors import ModelError
-from fmus.common.variables import markdown_table
 from fmus.hydraulics.actuator import ActuatorParams
 from fmus.hydraulics.cylinder import signed_sqrt
 from fmus.hydraulics.hydraulic_actuator_fmu import HydraulicActuator
@@ -57,15 +56,6 @@ def test_declared_interface_is_the_contract():
     assert all(v.unit for v in VARIABLES if v.type == "Real")
 
 
-def test_readme_variable_table_matches_the_declared_table():
-    from fmus.hydraulics.make_readme import README, TABLE_BEGIN, TABLE_END
-
-    text = README.read_text()
-    section = text[text.index(TABLE_BEGIN) + len(TABLE_BEGIN) : text.index(TABLE_END)]
-    assert section.strip() == markdown_table(VARIABLES).strip()
-
-
-# ----------------------------------------------------------------------------- initialisation
 def test_equilibrium_start_holds_the_force_at_the_initial_length():
     slave = make(F_hold=1500.0, L=1.25)
     f, f_meas, p1, p2, xs, Q1, Q2 = get(slave, *OUTPUTS)  # lower case: ruff reads F as a constant

@@ -7,7 +7,7 @@ import pytest
 
 from fmus.common.kinematics import Geometry, inverse_kinematics, limb_rates
 from fmus.common.parameters import REFERENCE
-from fmus.common.variables import markdown_table, names
+from fmus.common.variables import names
 from fmus.platform_dynamics.platform_dynamics_fmu import PlatformDynamics, substeps
 from fmus.platform_dynamics.rigid_body import RigidBodyModel, RigidBodyParameters, holding_forces
 from fmus.platform_dynamics.table import VARIABLES
@@ -157,8 +157,3 @@ def test_fmu_state_round_trip_reproduces_the_run():
     np.testing.assert_array_equal(state_of(slave), after)
 
 
-def test_readme_table_matches_the_declared_variables():
-    from pathlib import Path
-
-    readme = (Path(__file__).resolve().parents[2] / "fmus" / "platform_dynamics" / "README.md").read_text()
-    assert markdown_table(VARIABLES) in readme

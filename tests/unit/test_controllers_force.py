@@ -1,6 +1,8 @@
 """Force scheme (eqs. 10-11), orientation error, feed-forward and force control, checked against
 hand computations and independent statics."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -65,10 +67,12 @@ def test_wrench_of_the_desired_forces_is_the_pd_law_at_random_poses():
 
 
 def test_hand_computed_heave_step_and_spool_saturation():
-    # 2 mm too low: the wrench is +Kp_z * 0.002 = 6000 N up, shared by the six symmetric limbs
+    # 2 mm too low: the wrench is +Kp_z * 0.002 = 6000 N up, shared by the six limbs of the
+    # three-fold symmetric layout (payload centred)
+    geom = Geometry.from_layout(dataclasses.replace(REFERENCE.joints, top_offset_x=0.0, top_offset_y=0.0))
     pose = NOMINAL - [0, 0, 0.002, 0, 0, 0]
-    out = force_control(GEOM, GAINS, LIMITS, NOMINAL, np.zeros(6), pose, np.zeros(6), np.zeros(6))
-    u_z = inverse_kinematics(GEOM, pose).unit[:, 2]
+    out = force_control(geom, GAINS, LIMITS, NOMINAL, np.zeros(6), pose, np.zeros(6), np.zeros(6))
+    u_z = inverse_kinematics(geom, pose).unit[:, 2]
     np.testing.assert_allclose(out.F_des, 6000.0 / (6 * u_z), rtol=1e-9)
     np.testing.assert_allclose(out.xs, 1e-7 * out.F_des, rtol=1e-12)  # 1.07e-4 m, below saturation
     xs = spool_commands(GAINS, np.array([1e4, -1e4, 100.0, 0, 0, 0]), np.array([0, 0, 50.0, 0, 0, 0]))
@@ -152,7 +156,7 @@ def test_holding_forces_statics_sanity():
         < total_up
         < (m + 6 * REFERENCE.limb.m_lower) * REFERENCE.gravity
     )
-    np.testing.assert_allclose(F, F[0], rtol=1e-9)  # symmetric layout, level pose
+    assert np.ptp(F) > 0.1 * np.mean(F)  # the payload offset loads the limbs unequally
 
 
 @pytest.mark.parametrize("seed", [0, 1])

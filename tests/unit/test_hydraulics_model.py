@@ -172,7 +172,7 @@ def test_bad_initial_conditions():
     with pytest.raises(ModelError, match="F_hold"):
         initial_state(P, L_MID, 1, F_hold=1.0e6)
     with pytest.raises(ModelError, match="init_mode"):
-        initial_state(P, L_MID, 2)
+        initial_state(P, L_MID, 3)
 
 
 # ----------------------------------------------------------------------------- initialisation

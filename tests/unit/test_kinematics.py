@@ -1,5 +1,7 @@
 """Kinematics checked against independent formulations (scipy rotations, finite differences)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -56,11 +58,13 @@ def test_euler_rates_singular_at_gimbal_lock():
         euler_rates_from_omega(np.array([0.0, np.pi / 2, 0.0]), np.ones(3))
 
 
-def test_nominal_limbs_are_symmetric_and_inside_the_stroke():
+def test_nominal_limbs_are_inside_the_stroke_and_symmetric_without_payload_offset():
     kin = inverse_kinematics(GEOM, NOMINAL)
     cyl = REFERENCE.cylinder
-    assert np.allclose(kin.length, kin.length[0])
-    assert cyl.b2 < kin.length.min() and kin.length.max() < cyl.b1 + cyl.b2
+    assert cyl.b2 + 0.2 < kin.length.min() and kin.length.max() < cyl.b1 + cyl.b2 - 0.2
+    centred = Geometry.from_layout(dataclasses.replace(REFERENCE.joints, top_offset_x=0.0, top_offset_y=0.0))
+    lengths = inverse_kinematics(centred, NOMINAL).length
+    np.testing.assert_allclose(lengths, lengths[0], rtol=1e-14)
     np.testing.assert_allclose(np.linalg.norm(kin.unit, axis=1), 1.0)
 
 

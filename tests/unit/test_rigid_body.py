@@ -29,6 +29,8 @@ GEOM = Geometry.reference()
 PARAMS = RigidBodyParameters.from_platform(REFERENCE)
 NOMINAL = np.array(REFERENCE.nominal_pose)
 MODEL = RigidBodyModel(GEOM, PARAMS)
+#: the three-fold symmetric layout (payload centred), for the analytic special cases
+CENTRED = Geometry.from_layout(replace(REFERENCE.joints, top_offset_x=0.0, top_offset_y=0.0))
 
 
 def random_poses(n: int, seed: int, dx: float = 0.1, da: float = 0.1) -> np.ndarray:
@@ -120,9 +122,9 @@ def test_holding_forces_from_virtual_work_give_zero_accelerations(pose):
 def test_holding_forces_with_massless_limbs_are_analytic():
     """Massless limbs at the symmetric nominal pose: each limb carries m g / (6 u_z)."""
     params = replace(PARAMS, m_lower=0.0, J_lower=0.0, m_upper=0.0, J_upper=0.0, J_upper_axial=0.0)
-    u_z = inverse_kinematics(GEOM, NOMINAL).unit[:, 2]
+    u_z = inverse_kinematics(CENTRED, NOMINAL).unit[:, 2]
     expected = params.mass * params.gravity / (6 * u_z)
-    np.testing.assert_allclose(holding_forces(GEOM, params, NOMINAL), expected, rtol=1e-12)
+    np.testing.assert_allclose(holding_forces(CENTRED, params, NOMINAL), expected, rtol=1e-12)
 
 
 def test_holding_forces_accept_platform_parameters():
@@ -176,9 +178,10 @@ def test_massless_limbs_leave_the_rigid_body_equations():
 
 def test_more_force_accelerates_upward_by_the_mass_matrix():
     """At rest, dF changes the acceleration by M^-1 H dF (linear in F)."""
-    forces = MODEL.holding_forces(NOMINAL)
-    acc = MODEL.accelerations(NOMINAL, np.zeros(6), 1.1 * forces)
-    expected = np.linalg.solve(MODEL.mass_matrix(NOMINAL), jacobian_H(GEOM, NOMINAL) @ (0.1 * forces))
+    model = RigidBodyModel(CENTRED, PARAMS)
+    forces = model.holding_forces(NOMINAL)
+    acc = model.accelerations(NOMINAL, np.zeros(6), 1.1 * forces)
+    expected = np.linalg.solve(model.mass_matrix(NOMINAL), jacobian_H(CENTRED, NOMINAL) @ (0.1 * forces))
     np.testing.assert_allclose(acc, expected, rtol=1e-10, atol=1e-12)
     assert acc[2] > 0.1 and np.all(np.abs(acc[[0, 1, 3, 4, 5]]) < 1e-9)
 

@@ -1,0 +1,441 @@
+"""numba kernels of the compact rigid-body model: right-hand side and a whole RK4 sub-step loop.
+
+The readable reference is `fmus.platform_dynamics.rigid_body.RigidBodyModel` (numpy); these kernels
+evaluate the SAME equations with scalar loops over the six limbs, an explicit 6x6 assembly and a
+hand-written Cholesky solve (the mass matrix is symmetric positive definite), because numpy's fixed
+per-call cost dominates on 6-element arrays. They agree with the reference to rounding
+(tests/unit/test_kernels_platform.py).
+
+Kernels never raise: they return a status code (`OK`, or one of the failure codes below) and the
+caller (`RigidBodyModel.advance`) re-runs the numpy reference from the same start state, which then
+raises the usual `ModelError` with the usual message (or, for a non-positive Cholesky pivot of a
+matrix numpy can still solve, returns numpy's answer).
+
+numba is optional: `AVAILABLE` is False when it cannot be imported or when the environment variable
+``STEWART_NO_NUMBA=1`` is set; the functions are then plain (slow) Python and the model uses numpy.
+
+Compilation cache: FMUs run from a fresh temporary extraction folder every time, and numba's default
+cache directory name contains a hash of the source file's folder, so the default cache would miss
+on every run. The kernels therefore use `stable_cache_jit`, a cache locator keyed on the source
+CONTENT (sha256) and the module name only: ``$NUMBA_CACHE_DIR/<module>-<sha256[:16]>/`` (this module
+sets ``NUMBA_CACHE_DIR`` to ``$XDG_CACHE_HOME/stewart-cosim/numba``, default ``~/.cache/...``, if it
+is unset, before importing numba).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+# ---------------------------------------------------------------- optional numba + persistent cache
+
+
+def default_cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/stewart-cosim/numba`` (``~/.cache`` when XDG_CACHE_HOME is unset)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "stewart-cosim" / "numba"
+
+
+def _numba_disabled() -> bool:
+    return os.environ.get("STEWART_NO_NUMBA", "").strip() not in ("", "0")
+
+
+AVAILABLE = False
+if not _numba_disabled():
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(default_cache_dir()))
+    try:
+        import numba
+        from numba.core import caching as _caching
+
+        AVAILABLE = True
+    except Exception:  # ImportError, or a broken llvmlite: fall back to numpy
+        AVAILABLE = False
+
+
+def _cache_root() -> str:
+    return os.environ.get("NUMBA_CACHE_DIR") or str(default_cache_dir())
+
+
+if AVAILABLE:
+
+    class ContentCacheLocator(_caching._SourceFileBackedLocatorMixin, _caching._CacheLocator):
+        """Cache locator independent of the source file's folder: the cache directory is
+        ``<root>/<module>-<sha256(source)[:16]>``, so every extraction of the same FMU (a new temp
+        path each run) and the installed package share one cache, and different versions of the
+        source never overwrite each other's entries. numba additionally stamps the index with the
+        source hash and keys each entry on the bytecode, signature, CPU and numba version."""
+
+        def __init__(self, py_func: Callable, py_file: str) -> None:
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            with open(py_file, "rb") as f:
+                digest = hashlib.sha256(f.read()).hexdigest()[:16]
+            self._cache_path = os.path.join(_cache_root(), f"{py_func.__module__}-{digest}")
+
+        def get_cache_path(self) -> str:
+            return self._cache_path
+
+    class _ContentCacheImpl(_caching.CompileResultCacheImpl):
+        _locator_classes = [ContentCacheLocator]
+
+    class _ContentFunctionCache(_caching.FunctionCache):
+        _impl_class = _ContentCacheImpl
+
+
+def stable_cache_jit(func: Callable) -> Callable:
+    """``numba.njit(cache=True)`` with the content-keyed cache locator (falls back to numba's own
+    cache if its internals differ); the plain function when numba is unavailable."""
+    if not AVAILABLE:
+        return func
+    dispatcher = numba.njit(func)
+    try:
+        dispatcher._cache = _ContentFunctionCache(dispatcher.py_func)
+    except Exception:  # numba internals changed, or the cache folder is not writable
+        with contextlib.suppress(Exception):  # else no cache at all: compiles every run, still correct
+            dispatcher.enable_caching()
+    return dispatcher
+
+
+# ---------------------------------------------------------------- status codes and the packed model
+OK = 0
+POSE_NOT_FINITE = 1
+EULER_SINGULAR = 2
+LIMB_TOO_SHORT = 3
+NOT_POSITIVE_DEFINITE = 4
+ACCELERATIONS_NOT_FINITE = 5
+STATE_NOT_FINITE = 6
+
+STATUS_TEXT = {
+    OK: "ok",
+    POSE_NOT_FINITE: "pose is not finite",
+    EULER_SINGULAR: "Euler angles singular (|cos beta| below the threshold)",
+    LIMB_TOO_SHORT: "a limb is shorter than MIN_LIMB_LENGTH",
+    NOT_POSITIVE_DEFINITE: "the 6x6 mass matrix is not positive definite (Cholesky pivot <= 0)",
+    ACCELERATIONS_NOT_FINITE: "the accelerations are not finite",
+    STATE_NOT_FINITE: "the state became non-finite",
+}
+
+# layout of the packed model vector (float64)
+_MASS, _M_U, _B_U, _J_UA, _G_Z, _IS_CONST, _MLBL, _MUBU, _MIN_L, _EULER_COS = range(10)
+_P_BASE = 10  # p_base_joint.T (3, 6), row-major
+_Q_TOP = 28  # q_top_joint.T (3, 6), row-major
+_J_TOP = 46  # J_top (3, 3), row-major
+PACKED_SIZE = 55
+
+
+def pack_model(
+    p_base_joint: np.ndarray,
+    q_top_joint: np.ndarray,
+    J_top: np.ndarray,
+    mass: float,
+    m_upper: float,
+    b_upper: float,
+    J_upper_axial: float,
+    g_z: float,
+    Is_const: float,
+    mlbl: float,
+    m_u_b_u: float,
+    min_limb_length: float,
+    euler_singularity_cos: float,
+) -> np.ndarray:
+    """Everything the kernels need in one contiguous float64 vector (one argument to unbox)."""
+    packed = np.empty(PACKED_SIZE)
+    packed[:10] = (mass, m_upper, b_upper, J_upper_axial, g_z, Is_const, mlbl, m_u_b_u,
+                   min_limb_length, euler_singularity_cos)
+    packed[_P_BASE:_Q_TOP] = np.asarray(p_base_joint, dtype=float).T.ravel()
+    packed[_Q_TOP:_J_TOP] = np.asarray(q_top_joint, dtype=float).T.ravel()
+    packed[_J_TOP:] = np.asarray(J_top, dtype=float).ravel()
+    return packed
+
+
+# ---------------------------------------------------------------- kernels
+@stable_cache_jit
+def _limbs(y, P, R, rho, u, L):  # pragma: no cover - compiled
+    """R (3,3), rho = R q_i, u (unit limb vectors) as (3,6) and L (6,); status code."""
+    x0, x1, x2, alpha, beta, gamma = y[0], y[1], y[2], y[3], y[4], y[5]
+    if not math.isfinite(x0 + x1 + x2 + alpha + beta + gamma):
+        return POSE_NOT_FINITE
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    cb, sb = math.cos(beta), math.sin(beta)
+    cg, sg = math.cos(gamma), math.sin(gamma)
+    if abs(cb) < P[_EULER_COS]:
+        return EULER_SINGULAR
+    R[0, 0] = cg * cb
+    R[0, 1] = -sg * ca + cg * sb * sa
+    R[0, 2] = sg * sa + cg * sb * ca
+    R[1, 0] = sg * cb
+    R[1, 1] = cg * ca + sg * sb * sa
+    R[1, 2] = -cg * sa + sg * sb * ca
+    R[2, 0] = -sb
+    R[2, 1] = cb * sa
+    R[2, 2] = cb * ca
+    short = False
+    for i in range(6):
+        q0, q1, q2 = P[_Q_TOP + i], P[_Q_TOP + 6 + i], P[_Q_TOP + 12 + i]
+        r0 = R[0, 0] * q0 + R[0, 1] * q1 + R[0, 2] * q2
+        r1 = R[1, 0] * q0 + R[1, 1] * q1 + R[1, 2] * q2
+        r2 = R[2, 0] * q0 + R[2, 1] * q1 + R[2, 2] * q2
+        rho[0, i], rho[1, i], rho[2, i] = r0, r1, r2
+        l0 = r0 - P[_P_BASE + i] + x0
+        l1 = r1 - P[_P_BASE + 6 + i] + x1
+        l2 = r2 - P[_P_BASE + 12 + i] + x2
+        Li = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
+        if not Li >= P[_MIN_L]:
+            short = True
+        L[i] = Li
+        u[0, i], u[1, i], u[2, i] = l0 / Li, l1 / Li, l2 / Li
+    if short:
+        return LIMB_TOO_SHORT
+    return OK
+
+
+@stable_cache_jit
+def _solve_cholesky6(M, b, x):  # pragma: no cover - compiled
+    """x = M^-1 b for a symmetric positive definite 6x6 M (lower triangle used); status code."""
+    C = np.empty((6, 6))
+    for j in range(6):
+        s = M[j, j]
+        for k in range(j):
+            s -= C[j, k] * C[j, k]
+        if not s > 0.0:
+            return NOT_POSITIVE_DEFINITE
+        d = math.sqrt(s)
+        C[j, j] = d
+        for i in range(j + 1, 6):
+            t = M[i, j]
+            for k in range(j):
+                t -= C[i, k] * C[j, k]
+            C[i, j] = t / d
+    z = np.empty(6)
+    for i in range(6):
+        t = b[i]
+        for k in range(i):
+            t -= C[i, k] * z[k]
+        z[i] = t / C[i, i]
+    for i in range(5, -1, -1):
+        t = z[i]
+        for k in range(i + 1, 6):
+            t -= C[k, i] * x[k]
+        x[i] = t / C[i, i]
+    return OK
+
+
+@stable_cache_jit
+def rhs(y, forces, P, out):  # pragma: no cover - compiled
+    """dy/dt (12,) of y = [pose; twist] into `out` (RigidBodyModel.ode_rhs); status code."""
+    R = np.empty((3, 3))
+    rho = np.empty((3, 6))
+    u = np.empty((3, 6))
+    L = np.empty(6)
+    status = _limbs(y, P, R, rho, u, L)
+    if status != OK:
+        return status
+    mass, m_u, b_u, J_ua, g_z = P[_MASS], P[_M_U], P[_B_U], P[_J_UA], P[_G_Z]
+    Is_const, mlbl, m_u_b_u = P[_IS_CONST], P[_MLBL], P[_MUBU]
+    v0, v1, v2 = y[6], y[7], y[8]
+    w0, w1, w2 = y[9], y[10], y[11]
+    w_dot_v = w0 * v0 + w1 * v1 + w2 * v2  # omega.sdot = omega.v
+    M = np.zeros((6, 6))
+    sumA = 0.0
+    trace = 0.0  # sum A |rho|^2
+    a0 = a1 = a2 = 0.0  # sum A rho
+    fs0 = fs1 = fs2 = 0.0  # sum f
+    m0 = m1 = m2 = 0.0  # sum rho x f
+    t0 = t1 = t2 = 0.0  # sum (omega.udot) u
+    for i in range(6):
+        r0, r1, r2 = rho[0, i], rho[1, i], rho[2, i]
+        u0, u1, u2 = u[0, i], u[1, i], u[2, i]
+        Li = L[i]
+        # top joint velocity sdot = omega x rho + v and centripetal omega x (omega x rho)
+        wr0 = w1 * r2 - w2 * r1
+        wr1 = w2 * r0 - w0 * r2
+        wr2 = w0 * r1 - w1 * r0
+        s0, s1, s2 = wr0 + v0, wr1 + v1, wr2 + v2
+        c0 = w1 * wr2 - w2 * wr1
+        c1 = w2 * wr0 - w0 * wr2
+        c2 = w0 * wr1 - w1 * wr0
+        # u x sdot and h = rho x u (lower half of the H column)
+        x0 = u1 * s2 - u2 * s1
+        x1 = u2 * s0 - u0 * s2
+        x2 = u0 * s1 - u1 * s0
+        h3 = r1 * u2 - r2 * u1
+        h4 = r2 * u0 - r0 * u2
+        h5 = r0 * u1 - r1 * u0
+        Ldot = u0 * s0 + u1 * s1 + u2 * s2
+        u_c = u0 * c0 + u1 * c1 + u2 * c2
+        s_s = s0 * s0 + s1 * s1 + s2 * s2
+        sig = w0 * u0 + w1 * u1 + w2 * u2
+        invL = 1.0 / Li
+        udot2 = (s_s - Ldot * Ldot) * invL * invL
+        e = Li - b_u
+        Is = Is_const + m_u * e * e
+        A = Is * invL * invL
+        beta = m_u - A
+        mgrav = (mlbl + m_u * e) * invL
+        gu = g_z * u2
+        cf = 2.0 * (m_u * e - Is * invL) * Ldot * invL  # coefficient of udot
+        axial = m_u_b_u * udot2 - forces[i] - m_u * gu + mgrav * gu + beta * u_c
+        c_sdot = cf * invL
+        c_u = axial - cf * invL * Ldot
+        c_uxs = -J_ua * sig * invL * invL
+        wdu = (w_dot_v - Ldot * sig) * invL
+        # f = K a_s-part + k: c_sdot sdot + c_u u + c_uxs (u x sdot) + A c - mgrav g_z e_z
+        f0 = c_sdot * s0 + c_u * u0 + c_uxs * x0 + A * c0
+        f1 = c_sdot * s1 + c_u * u1 + c_uxs * x1 + A * c1
+        f2 = c_sdot * s2 + c_u * u2 + c_uxs * x2 + A * c2 - mgrav * g_z
+        fs0 += f0
+        fs1 += f1
+        fs2 += f2
+        m0 += r1 * f2 - r2 * f1
+        m1 += r2 * f0 - r0 * f2
+        m2 += r0 * f1 - r1 * f0
+        t0 += u0 * wdu
+        t1 += u1 * wdu
+        t2 += u2 * wdu
+        sumA += A
+        trace += A * (r0 * r0 + r1 * r1 + r2 * r2)
+        a0 += A * r0
+        a1 += A * r1
+        a2 += A * r2
+        # H diag(beta) H^T, lower triangle; -sum A rho rho^T and J_ua sum u u^T in the lower block
+        h = (u0, u1, u2, h3, h4, h5)
+        for j in range(6):
+            bj = beta * h[j]
+            for k in range(j + 1):
+                M[j, k] += bj * h[k]
+        rr = (r0, r1, r2)
+        uu = (u0, u1, u2)
+        for j in range(3):
+            for k in range(j + 1):
+                M[3 + j, 3 + k] += J_ua * uu[j] * uu[k] - A * rr[j] * rr[k]
+    # R J_top R^T (lower triangle) and J omega
+    RJ = np.empty((3, 3))
+    for j in range(3):
+        for k in range(3):
+            RJ[j, k] = (R[j, 0] * P[_J_TOP + k] + R[j, 1] * P[_J_TOP + 3 + k]
+                        + R[j, 2] * P[_J_TOP + 6 + k])
+    Jb = np.empty((3, 3))
+    for j in range(3):
+        for k in range(3):
+            Jb[j, k] = RJ[j, 0] * R[k, 0] + RJ[j, 1] * R[k, 1] + RJ[j, 2] * R[k, 2]
+    Jw0 = Jb[0, 0] * w0 + Jb[0, 1] * w1 + Jb[0, 2] * w2
+    Jw1 = Jb[1, 0] * w0 + Jb[1, 1] * w1 + Jb[1, 2] * w2
+    Jw2 = Jb[2, 0] * w0 + Jb[2, 1] * w1 + Jb[2, 2] * w2
+    for j in range(3):
+        for k in range(j + 1):
+            M[3 + j, 3 + k] += Jb[j, k]
+        M[3 + j, 3 + j] += trace
+        M[j, j] += mass + sumA
+    # lower-left block sum rho^ K = skew(sum A rho) (+ the beta part already in H diag(beta) H^T)
+    M[4, 0] += a2
+    M[5, 0] -= a1
+    M[3, 1] -= a2
+    M[5, 1] += a0
+    M[3, 2] += a1
+    M[4, 2] -= a0
+    b = np.empty(6)
+    b[0] = -fs0
+    b[1] = -fs1
+    b[2] = -fs2 + mass * g_z
+    b[3] = -(w1 * Jw2 - w2 * Jw1) - m0 - J_ua * t0
+    b[4] = -(w2 * Jw0 - w0 * Jw2) - m1 - J_ua * t1
+    b[5] = -(w0 * Jw1 - w1 * Jw0) - m2 - J_ua * t2
+    acc = np.empty(6)
+    status = _solve_cholesky6(M, b, acc)
+    if status != OK:
+        return status
+    for k in range(6):
+        if not math.isfinite(acc[k]):
+            return ACCELERATIONS_NOT_FINITE
+    # pose rates: v and the Z-Y-X Euler rates from omega (kinematics.euler_rates_from_omega)
+    cb = math.cos(y[4])
+    sb = math.sin(y[4])
+    cg, sg = math.cos(y[5]), math.sin(y[5])
+    alpha_dot = (cg * w0 + sg * w1) / cb
+    out[0] = v0
+    out[1] = v1
+    out[2] = v2
+    out[3] = alpha_dot
+    out[4] = -sg * w0 + cg * w1
+    out[5] = w2 + sb * alpha_dot
+    for k in range(6):
+        out[6 + k] = acc[k]
+    return OK
+
+
+@stable_cache_jit
+def limb_lengths_and_rates(y, P, out):  # pragma: no cover - compiled
+    """L (6,) into out[:6] and Ldot = H^T twist into out[6:12]; status code."""
+    R = np.empty((3, 3))
+    rho = np.empty((3, 6))
+    u = np.empty((3, 6))
+    L = np.empty(6)
+    status = _limbs(y, P, R, rho, u, L)
+    if status != OK:
+        return status
+    v0, v1, v2, w0, w1, w2 = y[6], y[7], y[8], y[9], y[10], y[11]
+    for i in range(6):
+        r0, r1, r2 = rho[0, i], rho[1, i], rho[2, i]
+        s0 = w1 * r2 - w2 * r1 + v0
+        s1 = w2 * r0 - w0 * r2 + v1
+        s2 = w0 * r1 - w1 * r0 + v2
+        out[i] = L[i]
+        out[6 + i] = u[0, i] * s0 + u[1, i] * s1 + u[2, i] * s2
+    return OK
+
+
+@stable_cache_jit
+def advance(y0, forces, dt, n, P, out):  # pragma: no cover - compiled
+    """n classical RK4 steps of dt with constant forces (RigidBodyModel.rk4_step, same arithmetic).
+
+    out (24,): the final state [pose; twist] (12) then L (6) and Ldot (6) there. Status code; on
+    failure `out` is unspecified.
+    """
+    y = np.empty(12)
+    for k in range(12):
+        y[k] = y0[k]
+    k1 = np.empty(12)
+    k2 = np.empty(12)
+    k3 = np.empty(12)
+    k4 = np.empty(12)
+    tmp = np.empty(12)
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    for _ in range(n):
+        status = rhs(y, forces, P, k1)
+        if status != OK:
+            return status
+        for k in range(12):
+            tmp[k] = y[k] + half * k1[k]
+        status = rhs(tmp, forces, P, k2)
+        if status != OK:
+            return status
+        for k in range(12):
+            tmp[k] = y[k] + half * k2[k]
+        status = rhs(tmp, forces, P, k3)
+        if status != OK:
+            return status
+        for k in range(12):
+            tmp[k] = y[k] + dt * k3[k]
+        status = rhs(tmp, forces, P, k4)
+        if status != OK:
+            return status
+        for k in range(12):
+            y[k] = y[k] + sixth * (k1[k] + 2.0 * (k2[k] + k3[k]) + k4[k])
+    for k in range(12):
+        if not math.isfinite(y[k]):
+            return STATE_NOT_FINITE
+        out[k] = y[k]
+    lr = np.empty(12)
+    status = limb_lengths_and_rates(y, P, lr)
+    if status != OK:
+        return status
+    for k in range(12):
+        out[12 + k] = lr[k]
+    return OK
