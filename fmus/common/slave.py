@@ -9,7 +9,10 @@ A concrete FMU subclasses `TableSlave`, declares its `VARIABLES` table and imple
   the outputs back.
 
 Both may raise `ModelError`; the slave logs the message with status fmi2Error and reports failure
-to the host (fmi2Error), so a host never receives garbage.
+to the host, so a host never receives garbage. pythonfmu 0.7 maps a failed doStep to fmi2Discard and
+a Python exception to fmi2Fatal (after which a host may make no further call), so the slave never
+lets an exception out: a setup failure during initialisation is logged when it happens and the
+first doStep then fails with the same message.
 
 Call order seen from the host: instantiate -> set parameters/inputs -> enterInitializationMode
 -> (set/get)* -> exitInitializationMode -> (set inputs, doStep, get outputs)* -> terminate.
@@ -37,7 +40,7 @@ from fmus.common.variables import UNIT_BASE, Variable, check_table
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PLUMBING = frozenset(
-    {"vars", "log_queue", "_in_init", "_dirty", "resources", "instance_name", "guid", "_has_feedthrough"}
+    {"vars", "log_queue", "_in_init", "resources", "instance_name", "guid", "_has_feedthrough"}
 )
 
 
@@ -55,6 +58,7 @@ class TableSlave(Fmi2Slave):
         self.values: dict[str, Any] = {v.name: v.start for v in self.VARIABLES}
         self._in_init = False
         self._dirty = True
+        self._setup_error: str | None = None
         self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
         self._has_feedthrough = type(self).feedthrough is not TableSlave.feedthrough
         for var in self.VARIABLES:
@@ -94,7 +98,7 @@ class TableSlave(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         self._in_init = False
-        self._ensure_setup()
+        self._try_setup()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
@@ -110,6 +114,18 @@ class TableSlave(Fmi2Slave):
         if self._dirty:
             self.setup()
             self._dirty = False
+
+    def _try_setup(self) -> None:
+        """Set up if needed; a ModelError is logged (once per message), never raised: pythonfmu
+        turns a Python exception into fmi2Fatal, after which a host may not even free the instance.
+        The setup stays pending, so the next doStep fails (fmi2Discard) with the same message."""
+        try:
+            self._ensure_setup()
+        except ModelError as err:
+            message = f"initialisation failed: {err}"
+            if message != self._setup_error:
+                self.fail(message)
+            self._setup_error = message
 
     def _check_inputs(self) -> None:
         for name in self._real_inputs:
@@ -132,7 +148,7 @@ class TableSlave(Fmi2Slave):
 
         def getter() -> Any:
             if self._in_init and self._dirty:
-                self._setup_in_init()
+                self._try_setup()
             return values[name]
 
         def setter(value: Any) -> None:
@@ -149,13 +165,6 @@ class TableSlave(Fmi2Slave):
             getter=getter,
             setter=setter,
         )
-
-    def _setup_in_init(self) -> None:
-        try:
-            self._ensure_setup()
-        except ModelError as err:
-            self.fail(str(err))
-            raise
 
     # ----------------------------------------------------------------- FMU state
     def _get_fmu_state(self) -> dict[str, Any]:

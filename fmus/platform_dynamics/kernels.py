@@ -93,7 +93,9 @@ def stable_cache_jit(func: Callable) -> Callable:
     cache if its internals differ); the plain function when numba is unavailable."""
     if not AVAILABLE:
         return func
-    dispatcher = numba.njit(func)
+    # error_model "numpy": a division by zero gives inf/nan (caught by the status checks) instead of
+    # raising ZeroDivisionError, so the kernels never raise
+    dispatcher = numba.njit(error_model="numpy")(func)
     try:
         dispatcher._cache = _ContentFunctionCache(dispatcher.py_func)
     except Exception:  # numba internals changed, or the cache folder is not writable
@@ -175,7 +177,6 @@ def _limbs(y, P, R, rho, u, L):  # pragma: no cover - compiled
     R[2, 0] = -sb
     R[2, 1] = cb * sa
     R[2, 2] = cb * ca
-    short = False
     for i in range(6):
         q0, q1, q2 = P[_Q_TOP + i], P[_Q_TOP + 6 + i], P[_Q_TOP + 12 + i]
         r0 = R[0, 0] * q0 + R[0, 1] * q1 + R[0, 2] * q2
@@ -187,11 +188,9 @@ def _limbs(y, P, R, rho, u, L):  # pragma: no cover - compiled
         l2 = r2 - P[_P_BASE + 12 + i] + x2
         Li = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
         if not Li >= P[_MIN_L]:
-            short = True
+            return LIMB_TOO_SHORT
         L[i] = Li
         u[0, i], u[1, i], u[2, i] = l0 / Li, l1 / Li, l2 / Li
-    if short:
-        return LIMB_TOO_SHORT
     return OK
 
 

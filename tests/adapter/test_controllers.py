@@ -60,8 +60,10 @@ def test_setpoint_bad_parameter_fails_the_step_with_a_message():
     sp = Setpoint(instance_name="sp")
     sp.enter_initialization_mode()
     _set(sp, "profile", 7)
-    with pytest.raises(Exception, match="profile"):
-        get(sp, "z_d")
+    get(sp, "z_d")  # set-up runs, fails and logs; no exception (that would be fmi2Fatal)
+    assert any("profile" in m.msg for m in sp.log_queue)
+    sp.exit_initialization_mode()
+    assert not sp.do_step(0.0, 1e-3)
 
 
 def test_rate_controller_sample_and_hold():

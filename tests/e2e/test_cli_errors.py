@@ -6,7 +6,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import (
+from e2e_support import (
     GAIN_CONNECTORS,
     assert_one_line_error,
     chain_system,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import run_cli
+from e2e_support import run_cli
 
 from harness.recorder import read_csv
 

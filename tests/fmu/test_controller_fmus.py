@@ -8,7 +8,8 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from fmus.common.kinematics import Geometry, inverse_kinematics
+from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_H
+from fmus.common.parameters import REFERENCE
 from harness.build import FMU_SOURCES, build_fmu
 
 pytestmark = pytest.mark.fmu
@@ -49,7 +50,8 @@ def test_rate_controller_alone_answers_a_step_in_its_desired_pose(fmus):
 def test_force_controller_alone_holds_zero_at_the_setpoint(fmus):
     res = simulate_fmu(str(fmus["ForceController"]), stop_time=0.01, step_size=0.001, output_interval=0.001)
     assert np.all(res["xs[1]"] == 0.0)
-    assert res["cond_H"][-1] == pytest.approx(5.666, rel=1e-3)
+    H = jacobian_H(Geometry.reference(), np.array(REFERENCE.nominal_pose))
+    assert res["cond_H"][-1] == pytest.approx(np.linalg.cond(H), rel=1e-9)
 
 
 def test_direct_dependencies_are_declared(fmus):

@@ -97,8 +97,11 @@ def test_bad_parameter_is_reported_by_the_fmu(platform_fmu):
     from fmpy import simulate_fmu
 
     messages = []
-    with pytest.raises(Exception):  # noqa: B017 - fmpy raises a plain Exception on fmi2Error
-        simulate_fmu(platform_fmu, stop_time=0.01, step_size=1e-3, start_values={"top_mass": -1.0},
-                     logger=lambda *args: messages.append(args[-1]), debug_logging=True)
+    try:  # the first doStep is refused (fmi2Discard): fmpy stops the run early or raises
+        result = simulate_fmu(platform_fmu, stop_time=0.01, step_size=1e-3, start_values={"top_mass": -1.0},
+                              logger=lambda *args: messages.append(args[-1]), debug_logging=True)
+    except Exception:  # noqa: BLE001 - fmpy raises a plain Exception on a failed call
+        result = None
+    assert result is None or result["time"][-1] < 0.01
     text = " ".join(m.decode() if isinstance(m, bytes) else str(m) for m in messages)
     assert "mass" in text

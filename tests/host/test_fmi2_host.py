@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import REAL_FMUS, BuiltFmu, real_fmu
+from host_support import REAL_FMUS, BuiltFmu, real_fmu
 
 from harness.host_env import host_environment
 

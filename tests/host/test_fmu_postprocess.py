@@ -8,7 +8,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import BuiltFmu, real_fmu
+from host_support import BuiltFmu, real_fmu
 
 from fmus.common.variables import Variable
 from harness.build import FMU_SOURCES

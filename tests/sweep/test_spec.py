@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 import pytest
-from conftest import write_spec
+from sweep_support import write_spec
 
 from harness.errors import HarnessError
 from harness.sweep import run_sweep

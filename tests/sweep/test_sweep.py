@@ -11,7 +11,7 @@ import math
 from pathlib import Path
 
 import pytest
-from conftest import write_spec
+from sweep_support import write_spec
 
 from harness.sweep import run_sweep
 from harness.sweep.spec import canonical, variant_key

@@ -1,0 +1,142 @@
+"""Fixtures of the FMI-host tests: the compiled C importer and post-processed FMUs (built once)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent.parent
+TOY_SCRIPT = HERE / "toy_host_fmu.py"
+TOY_README = HERE / "toy_README.md"
+#: The real FMUs the importer must run (when their adapters exist).
+REAL_FMUS = ("PlatformDynamics", "HydraulicActuator")
+
+
+@dataclass(frozen=True)
+class BuiltFmu:
+    """A built .fmu, its unzipped copy and what the host needs to know about it."""
+
+    name: str
+    fmu: Path
+    unzipped: Path
+    identifier: str
+    guid: str
+
+
+def _build_toy(dest: Path) -> Path:
+    """The toy FMU built like harness.build does it (the `fmus` package bundled)."""
+    from pythonfmu.builder import FmuBuilder
+
+    with tempfile.TemporaryDirectory(prefix="toy_build_") as tmp:
+        package = Path(tmp) / "fmus"
+        shutil.copytree(REPO / "fmus", package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        return Path(FmuBuilder.build_FMU(TOY_SCRIPT, dest=dest, project_files=[package]))
+
+
+def _toy_readme(folder: Path) -> Path:
+    """The toy README next to the plot it references (a real PNG made with matplotlib)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    readme = folder / "README.md"
+    shutil.copy2(TOY_README, readme)
+    fig, ax = plt.subplots(figsize=(4, 3))
+    t = [0.1 * i for i in range(11)]
+    ax.plot(t, [2.0 * 0.5 * ti * ti for ti in t], label="x")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("x (m)")
+    ax.legend()
+    fig.savefig(folder / "toy_plot.png", dpi=50)
+    plt.close(fig)
+    return readme
+
+
+def unzip(fmu: Path, dest: Path, name: str) -> BuiltFmu:
+    from fmpy import read_model_description
+
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(dest)
+    md = read_model_description(str(fmu))
+    return BuiltFmu(name, fmu, dest, md.coSimulation.modelIdentifier, md.guid)
+
+
+@pytest.fixture(scope="session")
+def host_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/host/fmi2_host.c compiled with the machine's C compiler (once per session)."""
+    import fmpy
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler on this machine")
+    include = Path(fmpy.__file__).parent / "c-code"
+    exe = tmp_path_factory.mktemp("host") / "fmi2_host"
+    cmd = [cc, "-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{include}", "-o", str(exe),
+           str(HERE / "fmi2_host.c"), "-ldl"]
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    return exe
+
+
+@pytest.fixture(scope="session")
+def toy_unpatched(tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
+    """The toy FMU exactly as pythonfmu builds it."""
+    root = tmp_path_factory.mktemp("toy_unpatched")
+    fmu = _build_toy(root / "ToyHost.fmu")
+    return unzip(fmu, root / "unzipped", "ToyHost")
+
+
+@pytest.fixture(scope="session")
+def toy_fmu(tmp_path_factory: pytest.TempPathFactory, toy_unpatched: BuiltFmu) -> BuiltFmu:
+    """The toy FMU after the build's post-processing (binary patched, documentation added)."""
+    from harness.fmu_postprocess import adapter_variables, add_documentation, patch_fmu_binary
+
+    root = tmp_path_factory.mktemp("toy")
+    fmu = root / "ToyHost.fmu"
+    shutil.copy2(toy_unpatched.fmu, fmu)
+    patch_fmu_binary(fmu)
+    add_documentation(fmu, _toy_readme(root / "readme"), adapter_variables(TOY_SCRIPT))
+    return unzip(fmu, root / "unzipped", "ToyHost")
+
+
+@pytest.fixture(scope="session")
+def toy_no_rpath(tmp_path_factory: pytest.TempPathFactory, toy_unpatched: BuiltFmu) -> BuiltFmu:
+    """The toy FMU with libpython as a needed library but no RUNPATH."""
+    from harness.fmu_postprocess import patch_fmu_binary
+
+    root = tmp_path_factory.mktemp("toy_no_rpath")
+    fmu = root / "ToyHost.fmu"
+    shutil.copy2(toy_unpatched.fmu, fmu)
+    patch_fmu_binary(fmu, rpath=False)
+    return unzip(fmu, root / "unzipped", "ToyHost")
+
+
+_real_cache: dict[str, BuiltFmu] = {}
+
+
+def real_fmu(name: str, tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
+    """A real FMU built into the tmp dir and post-processed; skipped while its adapter is missing."""
+    from harness.build import FMU_SOURCES, build_fmu
+    from harness.fmu_postprocess import adapter_variables, add_documentation, patch_fmu_binary
+
+    if name in _real_cache:
+        return _real_cache[name]
+    source = next(s for s in FMU_SOURCES if s.model_name == name)
+    if not source.script.exists():
+        pytest.skip(f"{name}: adapter {source.script.relative_to(REPO)} does not exist yet")
+    root = tmp_path_factory.mktemp(name)
+    fmu = build_fmu(source, root)
+    patch_fmu_binary(fmu)
+    if source.readme.exists():
+        add_documentation(fmu, source.readme, adapter_variables(source.script))
+    _real_cache[name] = unzip(fmu, root / "unzipped", name)
+    return _real_cache[name]
