@@ -20,10 +20,6 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from fmus.common.kinematics import Geometry
-from fmus.common.parameters import REFERENCE
 from fmus.common.variables import Variable
 from fmus.controllers.tables import (
     FORCE_CONTROLLER_VARIABLES,
@@ -31,7 +27,6 @@ from fmus.controllers.tables import (
     SETPOINT_VARIABLES,
 )
 from fmus.hydraulics.table import VARIABLES as ACTUATOR_VARIABLES
-from fmus.platform_dynamics.rigid_body import holding_forces
 from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
 from harness.ssp_write import SystemWriter, write_ssv
 
@@ -90,17 +85,10 @@ RATE = Model("RateController", RATE_CONTROLLER_VARIABLES)
 FORCE = Model("ForceController", FORCE_CONTROLLER_VARIABLES)
 
 
-def holding_force() -> float:
-    """The force each actuator holds at the nominal pose (equal on all limbs by symmetry)."""
-    forces = holding_forces(Geometry.reference(), REFERENCE, np.array(REFERENCE.nominal_pose))
-    if not np.allclose(forces, forces[0], rtol=1e-9):
-        raise ValueError(f"holding forces differ between limbs: {forces}")
-    return float(forces[0])
-
-
 def parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
     """SSV file name -> (model, parameter overrides)."""
-    hold = {"init_mode": 1, "F_hold": holding_force()}
+    # each actuator starts in equilibrium with the load it carries: input F_init <- platform.F_hold[k]
+    hold = {"init_mode": 2}
     return {
         "platform.ssv": (PLATFORM, {}),
         "setpoint_paper_move.ssv": (SETPOINT, {}),
@@ -140,6 +128,7 @@ def scenario(name: str) -> SystemWriter:
         system.connect("platform", _limb("L", k), actuator, "L")
         system.connect("platform", _limb("Ldot", k), actuator, "Ldot")
         system.connect(actuator, "F", "platform", _limb("F", k))
+        system.connect("platform", _limb("F_hold", k), actuator, "F_init")
         if scheme == "rate":
             system.connect("platform", _limb("L", k), "controller", _limb("L", k))
             system.connect("platform", _limb("Ldot", k), "controller", _limb("Ldot", k))

@@ -127,7 +127,9 @@ def identify(
     known = {SETPOINT_MODEL, PLATFORM_MODEL, ACTUATOR_MODEL, RATE_MODEL, FORCE_MODEL}
     unknown = sorted(c for c, m in models.items() if m not in known)
     if unknown:
-        raise WiringError(f"{label}: components of unknown models {unknown} (not a Stewart platform scenario)")
+        raise WiringError(
+            f"{label}: components of unknown models {unknown} (not a Stewart platform scenario)"
+        )
     rate, force = by_model.get(RATE_MODEL, []), by_model.get(FORCE_MODEL, [])
     if len(rate) + len(force) != 1:
         raise WiringError(

@@ -117,7 +117,10 @@ class Cylinder:
     bulk_modulus: float = 1.0e9  # Pa: effective bulk modulus of mineral oil with hoses and air
     supply_pressure: float = 21.0e6  # Pa: 210 bar, common industrial supply
     return_pressure: float = 0.3e6  # Pa: 3 bar return line back pressure
-    leakage: float = 2.0e-13  # m^3/(s Pa): laminar cross-piston leakage K1 (0.12 l/min at 10 MPa)
+    # m^3/(s Pa): laminar cross-piston leakage K1, 0.012 l/min at 10 MPa (a good servo cylinder's
+    # piston seal leaks "practically nothing"; ten times more would, at the rate scheme's gain, hold
+    # the platform 0.2 mm off its command, since the valve must stay open to feed the leak)
+    leakage: float = 2.0e-14
     # N s/m: viscous friction c of the prismatic joint. The paper adjusted c to match its real
     # mechanism; 8 kN s/m (1.3 kN of seal friction at the 0.16 m/s full-flow speed, 2% of the 65 kN
     # stall force) gives the oil column a damping ratio of ~0.15 along the limb, the usual 0.1..0.2

@@ -31,21 +31,32 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from fmus.common.errors import ModelError
-from fmus.common.kinematics import Geometry, forward_kinematics, jacobian_H, rotation_matrix
+from fmus.common.kinematics import Geometry, forward_kinematics
 from fmus.common.parameters import REFERENCE
+from fmus.controllers import kernels
 from fmus.controllers.feedforward import EstimationWindow, GravityEstimator
 
 AXES = ("x", "y", "z", "alpha", "beta", "gamma")
 
 
 def _vec6(name: str, values: object) -> np.ndarray:
-    arr = np.asarray(values, dtype=float)
-    if arr.shape != (6,) or not np.all(np.isfinite(arr)):
-        raise ModelError(f"force controller: {name} needs six finite values, got {values}")
-    return arr
+    return kernels.finite6(name, values, "force controller")
+
+
+_LIMBS: list = [None, None]  # one-entry cache: [geometry, its kernels.LimbGeometry]
+
+
+def _limb_geometry(geometry: Geometry) -> kernels.LimbGeometry:
+    if _LIMBS[0] is not geometry:
+        _LIMBS[:] = [geometry, kernels.LimbGeometry(geometry)]
+    return _LIMBS[1]
+
+
+def jacobian_at(geometry: Geometry, pose: np.ndarray) -> np.ndarray:
+    """H at `pose`, as `kinematics.jacobian_H` (equal to rounding) without its per-call overhead."""
+    return _limb_geometry(geometry).limbs_and_jacobian(np.asarray(pose, dtype=float))[1]
 
 
 @dataclass(frozen=True)
@@ -83,15 +94,20 @@ class ConditionLimits:
 
 
 def orientation_error(euler: np.ndarray, euler_d: np.ndarray) -> np.ndarray:
-    """Rotation vector of R(euler) R(euler_d)^T (base frame, rad): measured relative to desired."""
-    R_err = rotation_matrix(*euler) @ rotation_matrix(*euler_d).T
-    return Rotation.from_matrix(R_err).as_rotvec()
+    """Rotation vector of R(euler) R(euler_d)^T (base frame, rad): measured relative to desired.
+
+    Equal to ``Rotation.from_matrix(R_err).as_rotvec()`` (scipy) to rounding, computed by the
+    scalar log map of `fmus.controllers.kernels` (scipy's per-call cost dominated the law)."""
+    return kernels.orientation_error(euler, euler_d)
 
 
 def pose_error(pose: np.ndarray, pose_d: np.ndarray) -> np.ndarray:
     """e = [p - p_d; rotvec(R R_d^T)] (m, rad, base frame)."""
     pose, pose_d = np.asarray(pose, dtype=float), np.asarray(pose_d, dtype=float)
-    return np.concatenate([pose[:3] - pose_d[:3], orientation_error(pose[3:], pose_d[3:])])
+    e = np.empty(6)
+    e[:3] = pose[:3] - pose_d[:3]
+    e[3:] = kernels.orientation_error(pose[3:], pose_d[3:])
+    return e
 
 
 def commanded_wrench(
@@ -106,16 +122,15 @@ def commanded_wrench(
     stiffness_term = -Kp * np.asarray(e, dtype=float)
     if force_mode is not None:
         mode = np.asarray(force_mode, dtype=bool)
-        wd = np.zeros(6) if wrench_d is None else np.asarray(wrench_d, dtype=float)
-        stiffness_term = np.where(mode, wd, stiffness_term)
+        if mode.any():
+            wd = np.zeros(6) if wrench_d is None else np.asarray(wrench_d, dtype=float)
+            stiffness_term = np.where(mode, wd, stiffness_term)
     return stiffness_term - Kv * np.asarray(edot, dtype=float)
 
 
 def condition_number(H: np.ndarray) -> float:
     """2-norm condition number of H (inf when singular)."""
-    with np.errstate(divide="ignore"):
-        s = np.linalg.svd(H, compute_uv=False)
-        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    return kernels.condition_number(H)
 
 
 def limb_forces(H: np.ndarray, wrench: np.ndarray, limits: ConditionLimits) -> tuple[np.ndarray, float]:
@@ -140,7 +155,7 @@ def pose_twist_from_limbs(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Measured pose by forward kinematics (Newton from `seed_pose`) and twist = H^-T Ldot."""
     pose = forward_kinematics(geometry, np.asarray(L, dtype=float), seed_pose, max_condition=limits.max)
-    H = jacobian_H(geometry, pose)
+    H = jacobian_at(geometry, pose)
     cond = condition_number(H)
     if not cond <= limits.max:
         raise ModelError(f"force controller: H singular at the measured pose (cond_H = {cond:.4g})")
@@ -177,7 +192,7 @@ def force_control(
     w = commanded_wrench(gains, e, edot, force_mode, wrench_d)
     if w_ff is not None:
         w = w + np.asarray(w_ff, dtype=float)
-    H = jacobian_H(geometry, pose)
+    H = jacobian_at(geometry, pose)
     F_des, cond = limb_forces(H, w, limits)
     return ForceLawOutput(spool_commands(gains, F_des, _vec6("F_meas", F_meas)), F_des, w, cond)
 
@@ -246,7 +261,7 @@ class ForceControlLaw:
         pose_m, twist_m = self.measured_pose_twist(pose, twist, L, Ldot)
         F_meas = _vec6("F_meas", F_meas)
         if self.estimator is not None:
-            H = jacobian_H(self.geometry, pose_m)
+            H = jacobian_at(self.geometry, pose_m)
             self.w_ff = self.estimator.update(t, H @ F_meas)
         return force_control(
             self.geometry,

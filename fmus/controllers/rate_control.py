@@ -17,8 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmus.common.errors import ModelError
-from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_from_limbs
+from fmus.common.kinematics import Geometry
 from fmus.common.parameters import REFERENCE
+from fmus.controllers import kernels
 
 
 @dataclass(frozen=True)
@@ -38,12 +39,36 @@ class RateGains:
             raise ModelError(f"rate controller: rated_current must be positive, got {self.rated_current}")
 
 
+_LIMBS: list = [None, None]  # one-entry cache: [geometry, its kernels.LimbGeometry]
+
+
 def desired_limbs(
     geometry: Geometry, pose_d: np.ndarray, twist_d: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Desired limb lengths (inverse kinematics) and rates H(pose_d)^T twist_d."""
-    kin = inverse_kinematics(geometry, np.asarray(pose_d, dtype=float))
-    return kin.length, jacobian_from_limbs(kin).T @ np.asarray(twist_d, dtype=float)
+    """Desired limb lengths (inverse kinematics) and rates H(pose_d)^T twist_d.
+
+    Same as `kinematics.inverse_kinematics` + `jacobian_from_limbs` (to rounding), through the
+    cheap `kernels.LimbGeometry`."""
+    if _LIMBS[0] is not geometry:
+        _LIMBS[:] = [geometry, kernels.LimbGeometry(geometry)]
+    L_d, H = _LIMBS[1].limbs_and_jacobian(np.asarray(pose_d, dtype=float))
+    return L_d, np.asarray(twist_d, dtype=float) @ H
+
+
+def rate_law(
+    geometry: Geometry,
+    gains: RateGains,
+    pose_d: np.ndarray,
+    twist_d: np.ndarray,
+    L: np.ndarray,
+    Ldot: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`rate_control` that also returns the L_d, Ldot_d it used: (currents (A), L_d, Ldot_d)."""
+    L = np.asarray(L, dtype=float)
+    if L.min() <= 0:
+        raise ModelError(f"rate controller: measured limb lengths L must be positive, got {L.tolist()}")
+    L_d, Ldot_d = desired_limbs(geometry, pose_d, twist_d)
+    return valve_currents(gains, L, Ldot, L_d, Ldot_d), L_d, Ldot_d
 
 
 def valve_currents(
@@ -64,8 +89,4 @@ def rate_control(
     Ldot: np.ndarray,
 ) -> np.ndarray:
     """The whole rate scheme: desired pose/twist and measured L, Ldot -> six valve currents (A)."""
-    L = np.asarray(L, dtype=float)
-    if np.any(L <= 0):
-        raise ModelError(f"rate controller: measured limb lengths L must be positive, got {L.tolist()}")
-    L_d, Ldot_d = desired_limbs(geometry, pose_d, twist_d)
-    return valve_currents(gains, L, Ldot, L_d, Ldot_d)
+    return rate_law(geometry, gains, pose_d, twist_d, L, Ldot)[0]

@@ -9,7 +9,7 @@ import numpy as np
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
-from fmus.controllers.rate_control import RateGains, desired_limbs, rate_control
+from fmus.controllers.rate_control import RateGains, rate_law
 from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, RATE_CONTROLLER_VARIABLES
 
 
@@ -36,10 +36,9 @@ class RateController(TableSlave):
     def _evaluate(self) -> None:
         pose_d = np.array([self.values[n] for n in DESIRED_POSE], dtype=float)
         twist_d = np.array([self.values[n] for n in DESIRED_TWIST], dtype=float)
-        current = rate_control(
+        current, L_d, Ldot_d = rate_law(
             self.geometry, self.gains, pose_d, twist_d, self.vec("L", 6), self.vec("Ldot", 6)
         )
-        L_d, Ldot_d = desired_limbs(self.geometry, pose_d, twist_d)
         self.set_vec("i", current)
         self.set_vec("L_d", L_d)
         self.set_vec("Ldot_d", Ldot_d)

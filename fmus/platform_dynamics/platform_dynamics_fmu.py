@@ -10,15 +10,16 @@ import numpy as np
 from fmus.common.errors import ModelError
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.slave import TableSlave
-from fmus.platform_dynamics.rigid_body import MAX_H_CONDITION, RigidBodyModel, RigidBodyParameters
+from fmus.platform_dynamics.rigid_body import MAX_H_CONDITION, RigidBodyModel
 from fmus.platform_dynamics.table import (
     FORCE_INPUTS,
     LENGTH_OUTPUTS,
-    POSE0,
     POSE_OUTPUTS,
     RATE_OUTPUTS,
     TWIST_OUTPUTS,
     VARIABLES,
+    initial_pose,
+    rigid_body_parameters,
 )
 
 _STATE_OUTPUTS = POSE_OUTPUTS + TWIST_OUTPUTS
@@ -48,34 +49,17 @@ class PlatformDynamics(TableSlave):
     def setup(self) -> None:
         v = self.values
         geometry = geometry_from_values(v)
-        params = RigidBodyParameters(
-            mass=v["top_mass"],
-            J_top=np.array(
-                [
-                    [v["top_Jxx"], -v["top_Jxy"], -v["top_Jxz"]],
-                    [-v["top_Jxy"], v["top_Jyy"], -v["top_Jyz"]],
-                    [-v["top_Jxz"], -v["top_Jyz"], v["top_Jzz"]],
-                ],
-                dtype=float,
-            ),
-            m_lower=v["m_lower"],
-            b_lower=v["b_lower"],
-            J_lower=v["J_lower"],
-            m_upper=v["m_upper"],
-            b_upper=v["b_upper"],
-            J_upper=v["J_upper"],
-            J_upper_axial=v["J_upper_axial"],
-            gravity=v["gravity"],
-        )
+        params = rigid_body_parameters(v)
         h_internal = float(v["h_internal"])
         if not (math.isfinite(h_internal) and h_internal > 0.0):
             raise ModelError(f"parameter h_internal must be positive, got {h_internal}")
-        pose0 = np.array([float(v[n]) for n in POSE0])
+        pose0 = initial_pose(v)
         model = RigidBodyModel(geometry, params)
         model.check_pose(pose0, max_condition=MAX_H_CONDITION, what="initial pose (x0..gamma0)")
         self.model = model
         self.h_internal = h_internal
         self.y = np.concatenate([pose0, np.zeros(6)])
+        self.set_vec("F_hold", model.holding_forces(pose0))
         self._write_outputs()
 
     def step(self, t: float, h: float) -> None:

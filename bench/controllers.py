@@ -1,0 +1,89 @@
+"""Benchmark of the controller FMUs (RateController, ForceController) through fmpy.
+
+Prints us per communication step (set all Real inputs, doStep, get all Real outputs) of each built
+controller FMU beside the trivial yardstick round trip (bench/yardstick.py), the ratio in yardstick
+round trips, and the cost of the pure control laws in process (per evaluation).
+
+    .venv/bin/python bench/controllers.py
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from yardstick import build_yardstick, time_round_trips  # noqa: E402
+
+
+def best_us(func, number: int, repeat: int = 5) -> float:
+    return min(timeit.repeat(func, number=number, repeat=repeat)) / number * 1e6
+
+
+def fmu_io(fmu: str) -> tuple[dict[str, float], list[str]]:
+    """Real inputs with their start values (measured pose slightly off the desired one) and all
+    Real outputs of an FMU."""
+    from fmpy import read_model_description
+
+    md = read_model_description(fmu)
+    inputs = {v.name: float(v.start) for v in md.modelVariables
+              if v.causality == "input" and v.type == "Real"}
+    for name, offset in (("x", 0.002), ("z", -0.003), ("alpha", 0.01), ("gamma", -0.02), ("vz", 0.01)):
+        if name in inputs:
+            inputs[name] += offset
+    outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    return inputs, outputs
+
+
+def law_figures() -> dict[str, float]:
+    """In-process cost (us) of the pure laws at the nominal pose with small errors."""
+    from fmus.common.kinematics import Geometry
+    from fmus.common.parameters import REFERENCE
+    from fmus.controllers.force_control import ConditionLimits, ForceControlLaw, ForceControlOptions
+    from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
+    from fmus.controllers.rate_control import rate_control
+
+    geometry = Geometry.reference()
+    pose_d = np.array(REFERENCE.nominal_pose, dtype=float)
+    pose = pose_d + np.array([0.002, 0.0, -0.003, 0.01, 0.0, -0.02])
+    twist = np.array([0.0, 0.0, 0.01, 0.0, 0.0, 0.0])
+    L = np.full(6, 1.5)
+    Ldot = np.zeros(6)
+    law = ForceControlLaw(geometry, DEFAULT_FORCE_GAINS, ConditionLimits(), ForceControlOptions(), pose)
+    F = np.full(6, 500.0)
+    return {
+        "rate law (us)": best_us(
+            lambda: rate_control(geometry, DEFAULT_RATE_GAINS, pose_d, np.zeros(6), L, Ldot), 5000),
+        "force law (us)": best_us(lambda: law.evaluate(0.0, pose_d, np.zeros(6), pose, twist, F), 5000),
+    }
+
+
+def main() -> int:
+    from harness.build import FMU_SOURCES, build_fmu
+
+    figures = law_figures()
+    with tempfile.TemporaryDirectory(prefix="bench_ctrl_") as tmp:
+        yard = build_yardstick(tmp)
+        yard_us = time_round_trips(yard, {"u": 1.0}, ["y"], 20000, 1e-3)
+        steps = {}
+        for name in ("RateController", "ForceController"):
+            source = next(s for s in FMU_SOURCES if s.model_name == name)
+            fmu = str(build_fmu(source, build_dir=Path(tmp)))
+            inputs, outputs = fmu_io(fmu)
+            steps[name] = (time_round_trips(fmu, inputs, outputs, 5000, 1e-3), len(inputs), len(outputs))
+    for label, value in figures.items():
+        print(f"{label:58s}{value:9.1f}")
+    for name, (us, n_in, n_out) in steps.items():
+        print(f"{name} step (set {n_in}, doStep, get {n_out}) (us){'':{max(0, 20 - len(name))}s}{us:9.1f}"
+              f"   = {us / yard_us:5.1f} yardstick round trips")
+    print(f"{'yardstick round trip (set u, doStep, get y) (us)':58s}{yard_us:9.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
