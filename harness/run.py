@@ -251,14 +251,78 @@ def default_output(path: Path) -> Path:
     return path.parent / f"{name}.csv"
 
 
+@dataclass
+class Outcome:
+    """What `simulate_prepared` did: the execution (its step counter `k`), the error that stopped
+    it (None if it ran to the end) and the wall time of initialisation and stepping."""
+
+    execution: Execution
+    error: HarnessError | None
+    wall_time: float
+    order: list[str]
+
+
+def simulate_prepared(
+    prep: Prepared,
+    step: float,
+    stop_time: float,
+    algorithm: str = "gauss-seidel",
+    observers: Sequence[object] = (),
+    events: Sequence[InputOverride] = (),
+    overrides: Sequence[tuple[str, str, object]] = (),
+) -> Outcome:
+    """Instantiate the components of a prepared archive, apply its parameters (then `overrides`,
+    (component, parameter, value) triples), initialise, step to `stop_time` and terminate.
+
+    The shared core of `run_scenario` and the sweep's tasks. Raises HarnessError before anything
+    runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
+    """
+    from harness.fmu import FmuSlave
+
+    problems = check_experiment(prep.scenario.label, prep.start, stop_time, step)
+    decimation, found = decimations(prep.scenario, step)
+    problems += found
+    if problems:
+        raise ProblemsError(problems)
+    parameters = {name: list(values) for name, values in prep.parameters.items()}
+    for comp, var, value in overrides:
+        parameters.setdefault(comp, []).append((var, value))
+    slaves: list[FmuSlave] = []
+    try:
+        for comp in prep.scenario.components.values():
+            unzipdir, model = prep.loaded.unzipdirs[comp.source], prep.loaded.models[comp.source]
+            slaves.append(FmuSlave(comp.name, unzipdir, model))
+        for s in slaves:
+            for name, value in parameters.get(s.name, []):
+                s.set_value(name, value)
+    except BaseException:
+        for s in slaves:
+            s.free()
+        raise
+    master = ALGORITHMS[algorithm]()
+    ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
+    for observer in observers:
+        ex.add_observer(observer)
+    for event in events:
+        ex.add_manipulator(event)
+    error: HarnessError | None = None
+    wall0 = _time.perf_counter()
+    try:
+        ex.initialize(stop_time)
+        ex.run(n_steps_for(prep.start, stop_time, step))
+    except HarnessError as err:
+        error = err
+    finally:
+        ex.terminate()
+    return Outcome(ex, error, _time.perf_counter() - wall0, list(master.order))
+
+
 def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResult:
     """Check, initialise and run an SSP archive; record to CSV as it goes; return the summary.
 
     Raises HarnessError (ProblemsError) before anything runs if the archive has problems, and
     StepFailedError (with `.result`, the partial RunResult) if a component fails mid-run.
     """
-    from harness.fmu import FmuSlave
-
     options = options or RunOptions()
     path = Path(path)
     output = Path(options.output) if options.output is not None else default_output(path)
@@ -268,42 +332,18 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
             raise ProblemsError(prep.problems)
         assert prep.step is not None and prep.stop is not None
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
-        slaves: list[FmuSlave] = []
-        try:
-            for comp in prep.scenario.components.values():
-                slaves.append(
-                    FmuSlave(comp.name, prep.loaded.unzipdirs[comp.source], prep.loaded.models[comp.source])
-                )
-            for s in slaves:
-                for name, value in prep.parameters.get(s.name, []):
-                    s.set_value(name, value)
-        except BaseException:
-            for s in slaves:
-                s.free()
-            raise
-        algorithm = ALGORITHMS[options.algorithm]()
-        ex = Execution(slaves, prep.connections, prep.step, prep.start, algorithm, prep.decimation)
         every = 1 if options.interval is None else round(options.interval / prep.step)
         recorder = CsvRecorder(output, prep.variables, every)
-        ex.add_observer(recorder)
+        observers: list[object] = [recorder]
         if options.progress:
             from harness.progress import ProgressBar
 
-            ex.add_observer(ProgressBar(n_steps))
-        for event in options.events:
-            ex.add_manipulator(event)
-        error: HarnessError | None = None
-        wall0 = _time.perf_counter()
-        try:
-            ex.initialize(prep.stop)
-            ex.run(n_steps)
-        except HarnessError as err:
-            error = err
-        finally:
-            ex.terminate()
-        wall = _time.perf_counter() - wall0
-    steps_done = ex.k
-    end_time = ex.time(steps_done)
+            observers.append(ProgressBar(n_steps))
+        outcome = simulate_prepared(
+            prep, prep.step, prep.stop, options.algorithm, observers, options.events
+        )
+    steps_done = outcome.execution.k
+    end_time = outcome.execution.time(steps_done)
     result = RunResult(
         output,
         recorder.columns,
@@ -313,10 +353,10 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         prep.start,
         end_time,
         prep.step,
-        algorithm.name,
-        list(algorithm.order),
-        wall,
-        wall / (end_time - prep.start) if end_time > prep.start else math.inf,
+        options.algorithm,
+        outcome.order,
+        outcome.wall_time,
+        outcome.wall_time / (end_time - prep.start) if end_time > prep.start else math.inf,
     )
     if recorder.rows >= 2:
         result.metrics = _metrics_from_csv(output, recorder.columns)
@@ -324,9 +364,9 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         from harness.plot import plot_csv
 
         result.plot = plot_csv(output, Path(options.plot), result.metrics)
-    if error is not None:
-        error.result = result  # type: ignore[attr-defined]
-        raise error
+    if outcome.error is not None:
+        outcome.error.result = result  # type: ignore[attr-defined]
+        raise outcome.error
     return result
 
 

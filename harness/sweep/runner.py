@@ -219,44 +219,16 @@ def execute(prep: Any, task: VariantTask) -> tuple[dict[str, Any], bytes | None]
     with the variant's overrides appended to the bound parameters; raises HarnessError on failure
     (StepFailedError carries `.row` with the partial figures).
     """
-    from harness.fmu import FmuSlave
-    from harness.master import ALGORITHMS, Execution, n_steps_for
-    from harness.validate import check_experiment, decimations
+    from harness.master import n_steps_for
+    from harness.run import simulate_prepared
 
-    problems = check_experiment("variant", prep.start, task.stop_time, task.step)
-    dec, found = decimations(prep.scenario, task.step)
-    problems += found
-    if problems:
-        raise HarnessError.from_problem(problems[0])
-    n_steps = n_steps_for(prep.start, task.stop_time, task.step)
-    params = {name: list(values) for name, values in prep.parameters.items()}
-    for comp, var, value in task.overrides:
-        params.setdefault(comp, []).append((var, value))
-    slaves: list[FmuSlave] = []
-    try:
-        for comp in prep.scenario.components.values():
-            slaves.append(FmuSlave(comp.name, prep.loaded.unzipdirs[comp.source],
-                                   prep.loaded.models[comp.source]))
-        for s in slaves:
-            for name, value in params.get(s.name, []):
-                s.set_value(name, value)
-    except BaseException:
-        for s in slaves:
-            s.free()
-        raise
-    ex = Execution(slaves, prep.connections, task.step, prep.start, ALGORITHMS[task.algorithm](), dec)
     wanted = prep.variables if task.trace else [
         (c, v) for c, v in prep.variables if c in ("platform", "setpoint")]
-    rec = _ArrayRecorder(list(wanted), n_steps)
-    ex.add_observer(rec)
-    error: HarnessError | None = None
-    try:
-        ex.initialize(task.stop_time)
-        ex.run(n_steps)
-    except HarnessError as err:
-        error = err
-    finally:
-        ex.terminate()
+    rec = _ArrayRecorder(list(wanted), n_steps_for(prep.start, task.stop_time, task.step))
+    outcome = simulate_prepared(
+        prep, task.step, task.stop_time, task.algorithm, [rec], overrides=task.overrides
+    )
+    ex, error = outcome.execution, outcome.error
     row: dict[str, Any] = {"steps_done": ex.k, "end_time": ex.time(ex.k)}
     if error is None:
         last = rec.data[rec.rows - 1, 1:] if rec.rows else np.array([])
