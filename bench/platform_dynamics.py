@@ -192,9 +192,14 @@ def main(startup: bool = True) -> int:
 
 
 if __name__ == "__main__":
+    # children leave with os._exit: pythonfmu 0.7's library destructor (finalizePythonInterpreter)
+    # reads freed memory at process exit, which aborts the process now and then once numba is used
+    # inside an FMU ("corrupted double-linked list"); the figures are printed before that
     if len(sys.argv) > 1 and sys.argv[1] == "--round-trips":
-        print(json.dumps(child_round_trips(sys.argv[2], sys.argv[3], json.loads(sys.argv[4]))))
+        print(json.dumps(child_round_trips(sys.argv[2], sys.argv[3], json.loads(sys.argv[4]))), flush=True)
+        os._exit(0)
     elif len(sys.argv) > 1 and sys.argv[1] == "--startup":
-        print(json.dumps(child_startup(sys.argv[2], json.loads(sys.argv[3]))))
+        print(json.dumps(child_startup(sys.argv[2], json.loads(sys.argv[3]))), flush=True)
+        os._exit(0)
     else:
         sys.exit(main(startup="--no-startup" not in sys.argv))

@@ -71,6 +71,18 @@ def _print_summary(result) -> None:
         print(f"plot {result.plot}")
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from harness.compare import compare, format_table
+
+    results = compare(
+        args.archives, args.out_dir, step=args.step, algorithm=args.algorithm, interval=args.interval,
+        sets=args.set or (), progress=not args.quiet,
+    )
+    print(format_table(results), end="")
+    print(f"wrote {args.out_dir / 'comparison.csv'} and {args.out_dir / 'comparison.png'}")
+    return 0
+
+
 def _cmd_info(args: argparse.Namespace) -> int:
     from harness.run import describe_archive
 
@@ -128,6 +140,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", type=Path, metavar="FILE.png", help="also plot the recorded columns")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("compare", help="run scenarios on the same move; figure and table of the metrics")
+    p.add_argument("archives", type=Path, nargs="+", help="scenario archives (.ssp or folders)")
+    p.add_argument("--out-dir", type=Path, default=Path("build/results"), help="default: build/results")
+    p.add_argument("--step", type=_positive_float, help="communication step in s (default: each archive's)")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--interval", type=_positive_float, help="output interval in s (a multiple of the step)")
+    p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override in every scenario")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("env", help='environment a non-Python FMI host needs (eval "$(harness env)")')
     p.set_defaults(func=_cmd_env)

@@ -1,0 +1,148 @@
+"""`harness compare`: run several scenarios on the same move; a figure like the paper's Figs. 5-10
+(x, y, z against time, one column per scheme) and a table of the step-response metrics."""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness.metrics import PoseStepMetrics
+from harness.run import RunOptions, run_scenario
+
+#: What each comparison run records: the platform pose and the setpoint (small CSVs).
+RECORDED = ("platform.x", "platform.y", "platform.z", "platform.alpha", "platform.beta", "platform.gamma",
+            "setpoint.*_d")
+TABLE_COLUMNS = ("scenario", "settling_time_s", "rise_time_s", "overshoot_pct", "steady_state_error_m",
+                 "peak_dev_x_m", "peak_dev_y_m", "wall_time_s", "real_time_factor")
+
+
+@dataclass(frozen=True)
+class SchemeResult:
+    """One scenario's run: its name, trajectory CSV and metrics."""
+
+    name: str
+    csv: Path
+    metrics: PoseStepMetrics | None
+    wall_time: float
+    real_time_factor: float
+
+    def row(self) -> dict[str, object]:
+        m = self.metrics
+        if m is None:
+            return {"scenario": self.name}
+        return {
+            "scenario": self.name,
+            "settling_time_s": m.step.settling_time,
+            "rise_time_s": m.step.rise_time,
+            "overshoot_pct": 100 * m.step.overshoot,
+            "steady_state_error_m": m.step.steady_state_error,
+            "peak_dev_x_m": m.other_peak_deviation.get("x", math.nan),
+            "peak_dev_y_m": m.other_peak_deviation.get("y", math.nan),
+            "wall_time_s": self.wall_time,
+            "real_time_factor": self.real_time_factor,
+        }
+
+
+def scenario_name(path: Path) -> str:
+    return path.name.removesuffix(".ssp")
+
+
+def compare(
+    archives: Sequence[Path],
+    out_dir: Path,
+    step: float | None = None,
+    algorithm: str = "gauss-seidel",
+    interval: float | None = None,
+    sets: Sequence[str] = (),
+    progress: bool = True,
+) -> list[SchemeResult]:
+    """Run every archive, write `<scenario>.csv`, `comparison.csv` and `comparison.png` into out_dir."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results = []
+    for archive in archives:
+        name = scenario_name(Path(archive))
+        result = run_scenario(
+            archive,
+            RunOptions(step=step, algorithm=algorithm, output=out_dir / f"{name}.csv", interval=interval,
+                       variables=RECORDED, sets=sets, progress=progress),
+        )
+        results.append(SchemeResult(name, result.output, result.metrics, result.wall_time,
+                                    result.real_time_factor))
+    write_table(results, out_dir / "comparison.csv")
+    plot_comparison(results, out_dir / "comparison.png")
+    return results
+
+
+def write_table(results: Sequence[SchemeResult], path: Path) -> Path:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=TABLE_COLUMNS)
+        writer.writeheader()
+        for r in results:
+            writer.writerow(r.row())
+    return path
+
+
+def format_table(results: Sequence[SchemeResult]) -> str:
+    """The metrics as a Markdown table (times in s, deviations in um)."""
+    lines = [
+        "| scenario | settling (2%) s | rise (10-90%) s | overshoot % | steady-state error um "
+        "| peak x um | peak y um | real-time factor |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        row = r.row()
+        if r.metrics is None:
+            lines.append(f"| {r.name} | - | - | - | - | - | - | - |")
+            continue
+        lines.append(
+            f"| {r.name} | {row['settling_time_s']:.4g} | {row['rise_time_s']:.4g} | "
+            f"{row['overshoot_pct']:.3g} | {1e6 * row['steady_state_error_m']:.3g} | "
+            f"{1e6 * row['peak_dev_x_m']:.3g} | {1e6 * row['peak_dev_y_m']:.3g} | "
+            f"{row['real_time_factor']:.3g} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _read(path: Path) -> dict[str, np.ndarray]:
+    with path.open() as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        data = np.array([[float(x) for x in row] for row in reader])
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def plot_comparison(results: Sequence[SchemeResult], path: Path) -> Path:
+    """x and y (um, from their initial value) and z (mm) against time, one column per scenario."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, len(results), figsize=(4.2 * len(results), 7.5), sharex="col",
+                             squeeze=False)
+    for col, r in enumerate(results):
+        data = _read(r.csv)
+        t = data["time"]
+        for row, (axis, scale, unit) in enumerate((("x", 1e6, "um"), ("y", 1e6, "um"), ("z", 1e3, "mm"))):
+            ax = axes[row][col]
+            y = data[f"platform.{axis}"]
+            if axis == "z":
+                ax.plot(t, scale * y, label="platform.z")
+                if "setpoint.z_d" in data:
+                    ax.plot(t, scale * data["setpoint.z_d"], "--", lw=0.8, label="setpoint")
+                ax.legend(fontsize=7, loc="lower right")
+            else:
+                ax.plot(t, scale * (y - y[0]))
+            ax.set_ylabel(f"{axis} ({unit})" if axis == "z" else f"{axis} - {axis}(0) ({unit})")
+            ax.grid(alpha=0.3)
+        axes[0][col].set_title(r.name)
+        axes[-1][col].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
