@@ -18,7 +18,8 @@ from harness.run import RunOptions, run_scenario
 RECORDED = ("platform.x", "platform.y", "platform.z", "platform.alpha", "platform.beta", "platform.gamma",
             "setpoint.*_d")
 TABLE_COLUMNS = ("scenario", "settling_time_s", "rise_time_s", "overshoot_pct", "steady_state_error_m",
-                 "peak_dev_x_m", "peak_dev_y_m", "wall_time_s", "real_time_factor")
+                 "peak_dev_x_m", "peak_dev_y_m", "int_dev_x_m_s", "int_dev_y_m_s", "wall_time_s",
+                 "real_time_factor")
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,8 @@ class SchemeResult:
             "steady_state_error_m": m.step.steady_state_error,
             "peak_dev_x_m": m.other_peak_deviation.get("x", math.nan),
             "peak_dev_y_m": m.other_peak_deviation.get("y", math.nan),
+            "int_dev_x_m_s": m.other_integral_deviation.get("x", math.nan),
+            "int_dev_y_m_s": m.other_integral_deviation.get("y", math.nan),
             "wall_time_s": self.wall_time,
             "real_time_factor": self.real_time_factor,
         }
@@ -88,21 +91,23 @@ def write_table(results: Sequence[SchemeResult], path: Path) -> Path:
 
 
 def format_table(results: Sequence[SchemeResult]) -> str:
-    """The metrics as a Markdown table (times in s, deviations in um)."""
+    """The metrics as a Markdown table (times in s, deviations in um, integral deviations over the
+    first 0.3 s after the step in um.s)."""
     lines = [
         "| scenario | settling (2%) s | rise (10-90%) s | overshoot % | steady-state error um "
-        "| peak x um | peak y um | real-time factor |",
-        "|---|---|---|---|---|---|---|---|",
+        "| peak x um | peak y um | int. x um.s | int. y um.s | real-time factor |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         row = r.row()
         if r.metrics is None:
-            lines.append(f"| {r.name} | - | - | - | - | - | - | - |")
+            lines.append(f"| {r.name} | - | - | - | - | - | - | - | - | - |")
             continue
         lines.append(
             f"| {r.name} | {row['settling_time_s']:.4g} | {row['rise_time_s']:.4g} | "
             f"{row['overshoot_pct']:.3g} | {1e6 * row['steady_state_error_m']:.3g} | "
             f"{1e6 * row['peak_dev_x_m']:.3g} | {1e6 * row['peak_dev_y_m']:.3g} | "
+            f"{1e6 * row['int_dev_x_m_s']:.3g} | {1e6 * row['int_dev_y_m_s']:.3g} | "
             f"{row['real_time_factor']:.3g} |"
         )
     return "\n".join(lines) + "\n"

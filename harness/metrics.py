@@ -12,6 +12,9 @@ with a steady-state error still has a settling time; r = (y - y0) / (y_end - y0)
 * overshoot: max(0, max r - 1) as a fraction of the response's final change (0.05 = 5 %).
 * steady-state error: y_final - y_end, the commanded final value minus the response at the end.
 * peak deviation of another axis: max |q(t) - q(t_step)| over t >= t_step.
+* integral deviation of another axis: the integral of |q(t) - q(t_step)| over the fixed window
+  [t_step, t_step + window] (window 0.3 s by default, the same for every scenario, so a slow and a
+  fast scheme are weighed over the same time; clipped to the record). Unit: axis unit times s.
 """
 
 from __future__ import annotations
@@ -51,6 +54,8 @@ class PoseStepMetrics:
     axis: str
     step: StepMetrics
     other_peak_deviation: dict[str, float] = field(default_factory=dict)
+    other_integral_deviation: dict[str, float] = field(default_factory=dict)
+    window: float = math.nan
 
     def summary(self) -> str:
         s = self.step
@@ -64,6 +69,10 @@ class PoseStepMetrics:
         ]
         for ax, dev in self.other_peak_deviation.items():
             lines.append(f"  peak deviation {ax:<6} {dev:.6g} {AXIS_UNITS.get(ax, '')}")
+        for ax, dev in self.other_integral_deviation.items():
+            lines.append(
+                f"  integral deviation {ax:<6} {dev:.6g} {AXIS_UNITS.get(ax, '')}.s (first {self.window:g} s)"
+            )
         return "\n".join(lines)
 
 
@@ -132,6 +141,7 @@ def pose_step_metrics(
     platform: str = "platform",
     setpoint: str = "setpoint",
     band: float = 0.02,
+    window: float = 0.3,
 ) -> PoseStepMetrics | None:
     """Metrics of the commanded axis from recorded columns (`time`, `platform.z`, `setpoint.z` ...).
 
@@ -167,11 +177,15 @@ def pose_step_metrics(
         t_step, y0, y_final = float(t[0]), float(y[0]), float(sp[-1])
     step = step_metrics(t, pairs[axis][1], t_step, y0, y_final, band)
     sel = t >= t_step
-    others = {}
+    in_window = sel & (t <= t_step + window * (1 + 1e-9))
+    others, integrals = {}, {}
     for ax in POSE_AXES:
         col = cols.get(f"{platform}.{ax}")
         if ax == axis or col is None:
             continue
         q = col[sel]
         others[ax] = float(np.max(np.abs(q - q[0])))
-    return PoseStepMetrics(axis, step, others)
+        dev = np.abs(col[in_window] - q[0])
+        tw = t[in_window]
+        integrals[ax] = float(np.sum(0.5 * (dev[1:] + dev[:-1]) * np.diff(tw))) if len(tw) > 1 else 0.0
+    return PoseStepMetrics(axis, step, others, integrals, window)

@@ -421,3 +421,46 @@ def propose_rate_gains(
         for r in kv_ratio_grid
     ]
     return _best(candidates, zeta, zeta_min, "rate")
+
+
+def gain_margin(
+    model: LinearModel,
+    scheme: str,
+    gains: RateGains | ForceGains,
+    factor_max: float = 1e3,
+    rel_tol: float = 1e-3,
+) -> float:
+    """The factor by which all loop gains can be multiplied before the linear closed loop loses
+    stability (the largest real part of its poles crosses zero); bisection on a log scale.
+
+    Rate scheme: kp and kv scaled; force scheme: Kp, Kv and kf scaled. Returns inf if the loop is
+    still stable at `factor_max`; ModelError if it is unstable at factor 1.
+    """
+
+    def scaled(f: float) -> RateGains | ForceGains:
+        if isinstance(gains, RateGains):
+            return RateGains(gains.kp * f, gains.kv * f, gains.rated_current)
+        return ForceGains(tuple(f * k for k in gains.Kp), tuple(f * k for k in gains.Kv), gains.kf * f,
+                          gains.xs_max)
+
+    def stable(f: float) -> bool:
+        return bool(np.max(closed_loop_poles(model, scheme, scaled(f)).real) < 0.0)
+
+    if not stable(1.0):
+        raise ModelError(f"{scheme} scheme: the closed loop is unstable at the given gains")
+    lo, hi = 1.0, 2.0
+    while stable(hi):
+        lo, hi = hi, 2.0 * hi
+        if hi > factor_max:
+            return math.inf
+    while hi / lo > 1.0 + rel_tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def rate_gain_margin(model: LinearModel | None = None) -> float:
+    """Gain margin of the default rate-scheme gains at the nominal pose (full linear model)."""
+    from fmus.controllers.gains import DEFAULT_RATE_GAINS
+
+    return gain_margin(model or linear_model(), "rate", DEFAULT_RATE_GAINS)

@@ -72,5 +72,11 @@ def test_pose_helper_finds_the_commanded_axis_and_the_other_axes():
     assert pm.step.rise_time == pytest.approx(tau * math.log(9), rel=1e-3)
     assert pm.other_peak_deviation["x"] == pytest.approx(1e-5, rel=1e-3)
     assert pm.other_peak_deviation["y"] == 0.0
-    assert "commanded axis z" in pm.summary()
+    # integral of |1e-5 sin(40 tau)| over the 0.3 s window: whole half-waves of area 2e-5/40 each
+    # (40 * 0.3 = 12 rad = 3.82 half-waves) plus the analytic area of the partial last one
+    w = 40 * 0.3
+    n_half = int(w // math.pi)
+    expected = 1e-5 / 40 * (2 * n_half + (1 - math.cos(w - n_half * math.pi)))
+    assert pm.other_integral_deviation["x"] == pytest.approx(expected, rel=1e-3)
+    assert "commanded axis z" in pm.summary() and "integral deviation x" in pm.summary()
     assert pose_step_metrics({"time": T, "platform.z": z}) is None

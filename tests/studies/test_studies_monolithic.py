@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import importlib.util
 import shutil
+import sys
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO
 
 from fmus.common.variables import Variable
 from fmus.controllers.force_controller_fmu import ForceController
@@ -31,6 +31,7 @@ from studies.scenario_values import (
 )
 
 pytestmark = pytest.mark.fmu
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _holding_sets(archive: Path) -> list[str]:
@@ -160,12 +161,16 @@ def test_rhs_pieces_equal_the_fmu_classes(name: str, request: pytest.FixtureRequ
         act, _ = _instantiate(HydraulicActuator, av, {"L": sig["L"][k], "Ldot": sig["Ldot"][k], **cmd})
         F, F_meas = _get(act, "F", "F_meas")
         np.testing.assert_allclose([F, F_meas], [sig["F"][k], sig["F_meas"][k]], rtol=1e-13, atol=1e-9)
-        h = 1e-8
+        h = 1e-10  # the spool opens during the step: the mean pressure rate differs at O(h)
         assert act.do_step(0.0, h)
-        p1h, p2h, xsh = _get(act, "p1", "p2", "xs")
+        p1h, p2h = _get(act, "p1", "p2")
         rates = ydot[12 + 4 * k : 16 + 4 * k]
         np.testing.assert_allclose([(p1h - p1) / h, (p2h - p2) / h], rates[:2], rtol=1e-3,
                                    atol=1e-3 * np.abs(rates[:2]).max())
+        act, _ = _instantiate(HydraulicActuator, av, {"L": sig["L"][k], "Ldot": sig["Ldot"][k], **cmd})
+        h = 1e-7  # spool: long enough for the exact transition matrix to resolve it
+        assert act.do_step(0.0, h)
+        xsh = _get(act, "xs")[0]
         if spec.scheme == "rate":  # servovalve: xs(h) = dvs h^2 / 2 from rest
             np.testing.assert_allclose(xsh / (0.5 * h * h), rates[3], rtol=1e-3)
             assert rates[2] == 0.0 and abs(rates[3]) > 0
@@ -199,6 +204,7 @@ def test_cosimulation_converges_to_it_at_first_order(name, algorithm, steps, req
 def _generator():
     spec = importlib.util.spec_from_file_location("ssp_generate", REPO / "ssp" / "generate.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
     spec.loader.exec_module(module)
     return module
 
