@@ -19,8 +19,9 @@ venv: $(STAMP)
 build: $(STAMP)
 	$(BIN)/harness build
 
+# the default scenario: the paper's move under the force scheme with gravity feed-forward
 run: build
-	$(BIN)/harness demo
+	$(BIN)/harness run build/ssp/step_force_ff.ssp --plot build/ssp/step_force_ff.png
 
 test: build
 	$(BIN)/ruff check .

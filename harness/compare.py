@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.metrics import PoseStepMetrics
+from harness.recorder import read_csv
 from harness.run import RunOptions, run_scenario
 
 #: What each comparison run records: the platform pose and the setpoint (small CSVs).
@@ -113,14 +114,6 @@ def format_table(results: Sequence[SchemeResult]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _read(path: Path) -> dict[str, np.ndarray]:
-    with path.open() as f:
-        reader = csv.reader(f)
-        header = next(reader)
-        data = np.array([[float(x) for x in row] for row in reader])
-    return {name: data[:, i] for i, name in enumerate(header)}
-
-
 def plot_comparison(results: Sequence[SchemeResult], path: Path) -> Path:
     """x and y (um, from their initial value) and z (mm) against time, one column per scenario."""
     import matplotlib
@@ -131,7 +124,7 @@ def plot_comparison(results: Sequence[SchemeResult], path: Path) -> Path:
     fig, axes = plt.subplots(3, len(results), figsize=(4.2 * len(results), 7.5), sharex="col",
                              squeeze=False)
     for col, r in enumerate(results):
-        data = _read(r.csv)
+        data = {k: np.asarray(v) for k, v in read_csv(r.csv).items()}
         t = data["time"]
         for row, (axis, scale, unit) in enumerate((("x", 1e6, "um"), ("y", 1e6, "um"), ("z", 1e3, "mm"))):
             ax = axes[row][col]

@@ -133,7 +133,8 @@ def _parse_set(spec: str, scenario: Scenario, loaded: LoadedModels) -> tuple[str
 def _select_variables(
     patterns: Sequence[str] | None, scenario: Scenario, loaded: LoadedModels
 ) -> tuple[list[tuple[str, str]], list[Problem]]:
-    """Recorded variables: `component.variable` names or fnmatch patterns; default all outputs."""
+    """Recorded variables: `component.variable` names or fnmatch patterns (`platform.L[[]*`
+    matches the limb lengths); default all outputs."""
     allv = []
     for comp in scenario.components.values():
         model = loaded.models.get(comp.source)
@@ -144,7 +145,10 @@ def _select_variables(
     chosen: list[tuple[str, str]] = []
     problems = []
     for pat in patterns:
-        hits = [(c, n) for c, n, v in allv if fnmatch.fnmatchcase(f"{c}.{n}", pat) and v.type in NUMERIC]
+        # an exact name first: FMI vector names such as L[1] are fnmatch character classes
+        hits = [(c, n) for c, n, v in allv if f"{c}.{n}" == pat and v.type in NUMERIC] or [
+            (c, n) for c, n, v in allv if fnmatch.fnmatchcase(f"{c}.{n}", pat) and v.type in NUMERIC
+        ]
         if not hits:
             problems.append(Problem("--variables", pat, "matches no numeric variable of the system"))
         chosen.extend(h for h in hits if h not in chosen)
