@@ -1,7 +1,8 @@
 """The default controller gains, in one place (chosen with `linear_analysis`, see README).
 
-Both sets are the rounded output of the gain proposal at the nominal pose with the reference
-parameters (fmus.common.parameters.REFERENCE), full linear models (cylinders and valves included):
+Both sets start from the rounded output of the gain proposal at the nominal pose with the reference
+parameters (fmus.common.parameters.REFERENCE), full linear models (cylinders and valves included),
+times the tuning scale below:
 
 * rate scheme: `propose_rate_gains(linear_model(), zeta=0.7, zeta_min=0.0)`: the fastest slowest pole
   with damping >= 0.7 while every pole stays stable. The lightly damped hydraulic modes (cylinder
@@ -14,6 +15,8 @@ parameters (fmus.common.parameters.REFERENCE), full linear models (cylinders and
 
 from __future__ import annotations
 
+import math
+
 from fmus.controllers.force_control import ForceGains
 from fmus.controllers.rate_control import RateGains
 
@@ -22,7 +25,12 @@ FORCE_ZETA, FORCE_ZETA_MIN = 0.7, 0.2
 
 #: Re-run the proposals (and update these numbers and the README) when REFERENCE changes: the test
 #: tests/unit/test_linear_analysis.py::test_default_gains_are_the_rounded_proposals checks them.
-DEFAULT_RATE_GAINS = RateGains(kp=0.141, kv=0.0)  # A/m, A.s/m
+#: The scale that `python -m studies.tuning` picks on top of each proposal, by one procedure for
+#: both schemes (fastest 2 % settling with overshoot <= 10 % and a 6 dB gain margin left; README).
+RATE_TUNING_SCALE = math.sqrt(2)
+FORCE_TUNING_SCALE = 1.0
+
+DEFAULT_RATE_GAINS = RateGains(kp=0.200, kv=0.0)  # A/m, A.s/m: 0.1414 (proposal) x sqrt(2) (tuning)
 
 DEFAULT_FORCE_GAINS = ForceGains(
     Kp=(1.11e7, 1.11e7, 1.14e7, 1.19e6, 1.19e6, 2.08e6),  # N/m (x, y, z), N.m/rad (alpha, beta, gamma)

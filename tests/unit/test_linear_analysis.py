@@ -16,6 +16,7 @@ from fmus.controllers.linear_analysis import (
     conserved_pressure_levels,
     damping_ratios,
     full_state_matrix,
+    gain_margin,
     limb_inclusive_mass_matrix,
     linear_model,
     place_rigid_body_poles,
@@ -175,7 +176,9 @@ def test_default_gains_meet_their_design_criteria():
     model = linear_model()
     rate = closed_loop_poles(model, "rate", default_gains.DEFAULT_RATE_GAINS)
     assert rate.real.max() < 0
-    assert damping_ratios(np.array([slowest_pole(rate)]))[0] >= default_gains.RATE_ZETA
+    # the tuned rate gains (proposal x RATE_TUNING_SCALE) keep the tuning's 6 dB gain margin
+    assert gain_margin(model, "rate", default_gains.DEFAULT_RATE_GAINS) >= 2.0
+    assert gain_margin(model, "force", default_gains.DEFAULT_FORCE_GAINS) >= 2.0
     force = closed_loop_poles(model, "force", default_gains.DEFAULT_FORCE_GAINS)
     assert force.real.max() < 0
     assert damping_ratios(np.array([slowest_pole(force)]))[0] >= default_gains.FORCE_ZETA
@@ -187,10 +190,12 @@ def test_default_gains_meet_their_design_criteria():
 def test_default_gains_are_the_rounded_proposals():
     model = linear_model()
     rate = propose_rate_gains(model, default_gains.RATE_ZETA, default_gains.RATE_ZETA_MIN)
-    assert rate.gains.kp == pytest.approx(default_gains.DEFAULT_RATE_GAINS.kp, rel=5e-3)
+    scale = default_gains.RATE_TUNING_SCALE
+    assert rate.gains.kp * scale == pytest.approx(default_gains.DEFAULT_RATE_GAINS.kp, rel=5e-3)
     assert rate.gains.kv == pytest.approx(default_gains.DEFAULT_RATE_GAINS.kv, abs=1e-12)
     force = propose_force_gains(model, default_gains.FORCE_ZETA, default_gains.FORCE_ZETA_MIN)
     d = default_gains.DEFAULT_FORCE_GAINS
+    assert default_gains.FORCE_TUNING_SCALE == 1.0  # the tuning kept the proposal
     np.testing.assert_allclose(force.gains.Kp, d.Kp, rtol=5e-3)
     np.testing.assert_allclose(force.gains.Kv, d.Kv, rtol=5e-3)
     assert force.gains.kf == pytest.approx(d.kf, rel=5e-3)
