@@ -91,6 +91,8 @@ def _logger(env: object, instance: bytes, status: int, category: bytes, message:
         sink = _LOGS.get(name)
         if sink is not None:
             sink.append(f"[{status_label(status)}] {text}" if status else text)
+        else:  # an instance the harness does not own (plain fmpy in the same process): print as fmpy does
+            print(f"[{status_label(status)}] {text}", flush=True)
     except Exception:  # pragma: no cover - never raise into C
         pass
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import shutil
 import sys
 import tempfile
 import time as _time
@@ -142,6 +143,14 @@ def run_study(
     stop_times = {**STUDY_STOP, **(stop_times or {})}
     rows: list[AccuracyRow] = []
     refs: dict[str, MonolithicResult] = {}
+    with tempfile.TemporaryDirectory(prefix="accuracy_archives_") as snap:
+        for name in scenarios:  # a snapshot: a rebuild during the study cannot mix two versions
+            shutil.copy2(archives / f"{name}.ssp", Path(snap) / f"{name}.ssp")
+        _study(Path(snap), scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs)
+    return rows, refs
+
+
+def _study(archives, scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs) -> None:
     for name in scenarios:
         archive = archives / f"{name}.ssp"
         model = MonolithicModel(read_system(archive))
@@ -161,7 +170,6 @@ def run_study(
                 log(f"  {alg:12s} h={h:.0e}: max|dz| {row.err_z * 1e6:10.4g} um, max|dx| "
                     f"{row.err_x * 1e6:9.3g} um, max|dy| {row.err_y * 1e6:9.3g} um  "
                     f"({row.wall_time:.1f} s wall{'' if row.status == 'ok' else ', ' + row.status})")
-    return rows, refs
 
 
 def write_csv(rows: Sequence[AccuracyRow], path: Path) -> Path:
@@ -221,7 +229,7 @@ def plot(rows: Sequence[AccuracyRow], path: Path, tol: float = Z_TOLERANCE) -> P
         ref = next((r for r in sorted(rows, key=lambda r: r.step) if math.isfinite(r.err_z)), None)
         if ref is not None:
             h = np.array(steps)
-            ax.loglog(h, ref.err_z * h / ref.step, ":", color="gray", label="first order (slope 1)")
+            ax.loglog(h, 0.3 * ref.err_z * h / ref.step, ":", color="gray", label="first order (slope 1)")
     ax.axhline(tol, color="red", lw=0.8, label=f"{tol * 1e6:g} um = 1 % of the 2 mm move")
     ax.set_xlabel("communication step h (s)")
     ax.set_ylabel("max |z_cosim - z_monolithic| (m)")

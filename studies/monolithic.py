@@ -332,8 +332,10 @@ class MonolithicResult:
         return out[0] if scalar else out
 
     def piece_at(self, t: float) -> Piece:
+        """The piece with t0 <= t < t1 (the last one for its end): at a breakpoint the new law holds,
+        as in the co-simulation (the setpoint steps at t_start)."""
         for p, _ in self.segments:
-            if t <= p.t1:
+            if t < p.t1:
                 return p
         return self.segments[-1][0]
 
@@ -413,6 +415,9 @@ class MonolithicResult:
         for var in ("L", "Ldot"):
             for k in range(N_LIMBS):
                 cols[f"{p}.{var}[{k + 1}]"] = s[var][:, k]
+        hold = self.model.holding_forces()
+        for k in range(N_LIMBS):
+            cols[f"{p}.F_hold[{k + 1}]"] = np.full(len(self.time), hold[k])
         return cols
 
     def write_csv(self, path: Path | str) -> Path:

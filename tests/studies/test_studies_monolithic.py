@@ -67,6 +67,25 @@ def test_rate_scheme_without_a_move_stays_at_rest(step_rate: Path):
     assert np.max(np.abs(pose - pose[0])) < 1e-10
 
 
+def test_csv_has_the_columns_of_harness_run_and_the_metrics_apply(step_rate: Path, tmp_path: Path):
+    from harness.metrics import pose_step_metrics
+    from harness.run import RunOptions, run_scenario
+
+    run = run_scenario(step_rate, RunOptions(stop_time=0.002, output=tmp_path / "h.csv", progress=False))
+    res = MonolithicModel(read_system(step_rate)).simulate(0.15, interval=1e-3)
+    path = res.write_csv(tmp_path / "m.csv")
+    with open(path) as fh:
+        header = fh.readline().strip().split(",")
+    assert set(header) == set(run.columns) and header[0] == "time"
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert data.shape == (151, len(header))
+    cols = {name: data[:, j] for j, name in enumerate(header)}
+    np.testing.assert_allclose(cols["platform.z"], res.pose[:, 2], rtol=0, atol=0)
+    metrics = pose_step_metrics(cols)
+    assert metrics.axis == "z" and metrics.step.t_step == pytest.approx(0.1)
+    assert metrics.step.y_final - metrics.step.y0 == pytest.approx(0.002)
+
+
 # ------------------------------------------------------------------------------ (2) the pieces
 def _vr(slave, name: str) -> int:
     return next(vr for vr, var in slave.vars.items() if var.name == name)
