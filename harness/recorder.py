@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
+
 from harness.errors import HarnessError
 from harness.master import Execution
 
@@ -73,6 +75,8 @@ class CsvRecorder:
                 j = len(arrays) - 1
             plan.append((j, idx))
         self._arrays, self._plan = arrays, plan
+        offsets = np.cumsum([0, *(len(a) for a in arrays)])
+        self._flat_index = np.array([offsets[j] + i for j, i in plan], dtype=np.intp)
 
     def sample(self, k: int, t: float) -> None:
         if k % self.every:
@@ -81,9 +85,8 @@ class CsvRecorder:
             self._resolve()
         if self._probes:
             self._ex.refresh_probes()
-        lists = [a.tolist() for a in self._arrays]
-        row = [repr(t), *(repr(lists[j][i]) for j, i in self._plan)]
-        self._pending.append(",".join(row))
+        values = np.concatenate(self._arrays)[self._flat_index].tolist()
+        self._pending.append(repr(t) + "," + ",".join(map(repr, values)) if values else repr(t))
         self.rows += 1
         if len(self._pending) >= 512 or _time.monotonic() - self._last_flush > self.flush_seconds:
             self.flush()

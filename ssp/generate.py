@@ -36,7 +36,10 @@ SERVO, PROPORTIONAL = 1, 2
 
 #: Scenario defaults: the paper's move (z 1.400 -> 1.402 m at t = 0.1 s).
 STOP_TIME = {"step_rate": 2.5, "step_force": 0.4, "step_force_ff": 0.4}
-BASE_STEP = 1e-4  # s: chosen by the accuracy study against the monolithic reference (README, Results)
+#: s: the largest steps that keep the co-simulated z within 1 % of the move (20 um) of the monolithic
+#: reference at all times for both master algorithms (`python -m studies.accuracy`, README Results):
+#: the rate scheme 5e-4 s (Jacobi diverges at 1e-3 s), the force schemes 1e-4 s (Jacobi: 92 um at 2e-4 s).
+BASE_STEP = {"step_rate": 5e-4, "step_force": 1e-4, "step_force_ff": 1e-4}
 
 POSE = ("x", "y", "z", "alpha", "beta", "gamma")
 TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
@@ -114,7 +117,7 @@ def scenario(name: str) -> SystemWriter:
         "step_force_ff": "force_controller_ff.ssv",
     }[name]
     actuator_ssv = "actuator_servovalve.ssv" if scheme == "rate" else "actuator_proportional.ssv"
-    system = SystemWriter(name, start=0.0, stop=STOP_TIME[name], step=BASE_STEP)
+    system = SystemWriter(name, start=0.0, stop=STOP_TIME[name], step=BASE_STEP[name])
     system.component("setpoint", SETPOINT.source, SETPOINT.connectors(), parameters="setpoint_paper_move.ssv")
     system.component("controller", controller.source, controller.connectors(), parameters=controller_ssv)
     for k in range(1, N_LIMBS + 1):

@@ -40,7 +40,8 @@ from fmus.common.variables import UNIT_BASE, Variable, check_table
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PLUMBING = frozenset(
-    {"vars", "log_queue", "_in_init", "resources", "instance_name", "guid", "_has_feedthrough"}
+    {"vars", "log_queue", "_in_init", "resources", "instance_name", "guid", "_has_feedthrough", "_names",
+     "_real_vrs", "_parameter_vrs"}
 )
 
 
@@ -61,6 +62,9 @@ class TableSlave(Fmi2Slave):
         self._setup_error: str | None = None
         self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
         self._has_feedthrough = type(self).feedthrough is not TableSlave.feedthrough
+        self._names = [v.name for v in self.VARIABLES]  # value reference -> name
+        self._real_vrs = frozenset(i for i, v in enumerate(self.VARIABLES) if v.type == "Real")
+        self._parameter_vrs = frozenset(i for i, v in enumerate(self.VARIABLES) if v.causality == "parameter")
         for var in self.VARIABLES:
             self.register_variable(self._fmi_variable(var), nested=False)
 
@@ -133,9 +137,26 @@ class TableSlave(Fmi2Slave):
                 raise ModelError(f"input {name} is not finite ({self.values[name]})")
 
     # ----------------------------------------------------------------- value access
+    # Fast paths for Reals (the hot calls of every communication step): one dict access per value
+    # instead of pythonfmu's per-variable getter/setter closures; same semantics as those closures.
+    def get_real(self, vrs: list[int]) -> list[float]:
+        if not self._real_vrs.issuperset(vrs):
+            return super().get_real(vrs)  # raises TypeError naming the offending reference
+        if self._in_init and self._dirty:
+            self._try_setup()
+        names, values = self._names, self.values
+        return [float(values[names[vr]]) for vr in vrs]
+
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        super().set_real(vrs, values)
-        if self._has_feedthrough and not self._in_init and not self._dirty:
+        if not self._real_vrs.issuperset(vrs):
+            super().set_real(vrs, values)
+            return
+        names, store = self._names, self.values
+        for vr, value in zip(vrs, values, strict=True):
+            store[names[vr]] = value
+        if self._in_init or not self._parameter_vrs.isdisjoint(vrs):
+            self._dirty = True
+        elif self._has_feedthrough and not self._dirty:
             self.feedthrough()
 
     def _fmi_variable(self, var: Variable):
