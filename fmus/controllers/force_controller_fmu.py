@@ -10,7 +10,7 @@ from pythonfmu.enums import Fmi2Status
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
-from fmus.controllers.force_control import ConditionLimits, ForceControlLaw, ForceControlOptions, ForceGains
+from fmus.controllers.force_control import ForceControlLaw
 from fmus.controllers.tables import (
     AXES,
     DESIRED_POSE,
@@ -19,6 +19,7 @@ from fmus.controllers.tables import (
     MEASURED_POSE,
     MEASURED_TWIST,
     WRENCH,
+    force_settings,
 )
 
 
@@ -42,20 +43,7 @@ class ForceController(TableSlave):
 
     def setup(self) -> None:
         v = self.values
-        gains = ForceGains(
-            tuple(float(v[f"Kp_{a}"]) for a in AXES),
-            tuple(float(v[f"Kv_{a}"]) for a in AXES),
-            float(v["kf"]),
-            float(v["xs_max"]),
-        )
-        options = ForceControlOptions(
-            gravity_ff=bool(v["gravity_ff"]),
-            t_ff_start=float(v["t_ff_start"]),
-            t_ff_end=float(v["t_ff_end"]),
-            force_mode=tuple(bool(v[f"force_mode_{a}"]) for a in AXES),
-            pose_from_fk=bool(v["pose_from_fk"]),
-        )
-        limits = ConditionLimits(float(v["cond_H_warn"]), float(v["cond_H_max"]))
+        gains, limits, options = force_settings(v)
         self.geometry = geometry_from_values(v)
         self.law = ForceControlLaw(self.geometry, gains, limits, options, self._get(MEASURED_POSE))
         self.cond_warned = False

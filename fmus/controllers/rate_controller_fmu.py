@@ -10,7 +10,7 @@ from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
 from fmus.controllers.rate_control import RateGains, rate_law
-from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, RATE_CONTROLLER_VARIABLES
+from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, RATE_CONTROLLER_VARIABLES, rate_gains
 
 
 class RateController(TableSlave):
@@ -27,7 +27,7 @@ class RateController(TableSlave):
     def setup(self) -> None:
         v = self.values
         self.geometry = geometry_from_values(v)
-        self.gains = RateGains(float(v["kp"]), float(v["kv"]), float(v["rated_current"]))
+        self.gains = rate_gains(v)
         self._evaluate()
 
     def step(self, t: float, h: float) -> None:
