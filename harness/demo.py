@@ -73,7 +73,7 @@ def run_platform_demo(build_dir: Path = BUILD_DIR) -> int:
     drift = max(float(np.max(np.abs(result[n][hold] - nominal[k]))) for k, n in enumerate(COLUMNS[:6]))
     a_z = model.accelerations(nominal, np.zeros(6), forces * (1.0 + EXTRA))[2]
     print(f"PlatformDynamics demo: {len(t) - 1} steps of {STEP:g} s under fmpy")
-    print(f"  holding forces F = {forces.min():.2f} .. {forces.max():.2f} N over the six limbs (limb weight included)")
+    print(f"  holding forces F = {forces.min():.2f} .. {forces.max():.2f} N (limb weight included)")
     print(f"  0 .. {HOLD_TIME:g} s held: max pose deviation {drift:.2e} (m / rad)")
     rise_mm = (result["z"][-1] - nominal[2]) * 1e3
     print(f"  after +{EXTRA:.0%} force: z({STOP_TIME:g} s) - z0 = {rise_mm:.3f} mm, "
