@@ -250,6 +250,10 @@ class FmuSlave:
 
     def exit_initialization_mode(self) -> None:
         self._check(self._fns["fmi2ExitInitializationMode"](self.component), "fmi2ExitInitializationMode")
+        # An FMU may accept initialisation with an OK status yet log an error (pythonfmu cannot return
+        # fmi2Error; ours then fail their first step): stop here, before any output is recorded.
+        if any(m.startswith(("[fmi2Error]", "[fmi2Fatal]")) for m in self.messages):
+            raise StepFailedError(self.name, self.time, "initialisation failed", self.log_text())
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t

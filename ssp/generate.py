@@ -4,7 +4,10 @@
     .venv/bin/python ssp/generate.py --check  # exit 1 if a committed file differs (used by the tests)
 
 Every value comes from one place: the reference parameter set (fmus/common/parameters.py) through
-the FMUs' variable tables, plus the holding forces of the initial pose from the rigid-body model.
+the FMUs' variable tables. The actuators start in equilibrium with the load each carries: their
+input F_init is connected to the platform's holding forces F_hold[k] (init_mode 2), so a payload or
+pose change needs no new parameter file.
+
 libcosim applies only the first ParameterBinding of a component, so every component has exactly one
 .ssv; files are shared where the values are the same (one `actuator_*.ssv` for all six actuators,
 one setpoint file for all scenarios). The geometry appears in the platform's and in the

@@ -54,10 +54,9 @@ from fmus.hydraulics.actuator import (
     derivatives,
     flows,
     force,
-    initial_state,
     measured_force,
 )
-from fmus.hydraulics.table import actuator_parameters
+from fmus.hydraulics.table import actuator_parameters, initial_actuator_state
 from fmus.platform_dynamics.rigid_body import RigidBodyModel
 from fmus.platform_dynamics.table import initial_pose, rigid_body_parameters
 from studies.scenario_values import DESIRED, N_LIMBS, POSE, TWIST, SystemSpec, read_system
@@ -135,17 +134,13 @@ class MonolithicModel:
         y[:6] = self.pose0
         L0, _ = self.rigid.limb_lengths_and_rates(self.pose0, np.zeros(6))
         hold = None
-        for k, (name, p) in enumerate(zip(self.spec.actuators, self.actuators, strict=True)):
+        for k, name in enumerate(self.spec.actuators):
             v = self.spec.values[name]
-            mode = int(v["init_mode"])
-            F_hold = float(v["F_hold"])
-            if mode == INIT_EQUILIBRIUM_INPUT:
-                if self.spec.f_init_connected[k]:
-                    hold = self.holding_forces() if hold is None else hold
-                    F_hold = float(hold[k])
-                else:
-                    F_hold = float(v["F_init"])
-            s = initial_state(p, float(L0[k]), mode, float(v["p1_0"]), float(v["p2_0"]), F_hold)
+            F_init = float(v["F_init"])  # the input's start value, unless it is connected to F_hold
+            if int(v["init_mode"]) == INIT_EQUILIBRIUM_INPUT and self.spec.f_init_connected[k]:
+                hold = self.holding_forces() if hold is None else hold
+                F_init = float(hold[k])
+            s = initial_actuator_state(v, float(L0[k]), F_init)
             y[self.i_act + 4 * k : self.i_act + 4 * k + 4] = (s.p1, s.p2, s.xs, s.vs)
         return y
 

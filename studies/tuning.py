@@ -26,7 +26,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fmus.controllers.force_control import ForceGains
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
+from fmus.controllers.gains import (
+    DEFAULT_FORCE_GAINS,
+    DEFAULT_RATE_GAINS,
+    FORCE_TUNING_SCALE,
+    RATE_TUNING_SCALE,
+)
 from fmus.controllers.linear_analysis import gain_margin, linear_model
 from fmus.controllers.rate_control import RateGains
 from fmus.controllers.tables import AXES
@@ -55,12 +60,21 @@ class Trial:
         return self.ran and self.overshoot <= MAX_OVERSHOOT and math.isfinite(self.settling_time)
 
 
-def scaled_sets(scheme: str, scale: float) -> list[str]:
-    """`--set` overrides of the controller for the default gains times `scale`."""
+def proposal(scheme: str) -> RateGains | ForceGains:
+    """The linearised analysis' proposal: the shipped defaults divided by the tuning scale they carry
+    (a test checks that the defaults are the rounded proposals times that scale)."""
     if scheme == "rate":
-        g = DEFAULT_RATE_GAINS
+        g, s = DEFAULT_RATE_GAINS, RATE_TUNING_SCALE
+        return RateGains(g.kp / s, g.kv / s, g.rated_current)
+    g, s = DEFAULT_FORCE_GAINS, FORCE_TUNING_SCALE
+    return ForceGains(tuple(k / s for k in g.Kp), tuple(k / s for k in g.Kv), g.kf / s, g.xs_max)
+
+
+def scaled_sets(scheme: str, scale: float) -> list[str]:
+    """`--set` overrides of the controller for the proposed gains times `scale`."""
+    g = proposal(scheme)
+    if isinstance(g, RateGains):
         return [f"controller.kp={g.kp * scale!r}", f"controller.kv={g.kv * scale!r}"]
-    g = DEFAULT_FORCE_GAINS
     sets = [f"controller.kf={g.kf * scale!r}"]
     for k, axis in enumerate(AXES):
         sets += [f"controller.Kp_{axis}={g.Kp[k] * scale!r}", f"controller.Kv_{axis}={g.Kv[k] * scale!r}"]
@@ -68,8 +82,8 @@ def scaled_sets(scheme: str, scale: float) -> list[str]:
 
 
 def base_margin(scheme: str) -> float:
-    gains: RateGains | ForceGains = DEFAULT_RATE_GAINS if scheme == "rate" else DEFAULT_FORCE_GAINS
-    return gain_margin(linear_model(), scheme, gains)
+    """The linear gain margin of the proposal."""
+    return gain_margin(linear_model(), scheme, proposal(scheme))
 
 
 def choose(trials: Sequence[Trial]) -> Trial | None:

@@ -4,6 +4,7 @@
 class ModelError(ValueError):
     """A user-facing model error: a bad parameter, a bad input, a singular pose.
 
-    The message names the parameter, input or cause. FMU adapters turn it into fmi2Error with
-    the message in the FMU log; the pure models raise it directly to Python callers.
+    The message names the parameter, input or cause. The FMU plumbing (fmus/common/slave.py) logs it
+    at error status and refuses the step (pythonfmu reports that as fmi2Discard); the pure models
+    raise it directly to Python callers.
     """

@@ -39,6 +39,16 @@ def geometry_from_values(values: Mapping[str, float]) -> Geometry:
     for name in GEOMETRY_NAMES:
         if not math.isfinite(float(values[name])):
             raise ModelError(f"parameter {name} is not finite ({values[name]})")
+    for name in ("base_radius", "top_radius"):
+        if not float(values[name]) > 0.0:
+            raise ModelError(f"parameter {name} must be positive (got {values[name]} m)")
+    for name in ("base_half_spread", "top_half_spread"):
+        # the pairs sit 120 deg apart: 0 < half spread < 60 deg keeps all six joints apart
+        if not 0.0 < float(values[name]) < math.radians(60.0):
+            raise ModelError(
+                f"parameter {name} must lie strictly between 0 and 60 deg (pi/3 rad) so that the six "
+                f"joints are distinct (got {values[name]} rad)"
+            )
     layout = JointLayout(
         base_radius=float(values["base_radius"]),
         top_radius=float(values["top_radius"]),

@@ -26,6 +26,7 @@ from __future__ import annotations
 import copy
 import math
 import pickle
+import traceback
 from collections.abc import Sequence
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
@@ -41,7 +42,7 @@ from fmus.common.variables import UNIT_BASE, Variable, check_table
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PLUMBING = frozenset(
     {"vars", "log_queue", "_in_init", "resources", "instance_name", "guid", "_has_feedthrough", "_names",
-     "_real_vrs", "_parameter_vrs"}
+     "_real_vrs", "_parameter_vrs", "_feedthrough_vrs", "_real_outputs"}
 )
 
 
@@ -65,6 +66,9 @@ class TableSlave(Fmi2Slave):
         self._names = [v.name for v in self.VARIABLES]  # value reference -> name
         self._real_vrs = frozenset(i for i, v in enumerate(self.VARIABLES) if v.type == "Real")
         self._parameter_vrs = frozenset(i for i, v in enumerate(self.VARIABLES) if v.causality == "parameter")
+        self._feedthrough_vrs = frozenset(i for i, v in enumerate(self.VARIABLES) if v.depends_on)
+        self._real_outputs = [v.name for v in self.VARIABLES if v.causality == "output" and v.type == "Real"]
+        self._stale = False
         for var in self.VARIABLES:
             self.register_variable(self._fmi_variable(var), nested=False)
 
@@ -78,9 +82,10 @@ class TableSlave(Fmi2Slave):
 
     def feedthrough(self) -> None:
         """Recompute the outputs that depend directly on inputs (their `depends_on`) from the current
-        inputs and state. Called after Real inputs are set outside initialisation, so a master that
-        sets new inputs and reads such an output sees them (FMI 2.0 direct feed-through). Default:
-        nothing (an FMU without feed-through outputs)."""
+        inputs and state, without advancing anything. Called lazily: when such an output is read
+        after Real inputs were set outside initialisation, so a host that sets new inputs and reads it
+        sees them (FMI 2.0 direct feed-through) and a master that sets, steps, gets pays nothing.
+        Default: nothing (an FMU without feed-through outputs)."""
 
     # ----------------------------------------------------------------- helpers for subclasses
     def vec(self, name: str, n: int) -> np.ndarray:
@@ -112,6 +117,11 @@ class TableSlave(Fmi2Slave):
         except ModelError as err:
             self.fail(f"t={current_time:.9g} s: {err}")
             return False
+        except Exception as err:  # noqa: BLE001 - a bug must not become fmi2Fatal: log it, refuse the step
+            self.fail(f"t={current_time:.9g} s: internal error {type(err).__name__}: {err}\n"
+                      + traceback.format_exc())
+            return False
+        self._stale = False  # the step wrote every output from the inputs it was given
         return True
 
     def _ensure_setup(self) -> None:
@@ -130,6 +140,10 @@ class TableSlave(Fmi2Slave):
             if message != self._setup_error:
                 self.fail(message)
             self._setup_error = message
+            for name in self._real_outputs:  # no set-up, no outputs: NaN, never plausible numbers
+                self.values[name] = math.nan
+        else:
+            self._setup_error = None
 
     def _check_inputs(self) -> None:
         for name in self._real_inputs:
@@ -144,6 +158,8 @@ class TableSlave(Fmi2Slave):
             return super().get_real(vrs)  # raises TypeError naming the offending reference
         if self._in_init and self._dirty:
             self._try_setup()
+        elif self._stale and not self._feedthrough_vrs.isdisjoint(vrs):
+            self._refresh_feedthrough()
         names, values = self._names, self.values
         return [float(values[names[vr]]) for vr in vrs]
 
@@ -157,7 +173,16 @@ class TableSlave(Fmi2Slave):
         if self._in_init or not self._parameter_vrs.isdisjoint(vrs):
             self._dirty = True
         elif self._has_feedthrough and not self._dirty:
+            self._stale = True  # feed-through outputs are recomputed when they are read
+
+    def _refresh_feedthrough(self) -> None:
+        self._stale = False
+        try:
             self.feedthrough()
+        except ModelError as err:
+            self.fail(f"feed-through outputs at the new inputs: {err}")
+            for vr in self._feedthrough_vrs:
+                self.values[self._names[vr]] = math.nan
 
     def _fmi_variable(self, var: Variable):
         causality = Fmi2Causality[var.causality]
@@ -167,15 +192,21 @@ class TableSlave(Fmi2Slave):
         name = var.name
         values = self.values
 
+        feedthrough = bool(var.depends_on)
+
         def getter() -> Any:
             if self._in_init and self._dirty:
                 self._try_setup()
+            elif feedthrough and self._stale:
+                self._refresh_feedthrough()
             return values[name]
 
         def setter(value: Any) -> None:
             values[name] = value
             if self._in_init or var.causality == "parameter":
                 self._dirty = True
+            elif var.causality == "input" and self._has_feedthrough and not self._dirty:
+                self._stale = True
 
         return _TYPES[var.type](
             name,
@@ -198,7 +229,6 @@ class TableSlave(Fmi2Slave):
             setattr(self, key, value)
         self.values.clear()  # in place: the registered getters and setters hold this dict
         self.values.update(values)
-        self._dirty = False
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:

@@ -32,7 +32,7 @@ UNIT_BASE: dict[str, dict[str, int]] = {
     "N/m": {"kg": 1, "s": -2},
     "N.s/m": {"kg": 1, "s": -1},
     "N/m2": {"kg": 1, "m": -1, "s": -2},
-    "N.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "N.s/rad": {"kg": 1, "m": 1, "s": -1, "rad": -1},
     "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
     "Pa": {"kg": 1, "m": -1, "s": -2},

@@ -52,6 +52,11 @@ class ForceController(TableSlave):
     def step(self, t: float, h: float) -> None:
         self._evaluate(t)
 
+    def feedthrough(self) -> None:
+        """The spool commands depend directly on the inputs: re-evaluate the law at the new inputs
+        (no sample for the weight estimate: that happens once per doStep)."""
+        self._evaluate(None)
+
     def _evaluate(self, t: float | None) -> None:
         # t None (initialisation): outputs from the initial inputs, no sample for the weight estimate
         out = self.law.evaluate(

@@ -33,6 +33,10 @@ class RateController(TableSlave):
     def step(self, t: float, h: float) -> None:
         self._evaluate()
 
+    def feedthrough(self) -> None:
+        """The currents depend directly on the inputs: re-evaluate the law at the new inputs."""
+        self._evaluate()
+
     def _evaluate(self) -> None:
         pose_d = np.array([self.values[n] for n in DESIRED_POSE], dtype=float)
         twist_d = np.array([self.values[n] for n in DESIRED_TWIST], dtype=float)

@@ -6,17 +6,15 @@ from typing import Any
 
 from fmus.common.slave import TableSlave
 from fmus.hydraulics.actuator import (
-    INIT_EQUILIBRIUM_INPUT,
     ActuatorInputs,
     ActuatorParams,
     ActuatorState,
     ActuatorStepper,
     flows,
     force,
-    initial_state,
     measured_force,
 )
-from fmus.hydraulics.table import VARIABLES, actuator_parameters
+from fmus.hydraulics.table import VARIABLES, actuator_parameters, initial_actuator_state
 
 
 class HydraulicActuator(TableSlave):
@@ -34,8 +32,7 @@ class HydraulicActuator(TableSlave):
     def setup(self) -> None:
         v = self.values
         self.params = actuator_parameters(v)
-        F_hold = v["F_init"] if v["init_mode"] == INIT_EQUILIBRIUM_INPUT else v["F_hold"]
-        self.state = initial_state(self.params, v["L"], v["init_mode"], v["p1_0"], v["p2_0"], F_hold)
+        self.state = initial_actuator_state(v, v["L"], v["F_init"])
         self.stepper = ActuatorStepper(self.params)
         self._write_outputs()
 

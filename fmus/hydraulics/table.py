@@ -10,7 +10,13 @@ from collections.abc import Mapping
 from dataclasses import fields
 
 from fmus.common.variables import Variable
-from fmus.hydraulics.actuator import INIT_EQUILIBRIUM, ActuatorParams
+from fmus.hydraulics.actuator import (
+    INIT_EQUILIBRIUM,
+    INIT_EQUILIBRIUM_INPUT,
+    ActuatorParams,
+    ActuatorState,
+    initial_state,
+)
 
 _P = ActuatorParams()
 
@@ -78,3 +84,13 @@ assert set(PARAMETER_NAMES) == {f.name for f in fields(ActuatorParams) if f.init
 def actuator_parameters(values: Mapping[str, object]) -> ActuatorParams:
     """The model constants from FMU parameter values (validated by ActuatorParams)."""
     return ActuatorParams(**{name: values[name] for name in PARAMETER_NAMES})
+
+
+def initial_actuator_state(values: Mapping[str, object], L: float, F_init: float) -> ActuatorState:
+    """The start of one actuator from its FMU values at limb length L (m): init_mode 0 the given
+    pressures, 1 equilibrium holding the parameter F_hold, 2 equilibrium holding F_init (N), the value
+    of the input F_init at initialisation (the platform's holding force in the scenarios)."""
+    mode = int(values["init_mode"])
+    F_hold = float(F_init) if mode == INIT_EQUILIBRIUM_INPUT else float(values["F_hold"])
+    return initial_state(actuator_parameters(values), float(L), mode, float(values["p1_0"]),
+                         float(values["p2_0"]), F_hold)

@@ -38,6 +38,10 @@ def _set(slave, name, value):
     raise KeyError(name)
 
 
+def _vr(slave, name):
+    return next(vr for vr, var in slave.vars.items() if var.name == name)
+
+
 def get(slave, name):
     for var in slave.vars.values():
         if var.name == name:
@@ -66,13 +70,15 @@ def test_setpoint_bad_parameter_fails_the_step_with_a_message():
     assert not sp.do_step(0.0, 1e-3)
 
 
-def test_rate_controller_sample_and_hold():
+def test_rate_controller_feed_through_and_hold():
     rc = start(RateController, kp=2.0, kv=0.0)
     np.testing.assert_allclose([get(rc, f"i[{k}]") for k in range(1, 7)], 0.0, atol=1e-15)
     _set(rc, "L[3]", float(L_NOM[2] - 0.001))
-    # outputs change only at the next doStep (zero-order hold of the law at the step's start)
-    assert get(rc, "i[3]") == 0.0
-    assert rc.do_step(0.0, 0.001)
+    # i[3] depends directly on L[3] (declared): reading it after a set sees the new input at once,
+    # through the fast path as through the variable's getter
+    assert rc.get_real([_vr(rc, "i[3]")])[0] == pytest.approx(0.002)
+    assert get(rc, "i[3]") == pytest.approx(0.002)
+    assert rc.do_step(0.0, 0.001)  # and the step holds the law at the inputs it was given
     assert get(rc, "i[3]") == pytest.approx(0.002)
     assert get(rc, "i[1]") == pytest.approx(0.0, abs=1e-15)
 

@@ -106,8 +106,8 @@ def test_geometry_parameters_are_in_radians():
     ("values", "word"),
     [
         ({"top_mass": -1.0}, "mass"),
-        ({"top_radius": 0.0}, "radii"),
-        ({"base_half_spread": math.radians(60.0)}, "coincide"),
+        ({"top_radius": 0.0}, "top_radius"),
+        ({"base_half_spread": math.radians(60.0)}, "base_half_spread"),
         ({"h_internal": 0.0}, "h_internal"),
         ({"J_upper": float("nan")}, "J_upper"),
         ({"top_Jzz": 100.0}, "triangle"),

@@ -127,3 +127,16 @@ def test_bad_geometry_is_reported():
     line = np.column_stack([np.linspace(0, 1, 6), np.zeros(6), np.zeros(6)])
     with pytest.raises(ModelError, match="collinear"):
         Geometry(line, GEOM.q_top_joint)
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("top_radius", -0.5), ("base_radius", 0.0), ("top_half_spread", 0.0), ("base_half_spread", 1.2)],
+)
+def test_bad_geometry_parameter_is_named(name, value):
+    from fmus.common.geometry_table import GEOMETRY_VARIABLES, geometry_from_values
+
+    values = {v.name: v.start for v in GEOMETRY_VARIABLES}
+    values[name] = value
+    with pytest.raises(ModelError, match=rf"parameter {name}\b"):
+        geometry_from_values(values)
