@@ -82,9 +82,32 @@ def scenario_path(name: str, build_dir: Path = BUILD_DIR) -> Path:
     return build_dir / "ssp" / f"{name}.ssp"
 
 
+def stale_scenario_sources() -> list[str]:
+    """The files of ssp/ that differ from what ssp/generate.py writes from the current FMU tables."""
+    import importlib.util
+    import sys
+
+    module = sys.modules.get("ssp_generate")
+    if module is None:
+        spec = importlib.util.spec_from_file_location("ssp_generate", SSP_SOURCES / "generate.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["ssp_generate"] = module  # dataclasses look their module up there
+        spec.loader.exec_module(module)
+    return module.differences(SSP_SOURCES)
+
+
 def build_scenarios(build_dir: Path = BUILD_DIR) -> list[Path]:
-    """Pack every scenario of ssp/ with the FMUs it uses into build/ssp/<scenario>.ssp."""
+    """Pack every scenario of ssp/ with the FMUs it uses into build/ssp/<scenario>.ssp; refuses
+    scenario sources that no longer match the FMU tables (their defaults would silently lose)."""
+    from harness.errors import HarnessError
     from harness.ssp_pack import pack_scenario
+
+    stale = stale_scenario_sources()
+    if stale:
+        raise HarnessError(
+            f"out of date with the FMU tables: {', '.join(stale)}; run `python ssp/generate.py`",
+            str(SSP_SOURCES),
+        )
 
     return [
         pack_scenario(SSP_SOURCES / f"{name}.ssd", build_dir / "fmus", scenario_path(name, build_dir))

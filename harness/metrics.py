@@ -57,6 +57,13 @@ class PoseStepMetrics:
     other_integral_deviation: dict[str, float] = field(default_factory=dict)
     window: float = math.nan
 
+    def as_row(self) -> dict[str, float | str]:
+        """Flat figures for a results table: axis, the step metrics, peak_dev_<axis>, int_dev_<axis>."""
+        row: dict[str, float | str] = {"axis": self.axis, **self.step.as_dict()}
+        row.update({f"peak_dev_{ax}": dev for ax, dev in self.other_peak_deviation.items()})
+        row.update({f"int_dev_{ax}": dev for ax, dev in self.other_integral_deviation.items()})
+        return row
+
     def summary(self) -> str:
         s = self.step
         unit = AXIS_UNITS.get(self.axis, "")
@@ -134,6 +141,11 @@ def _setpoint_column(columns: Mapping[str, np.ndarray], axis: str, component: st
         if name in columns:
             return name
     return None
+
+
+def is_pose_column(name: str, platform: str = "platform", setpoint: str = "setpoint") -> bool:
+    """The columns `pose_step_metrics` reads: time and those of the platform and the setpoint."""
+    return name == "time" or name.startswith((f"{platform}.", f"{setpoint}."))
 
 
 def pose_step_metrics(

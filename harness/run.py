@@ -20,7 +20,7 @@ from harness.master import (
     gauss_seidel_order,
     n_steps_for,
 )
-from harness.metrics import PoseStepMetrics, pose_step_metrics
+from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
 from harness.recorder import CsvRecorder
 from harness.ssp import MAX_UNPACKED_BYTES, Scenario, open_archive, read_scenario
 from harness.validate import (
@@ -377,7 +377,7 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
 def _metrics_from_csv(output: Path, columns: list[str]) -> PoseStepMetrics | None:
     import numpy as np
 
-    wanted = [i for i, c in enumerate(columns) if c == "time" or c.startswith(("platform.", "setpoint."))]
+    wanted = [i for i, c in enumerate(columns) if is_pose_column(c)]
     if len(wanted) < 3:
         return None
     data = np.loadtxt(output, delimiter=",", skiprows=1, usecols=wanted, ndmin=2)

@@ -33,12 +33,13 @@ import numpy as np
 
 from harness.errors import HarnessError
 from harness.metrics import POSE_AXES as METRIC_AXES
-from harness.metrics import pose_step_metrics
+from harness.metrics import is_pose_column, pose_step_metrics
 
 #: Metric columns of a results row (harness.metrics definitions; times in s, overshoot a fraction).
 METRIC_COLUMNS = (
     "axis", "t_step", "y0", "y_final", "rise_time", "settling_time", "overshoot", "steady_state_error",
     *(f"peak_dev_{a}" for a in METRIC_AXES),
+    *(f"int_dev_{a}" for a in METRIC_AXES),
 )
 
 
@@ -198,18 +199,12 @@ class _ArrayRecorder:
 def _metrics_row(rec: _ArrayRecorder) -> dict[str, Any]:
     if rec.rows < 2:
         return {}
-    cols = {name: rec.data[: rec.rows, j] for j, name in enumerate(rec.columns)
-            if name == "time" or name.startswith(("platform.", "setpoint."))}
+    cols = {name: rec.data[: rec.rows, j] for j, name in enumerate(rec.columns) if is_pose_column(name)}
     try:
         m = pose_step_metrics(cols)
     except ValueError:
         return {}
-    if m is None:
-        return {}
-    out: dict[str, Any] = {"axis": m.axis, **m.step.as_dict()}
-    for ax, dev in m.other_peak_deviation.items():
-        out[f"peak_dev_{ax}"] = dev
-    return out
+    return {} if m is None else m.as_row()
 
 
 def execute(prep: Any, task: VariantTask) -> tuple[dict[str, Any], bytes | None]:
