@@ -28,6 +28,7 @@ import math
 import pickle
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -118,8 +119,9 @@ class TableSlave(Fmi2Slave):
             self.fail(f"t={current_time:.9g} s: {err}")
             return False
         except Exception as err:  # noqa: BLE001 - a bug must not become fmi2Fatal: log it, refuse the step
-            self.fail(f"t={current_time:.9g} s: internal error {type(err).__name__}: {err}\n"
-                      + traceback.format_exc())
+            where = traceback.extract_tb(err.__traceback__)[-1]
+            self.fail(f"t={current_time:.9g} s: internal error {type(err).__name__}: {err} "
+                      f"(at {Path(where.filename).name}:{where.lineno} in {where.name})")
             return False
         self._stale = False  # the step wrote every output from the inputs it was given
         return True

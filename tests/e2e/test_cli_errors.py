@@ -183,6 +183,14 @@ def test_python_exception_in_an_fmu_is_a_fatal_failure(chain_ssp, tmp_path):
     assert read_csv(out)["time"][-1] == pytest.approx(0.2)
 
 
+def test_a_bug_in_a_model_is_a_logged_error_not_fatal(chain_ssp, tmp_path):
+    out = tmp_path / "b.csv"
+    proc = run_cli("run", chain_ssp, "--set", "src.t_bug=0.2", "--output", out, "--quiet")
+    assert_one_line_error(proc, "component src", "t=0.2 s", "fmi2Discard", "internal error RuntimeError",
+                          "toy bug requested")
+    assert read_csv(out)["time"][-1] == pytest.approx(0.2)
+
+
 def test_initialisation_failure_names_the_component(chain_ssp, tmp_path):
     proc = run_cli("run", chain_ssp, "--set", "lag.tau=-1", "--output", tmp_path / "i.csv", "--quiet")
     assert_one_line_error(proc, "component lag", "tau must be positive")

@@ -1,7 +1,9 @@
 """Toy FMU for the harness tests: a step source y = y0 + amplitude * (t >= t_step).
 
-Fault injection: from `t_fail` on, do_step fails with a ModelError (host sees fmi2Discard); from
-`t_crash` on, do_step raises a plain Python exception (host sees fmi2Fatal).
+Fault injection: from `t_fail` on, the model fails with a ModelError (host sees fmi2Discard); from
+`t_bug` on, the model raises a plain Python exception, which TableSlave still turns into a logged
+error and fmi2Discard; from `t_crash` on, do_step itself raises past TableSlave's guard, as a
+foreign FMU might (host sees fmi2Fatal).
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ class ToySource(TableSlave):
         Variable("amplitude", "parameter", 1.0, "m", "step height"),
         Variable("t_step", "parameter", 0.0, "s", "step time"),
         Variable("t_fail", "parameter", INF, "s", "time from which do_step reports a model error"),
-        Variable("t_crash", "parameter", INF, "s", "time from which do_step raises"),
+        Variable("t_bug", "parameter", INF, "s", "time from which the model raises a RuntimeError"),
+        Variable("t_crash", "parameter", INF, "s", "time from which do_step raises (fmi2Fatal)"),
         Variable("y", "output", 0.0, "m", "source output"),
     )
 
@@ -36,6 +39,11 @@ class ToySource(TableSlave):
         t1 = t + h
         if t1 > self.values["t_fail"] + 1e-12:
             raise ModelError(f"toy failure requested at t_fail={self.values['t_fail']}")
-        if t1 > self.values["t_crash"] + 1e-12:
-            raise RuntimeError("toy crash requested")
+        if t1 > self.values["t_bug"] + 1e-12:
+            raise RuntimeError("toy bug requested")
         self._output(t1)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if current_time + step_size > self.values["t_crash"] + 1e-12:
+            raise RuntimeError("toy crash requested")  # past TableSlave's guard: fmi2Fatal
+        return super().do_step(current_time, step_size)
