@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, fields
 
 from fmus.common.errors import ModelError
 from fmus.common.parameters import REFERENCE
+from fmus.common.substeps import substeps
 from fmus.hydraulics.cylinder import end_stop_force, hydraulic_force, pressure_rates, valve_flows
 from fmus.hydraulics.valves import PROPORTIONAL, SERVO, VALVE_TYPES, SpoolTransition, opening, spool_rates
 from fmus.hydraulics.valves import spool_target as _spool_target
@@ -277,7 +278,7 @@ class ActuatorStepper:
         """Number of equal sub-steps used for a step h: ceil(h / h_sub)."""
         n = self._n_sub.get(h)
         if n is None:
-            n = max(1, math.ceil(h / self.params.h_sub - 1e-9))
+            n = substeps(h, self.params.h_sub)
             self._n_sub[h] = n
         return n
 

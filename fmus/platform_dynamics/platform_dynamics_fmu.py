@@ -10,6 +10,7 @@ import numpy as np
 from fmus.common.errors import ModelError
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.slave import TableSlave
+from fmus.common.substeps import substeps
 from fmus.platform_dynamics.rigid_body import MAX_H_CONDITION, RigidBodyModel
 from fmus.platform_dynamics.table import (
     FORCE_INPUTS,
@@ -25,11 +26,6 @@ from fmus.platform_dynamics.table import (
 _STATE_OUTPUTS = POSE_OUTPUTS + TWIST_OUTPUTS
 _OUTPUTS = (*_STATE_OUTPUTS, *LENGTH_OUTPUTS, *RATE_OUTPUTS)  # the layout of RigidBodyModel.advance
 DESCRIPTION = "Rigid-body dynamics of a 6-6 Stewart platform (Nanua 1990, compact 6x6 form)"
-
-
-def substeps(h: float, h_internal: float) -> int:
-    """ceil(h / h_internal) with a relative tolerance of 1e-9, so that h = 3 * h_internal gives 3."""
-    return max(1, math.ceil(h / h_internal * (1.0 - 1e-9)))
 
 
 class PlatformDynamics(TableSlave):

@@ -7,8 +7,9 @@ import pytest
 
 from fmus.common.kinematics import Geometry, inverse_kinematics, limb_rates
 from fmus.common.parameters import REFERENCE
+from fmus.common.substeps import substeps
 from fmus.common.variables import names
-from fmus.platform_dynamics.platform_dynamics_fmu import PlatformDynamics, substeps
+from fmus.platform_dynamics.platform_dynamics_fmu import PlatformDynamics
 from fmus.platform_dynamics.rigid_body import RigidBodyModel, RigidBodyParameters, holding_forces
 from fmus.platform_dynamics.table import VARIABLES
 

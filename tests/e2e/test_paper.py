@@ -15,20 +15,16 @@ import pytest
 
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import jacobian_H
-from fmus.controllers.tables import FORCE_CONTROLLER_VARIABLES, force_settings
+from fmus.controllers.tables import force_settings
 from fmus.platform_dynamics.rigid_body import holding_forces
-from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
 from fmus.platform_dynamics.table import rigid_body_parameters
 from harness.build import scenario_path
 from harness.compare import compare
 from harness.errors import HarnessError
 from harness.run import RunOptions, run_scenario
+from studies.scenario_values import read_system
 
 STEP = 0.002  # m: the paper's move, 140.0 -> 140.2 cm
-
-
-def _defaults(variables) -> dict[str, object]:
-    return {v.name: v.start for v in variables}
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +54,9 @@ def test_rate_scheme_couples_the_z_move_into_x_and_y_more(results):
 
 def test_force_scheme_sags_by_the_weight_over_Kp_z(results):
     """Steady state without feed-forward: Kp e = the wrench that holds the load, so e_z = w_z / Kp_z."""
-    platform = _defaults(PLATFORM_VARIABLES)
-    gains, _, _ = force_settings(_defaults(FORCE_CONTROLLER_VARIABLES))
+    system = read_system(scenario_path("step_force"))  # the parameters of the archive that ran
+    platform = system.values["platform"]
+    gains, _, _ = force_settings(system.values["controller"])
     geometry = geometry_from_values(platform)
     pose = np.array([platform[n] for n in ("x0", "y0", "z0", "alpha0", "beta0", "gamma0")])
     pose[2] += STEP
