@@ -203,7 +203,8 @@ class MonolithicModel:
         states = [
             ActuatorState(*y[self.i_act + 4 * k : self.i_act + 4 * k + 4].tolist()) for k in range(N_LIMBS)
         ]
-        F_meas = np.array([measured_force(s, p) for s, p in zip(states, self.actuators, strict=True)])
+        F_meas = np.array([measured_force(s, float(L[k]), float(Ldot[k]), p)
+                           for k, (s, p) in enumerate(zip(states, self.actuators, strict=True))])
         out: dict[str, np.ndarray] = {"pose_d": pose_d, "twist_d": twist_d, "L": L, "Ldot": Ldot}
         ydot = np.zeros(self.n_states)
         if self.scheme == "rate":

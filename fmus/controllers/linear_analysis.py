@@ -22,7 +22,8 @@ mid-pressure (p1 = p2 = (p_s + p_r)/2, so each land sees dp = (p_s - p_r)/2):
 with chamber volumes (dead volumes included) at the operating limb length, and the valve:
 servovalve xs'' + 2 zeta w xs' + w^2 xs = w^2 (x_max / i_rated) i (rate scheme), proportional valve
 tau xs' + xs = xs_cmd (force scheme). The controllers are the linear laws without saturation; the
-measured force is F (eq. b10, damping included). The load-dependent geometric stiffness (dH/dq F0) and
+measured force is F (eq. b10, damping included: a load cell in the rod, the HydraulicActuator's
+default force_sensor). The load-dependent geometric stiffness (dH/dq F0) and
 gravity's moment arm change are neglected (F0 ~ 0.5 kN against a hydraulic stiffness ~ 1e7 N/m).
 
 At the valve centre the flow does not depend on the chamber pressures, so per limb the quantity

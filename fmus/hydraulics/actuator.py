@@ -38,6 +38,10 @@ _PROP = REFERENCE.proportional_valve
 #: ROS2 constant gamma = 1 + 1/sqrt(2)
 _GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
+LOAD_CELL = 1
+PRESSURE_TRANSDUCERS = 2
+FORCE_SENSORS = frozenset({LOAD_CELL, PRESSURE_TRANSDUCERS})
+
 INIT_GIVEN_PRESSURES = 0
 INIT_EQUILIBRIUM = 1
 #: equilibrium holding the force given at initialisation by the FMU input F_init (e.g. connected to
@@ -64,6 +68,7 @@ class ActuatorParams:
     x_max: float = _VALVE.max_opening  # m: maximum spool opening (both valves)
     dp_reg: float = _VALVE.pressure_regularisation  # Pa: width of the regularised square root
     valve_type: int = SERVO  # 1 = two-stage servovalve (input i), 2 = proportional (input xs_cmd)
+    force_sensor: int = 1  # 1 = load cell in the rod (LOAD_CELL), 2 = chamber pressure transducers
     i_rated: float = _SERVO.rated_current  # A: servovalve rated current (-> x_max)
     omega_v: float = float(_SERVO.natural_frequency)  # rad/s: servovalve natural frequency
     zeta_v: float = _SERVO.damping_ratio  # 1: servovalve damping ratio
@@ -92,6 +97,10 @@ class ActuatorParams:
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ModelError(f"parameter {name} must be > 0 (got {getattr(self, name)!r})")
+        if self.force_sensor not in FORCE_SENSORS:
+            raise ModelError(
+                f"parameter force_sensor must be one of {sorted(FORCE_SENSORS)} (got {self.force_sensor!r})"
+            )
         if self.valve_type not in VALVE_TYPES:
             raise ModelError(
                 f"parameter valve_type must be one of {sorted(VALVE_TYPES)} (got {self.valve_type!r})"
@@ -199,12 +208,16 @@ def force(state: ActuatorState, L: float, Ldot: float, params: ActuatorParams) -
     )
 
 
-def measured_force(state: ActuatorState, params: ActuatorParams) -> float:
-    """Force (N) computed from ideal chamber pressure transducers, p2 A2 - p1 A1.
+def measured_force(state: ActuatorState, L: float, Ldot: float, params: ActuatorParams) -> float:
+    """What the force sensor reports (N), ideal.
 
-    It excludes the joint damping and the end stops (they act outside the chambers) and depends on
-    the state only, so a force loop closed on it has no direct feed-through.
+    A load cell in the rod (force_sensor 1, the default) carries the whole actuator force F, joint
+    friction and end stops included, so it depends directly on L and Ldot; the linearised analysis
+    of the force scheme assumes this sensor. Chamber pressure transducers (force_sensor 2) give
+    p2 A2 - p1 A1, which excludes the friction and the stops (they act outside the chambers).
     """
+    if params.force_sensor == LOAD_CELL:
+        return force(state, L, Ldot, params)
     return hydraulic_force(state.p1, state.p2, params.A1, params.A2)
 
 

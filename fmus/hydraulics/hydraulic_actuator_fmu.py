@@ -45,14 +45,15 @@ class HydraulicActuator(TableSlave):
     def _write_outputs(self) -> None:
         v, s, p = self.values, self.state, self.params
         v["F"] = force(s, v["L"], v["Ldot"], p)
-        v["F_meas"] = measured_force(s, p)
+        v["F_meas"] = measured_force(s, v["L"], v["Ldot"], p)
         v["p1"] = s.p1
         v["p2"] = s.p2
         v["xs"] = s.xs
         v["Q1"], v["Q2"] = flows(s, p)
 
     def feedthrough(self) -> None:
-        """F depends directly on L and Ldot (damping and end stops): refresh it for new inputs."""
+        """F and F_meas depend directly on L and Ldot (damping, end stops): refresh them for new inputs."""
         if self.state is not None:
             v = self.values
             v["F"] = force(self.state, v["L"], v["Ldot"], self.params)
+            v["F_meas"] = measured_force(self.state, v["L"], v["Ldot"], self.params)

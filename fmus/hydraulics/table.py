@@ -23,6 +23,8 @@ _P = ActuatorParams()
 #: (name, unit, description) of every `ActuatorParams` field exposed as an FMU parameter
 _PARAMETERS: tuple[tuple[str, str, str], ...] = (
     ("valve_type", "", "valve model: 1 = two-stage servovalve (input i), 2 = proportional (input xs_cmd)"),
+    ("force_sensor", "", "F_meas from: 1 = a load cell in the rod (F, friction and stops included), "
+                         "2 = chamber pressure transducers (p2 A2 - p1 A1)"),
     ("A1", "m2", "rod-side (annulus) piston area, chamber 1"),
     ("A2", "m2", "cap-side piston area, chamber 2"),
     ("b1", "m", "stroke: the limb length spans b2 .. b1 + b2"),
@@ -70,7 +72,9 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("F", "output", 0.0, "N",
              "actuator force along the limb, positive extends: p2 A2 - p1 A1 - c Ldot + end stops",
              depends_on=("L", "Ldot")),
-    Variable("F_meas", "output", 0.0, "N", "measured force from chamber pressure transducers, p2 A2 - p1 A1"),
+    Variable("F_meas", "output", 0.0, "N",
+             "measured force: F (load cell, force_sensor 1) or p2 A2 - p1 A1 (pressure transducers, 2)",
+             depends_on=("L", "Ldot")),
     Variable("p1", "output", 0.0, "Pa", "pressure of chamber 1 (rod side, absolute)"),
     Variable("p2", "output", 0.0, "Pa", "pressure of chamber 2 (cap side, absolute)"),
     Variable("xs", "output", 0.0, "m", "spool position (positive connects supply to chamber 2)"),

@@ -52,7 +52,8 @@ def test_declared_interface_is_the_contract():
         assert by_name[name].causality == "output"
     assert by_name["valve_type"].type == "Integer" and by_name["init_mode"].type == "Integer"
     assert set(by_name["F"].depends_on) == {"L", "Ldot"}
-    assert all(not by_name[n].depends_on for n in OUTPUTS if n != "F")
+    assert set(by_name["F_meas"].depends_on) == {"L", "Ldot"}  # the load cell sees friction and stops
+    assert all(not by_name[n].depends_on for n in OUTPUTS if n not in ("F", "F_meas"))
     assert all(v.unit for v in VARIABLES if v.type == "Real")
 
 
@@ -119,9 +120,11 @@ def test_force_output_follows_its_direct_inputs_after_a_step():
     set_inputs(slave, Ldot=0.15)
     after = dict(zip(OUTPUTS, get(slave, *OUTPUTS), strict=True))
     assert after["F"] - before["F"] == pytest.approx(-P.c * 0.10, rel=1e-9)
-    assert all(after[k] == before[k] for k in OUTPUTS if k != "F")
+    assert after["F_meas"] == after["F"]  # the default sensor: a load cell in the rod
+    assert all(after[k] == before[k] for k in OUTPUTS if k not in ("F", "F_meas"))
+    pressure_force = after["F"] + P.c * 0.15  # p2 A2 - p1 A1: friction taken out again
     set_inputs(slave, L=P.b2 - 1e-3, Ldot=0.0)  # into the lower stop: the stop pushes at once
-    assert get(slave, "F")[0] - after["F_meas"] == pytest.approx(P.k_stop * 1e-3, rel=1e-9)
+    assert get(slave, "F")[0] - pressure_force == pytest.approx(P.k_stop * 1e-3, rel=1e-9)
 
 
 def test_valve_type_selects_the_active_command():

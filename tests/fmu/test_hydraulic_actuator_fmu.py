@@ -60,8 +60,8 @@ def test_fmu_validates(fmu_file):
 def test_model_structure_declares_the_feedthrough(fmu_file):
     md = read_model_description(str(fmu_file))
     deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs}
-    assert deps["F"] == ["L", "Ldot"]
-    assert all(deps[k] == [] for k in OUTPUTS if k != "F")
+    assert deps["F"] == ["L", "Ldot"] and deps["F_meas"] == ["L", "Ldot"]
+    assert all(deps[k] == [] for k in OUTPUTS if k not in ("F", "F_meas"))
     units = {v.name: v.unit for v in md.modelVariables}
     assert units["F"] == "N" and units["p2"] == "Pa" and units["Q2"] == "m3/s"
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import replace
 
@@ -111,7 +112,10 @@ def test_rates_match_hand_written_volume_balances():
 def test_force_is_b10_plus_end_stops():
     s = ActuatorState(7.0e6, 9.0e6)
     assert force(s, 1.4, 0.2, P) == pytest.approx(9.0e6 * P.A2 - 7.0e6 * P.A1 - P.c * 0.2, rel=1e-14)
-    assert measured_force(s, P) == pytest.approx(9.0e6 * P.A2 - 7.0e6 * P.A1, rel=1e-14)
+    # a load cell (default) reports the whole force; pressure transducers the chambers' share only
+    assert measured_force(s, 1.4, 0.2, P) == force(s, 1.4, 0.2, P)
+    transducers = dataclasses.replace(P, force_sensor=2)
+    assert measured_force(s, 1.4, 0.2, transducers) == pytest.approx(9.0e6 * P.A2 - 7.0e6 * P.A1, rel=1e-14)
     # 1 mm beyond either end: spring pushes back; approaching the stop, the damper adds to it
     assert end_stop_force(P.b2 - 1e-3, 0.0, P.b1, P.b2, P.k_stop, P.c_stop) == pytest.approx(P.k_stop * 1e-3)
     assert end_stop_force(P.L_max + 1e-3, 0.0, P.b1, P.b2, P.k_stop, P.c_stop) == pytest.approx(
