@@ -41,7 +41,7 @@ SERVO, PROPORTIONAL = 1, 2
 STOP_TIME = {"step_rate": 2.5, "step_force": 0.4, "step_force_ff": 0.4}
 #: s: the largest steps that keep the co-simulated z within 1 % of the move (20 um) of the monolithic
 #: reference at all times for both master algorithms (`python -m studies.accuracy`, README Results):
-#: the rate scheme 5e-4 s (Jacobi diverges at 1e-3 s), the force schemes 1e-4 s (Jacobi: 92 um at 2e-4 s).
+#: the rate scheme 5e-4 s (Jacobi diverges at 1e-3 s), the force schemes 1e-4 s (Jacobi: 32 um at 2e-4 s).
 BASE_STEP = {"step_rate": 5e-4, "step_force": 1e-4, "step_force_ff": 1e-4}
 
 POSE = ("x", "y", "z", "alpha", "beta", "gamma")
