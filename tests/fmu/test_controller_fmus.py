@@ -108,20 +108,19 @@ def _run_with_restore(path, name, start_values, inputs, steps, h):
                 fmu.setReal([vr[key]], [value])
             fmu.doStep(t, h)
             t += h
+        def three_steps() -> list:
+            rows = []
+            for k in range(steps, steps + 3):
+                for key, value in inputs(k).items():
+                    fmu.setReal([vr[key]], [value])
+                fmu.doStep(t + (k - steps) * h, h)
+                rows.append(fmu.getReal(outputs))
+            return rows
+
         state = fmu.getFMUstate()
-        first = []
-        for k in range(steps, steps + 3):
-            for key, value in inputs(k).items():
-                fmu.setReal([vr[key]], [value])
-            fmu.doStep(t + (k - steps) * h, h)
-            first.append(fmu.getReal(outputs))
+        first = three_steps()
         fmu.setFMUstate(state)
-        second = []
-        for k in range(steps, steps + 3):
-            for key, value in inputs(k).items():
-                fmu.setReal([vr[key]], [value])
-            fmu.doStep(t + (k - steps) * h, h)
-            second.append(fmu.getReal(outputs))
+        second = three_steps()
         fmu.freeFMUstate(state)
         fmu.terminate()
     finally:

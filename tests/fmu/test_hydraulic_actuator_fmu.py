@@ -34,10 +34,11 @@ def slave(fmu_file):
         modelIdentifier=md.coSimulation.modelIdentifier,
         instanceName="limb1",
     )
-    fmu.instantiate()
+    fmu.instantiate(loggingOn=True)
     fmu.vr = {v.name: v.valueReference for v in md.modelVariables}
     yield fmu
     fmu.freeInstance()
+    shutil.rmtree(unzipdir, ignore_errors=True)
     shutil.rmtree(unzipdir, ignore_errors=True)
 
 
@@ -124,25 +125,11 @@ def test_nan_input_is_an_fmi_error_not_garbage(slave):
         slave.doStep(0.0, 1e-3)
 
 
-def test_bad_parameter_fails_initialisation_naming_it(fmu_file, capfd):
-    md = read_model_description(str(fmu_file))
-    unzipdir = extract(str(fmu_file))
-    fmu = FMU2Slave(
-        guid=md.guid,
-        unzipDirectory=unzipdir,
-        modelIdentifier=md.coSimulation.modelIdentifier,
-        instanceName="limb1",
-    )
-    fmu.instantiate(loggingOn=True)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    try:
-        fmu.setupExperiment(startTime=0.0)
-        fmu.setReal([vr["beta"]], [0.0])
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()  # the error is logged here; the instance stays usable
-        with pytest.raises(Exception, match="(?i)discard|error"):
-            fmu.doStep(0.0, 1e-3)
-        assert "parameter beta must be > 0" in capfd.readouterr().out
-    finally:
-        fmu.freeInstance()
-        shutil.rmtree(unzipdir, ignore_errors=True)
+def test_bad_parameter_fails_initialisation_naming_it(slave, capfd):
+    slave.setupExperiment(startTime=0.0)
+    slave.setReal([slave.vr["beta"]], [0.0])
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()  # the error is logged here; the instance stays usable
+    with pytest.raises(Exception, match="(?i)discard|error"):
+        slave.doStep(0.0, 1e-3)
+    assert "parameter beta must be > 0" in capfd.readouterr().out
