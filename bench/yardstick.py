@@ -22,11 +22,11 @@ YARDSTICK_SCRIPT = Path(__file__).resolve().parent / "yardstick" / "yardstick_fm
 
 def build_yardstick(dest_dir: Path | str) -> Path:
     """Build the trivial FMU `Yardstick.fmu` into `dest_dir` and return its path."""
-    from pythonfmu.builder import FmuBuilder
+    from harness.fmi_export import build_python_fmu
 
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
-    return Path(FmuBuilder.build_FMU(YARDSTICK_SCRIPT, dest=dest_dir / "Yardstick.fmu"))
+    return build_python_fmu(YARDSTICK_SCRIPT, dest_dir / "Yardstick.fmu", bundle_fmus=False)
 
 
 def time_round_trips(

@@ -38,36 +38,19 @@ def fmu_path(model_name: str, build_dir: Path = BUILD_DIR) -> Path:
     return build_dir / "fmus" / f"{model_name}.fmu"
 
 
-def _copy_package(dest: Path) -> Path:
-    """A clean copy of the `fmus` package (no caches) to bundle into an FMU."""
-    target = dest / "fmus"
-    skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.md", "*.png")
-    shutil.copytree(FMUS_PACKAGE, target, ignore=skip)
-    return target
-
-
 def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
     """Build one FMU; the whole `fmus` package is bundled so the FMU runs from the archive alone."""
-    from pythonfmu.builder import FmuBuilder  # build-time only dependency
+    from harness.fmi_export import build_python_fmu
 
     out_dir = build_dir / "fmus"
     out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="fmu_build_") as tmp:
-        package = _copy_package(Path(tmp))
-        docs = Path(tmp) / "documentation"
-        docs.mkdir()
+    with tempfile.TemporaryDirectory(prefix="fmu_docs_") as tmp:
+        docs = Path(tmp)
         if source.readme.exists():
             shutil.copy2(source.readme, docs / "README.md")
-        path = FmuBuilder.build_FMU(
-            source.script,
-            dest=fmu_path(source.model_name, build_dir),
-            project_files=[package],
-            documentation_folder=docs,
-        )
-    from harness.fmu_postprocess import adapter_variables, add_documentation, patch_fmu_binary
+        path = build_python_fmu(source.script, fmu_path(source.model_name, build_dir), docs)
+    from harness.fmu_postprocess import adapter_variables, add_documentation
 
-    path = Path(path)
-    patch_fmu_binary(path)  # NEEDED libpython + RUNPATH, so non-Python hosts can load the binary
     if source.readme.exists():  # documentation/index.html with the variable table and README images
         add_documentation(path, source.readme, adapter_variables(source.script))
     return path

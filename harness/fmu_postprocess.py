@@ -1,8 +1,5 @@
 """Post-processing of a built .fmu archive, in place.
 
-* `patch_fmu_binary`: record libpython as a needed library of `binaries/linux64/<id>.so` (and an
-  RPATH to this interpreter's LIBDIR), so the binary loads in a host that has no Python of its
-  own (without it: `undefined symbol: _Py_NoneStruct`). See docs/HOSTS.md.
 * `add_documentation`: `documentation/index.html` generated from the FMU's variable table and
   README (plus the images the README references), as modelling tools show it.
 
@@ -14,9 +11,6 @@ from __future__ import annotations
 import html
 import os
 import re
-import shutil
-import subprocess
-import sys
 import tempfile
 import zipfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -24,9 +18,7 @@ from pathlib import Path, PurePosixPath
 from xml.etree import ElementTree
 
 from fmus.common.variables import Variable
-from harness.host_env import libpython_dir, libpython_soname
 
-BINARY_DIR = "binaries/linux64"
 IMAGE_SUFFIXES = (".png", ".svg", ".jpg", ".jpeg", ".gif")
 
 
@@ -69,53 +61,6 @@ def _rewrite_zip(
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)
         raise
-
-
-# --------------------------------------------------------------------------------- the binary
-def patchelf_executable() -> str:
-    """The `patchelf` program: the one installed next to this interpreter (PyPI package) first."""
-    search = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
-    found = shutil.which("patchelf", path=search)
-    if found is None:
-        raise FileNotFoundError("patchelf not found (it is a project dependency: pip install patchelf)")
-    return found
-
-
-def _patchelf(*args: str) -> str:
-    result = subprocess.run([patchelf_executable(), *args], capture_output=True, text=True)
-    if result.returncode != 0:
-        raise RuntimeError(f"patchelf {' '.join(args)} failed: {result.stderr.strip()}")
-    return result.stdout
-
-
-def patch_shared_object(path: Path, *, needed: str, rpath: str | None) -> None:
-    """Add `needed` to the DT_NEEDED entries of `path` (once) and, if given, set its RUNPATH."""
-    if needed not in _patchelf("--print-needed", str(path)).split():
-        _patchelf("--add-needed", needed, str(path))
-    if rpath is not None:
-        _patchelf("--set-rpath", rpath, str(path))
-
-
-def patch_fmu_binary(fmu_path: Path, *, rpath: bool = True) -> None:
-    """Make `binaries/linux64/<id>.so` of the FMU load libpython by itself (in place).
-
-    Adds this interpreter's `libpython3.X.so.1.0` as a needed library and (with `rpath`) a
-    RUNPATH to its LIBDIR, so a host needs neither LD_LIBRARY_PATH nor a Python of its own to
-    resolve the binary's Python symbols. Idempotent. Everything else in the archive is unchanged.
-    """
-    fmu_path = Path(fmu_path)
-    member = f"{BINARY_DIR}/{model_identifier(fmu_path)}.so"
-    needed = libpython_soname()
-    run_path = str(libpython_dir()) if rpath else None
-
-    def patch(data: bytes) -> bytes:
-        with tempfile.TemporaryDirectory(prefix="patch_fmu_") as tmp:
-            so = Path(tmp) / "binary.so"
-            so.write_bytes(data)
-            patch_shared_object(so, needed=needed, rpath=run_path)
-            return so.read_bytes()
-
-    _rewrite_zip(fmu_path, replace={member: patch})
 
 
 # --------------------------------------------------------------------------------- markdown

@@ -8,11 +8,12 @@ A concrete FMU subclasses `TableSlave`, declares its `VARIABLES` table and imple
 * `step(t, h)`: advance the model from `t` to `t + h` with the inputs in `self.values` and write
   the outputs back.
 
-Both may raise `ModelError`; the slave logs the message with status fmi2Error and reports failure
-to the host, so a host never receives garbage. pythonfmu 0.7 maps a failed doStep to fmi2Discard and
-a Python exception to fmi2Fatal (after which a host may make no further call), so the slave never
-lets an exception out: a setup failure during initialisation is logged when it happens and the
-first doStep then fails with the same message.
+Both may raise `ModelError`. How the host sees it (FMI 2.0 status codes, through our export
+library, fmus/export/): a set-up failure (a bad parameter, an impossible start pose) is raised
+from the call that detected it -- fmi2ExitInitializationMode, or a get in initialization mode --
+and that call returns fmi2Error with the message logged; a `ModelError` inside `step` refuses the
+step and keeps the state (fmi2Discard: the instance is still usable, e.g. with another step
+size or other inputs); any other exception is a bug and returns fmi2Error with its location.
 
 Call order seen from the host: instantiate -> set parameters/inputs -> enterInitializationMode
 -> (set/get)* -> exitInitializationMode -> (set inputs, doStep, get outputs)* -> terminate.
@@ -26,9 +27,7 @@ from __future__ import annotations
 import copy
 import math
 import pickle
-import traceback
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -61,7 +60,6 @@ class TableSlave(Fmi2Slave):
         self.values: dict[str, Any] = {v.name: v.start for v in self.VARIABLES}
         self._in_init = False
         self._dirty = True
-        self._setup_error: str | None = None
         self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
         self._has_feedthrough = type(self).feedthrough is not TableSlave.feedthrough
         self._names = [v.name for v in self.VARIABLES]  # value reference -> name
@@ -108,44 +106,32 @@ class TableSlave(Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         self._in_init = False
-        self._try_setup()
+        self._set_up()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        self._set_up()  # a pending set-up that fails raises: fmi2Error
         try:
-            self._ensure_setup()
             self._check_inputs()
             self.step(current_time, step_size)
-        except ModelError as err:
+        except ModelError as err:  # refused, state kept: fmi2Discard
             self.fail(f"t={current_time:.9g} s: {err}")
-            return False
-        except Exception as err:  # noqa: BLE001 - a bug must not become fmi2Fatal: log it, refuse the step
-            where = traceback.extract_tb(err.__traceback__)[-1]
-            self.fail(f"t={current_time:.9g} s: internal error {type(err).__name__}: {err} "
-                      f"(at {Path(where.filename).name}:{where.lineno} in {where.name})")
             return False
         self._stale = False  # the step wrote every output from the inputs it was given
         return True
 
-    def _ensure_setup(self) -> None:
-        if self._dirty:
-            self.setup()
-            self._dirty = False
-
-    def _try_setup(self) -> None:
-        """Set up if needed; a ModelError is logged (once per message), never raised: pythonfmu
-        turns a Python exception into fmi2Fatal, after which a host may not even free the instance.
-        The setup stays pending, so the next doStep fails (fmi2Discard) with the same message."""
+    def _set_up(self) -> None:
+        """Set up if a parameter or (in initialisation) an input changed. A ModelError leaves NaN
+        outputs (never plausible numbers) and is raised as 'initialisation failed: ...' to the
+        calling FMI function, which returns fmi2Error; the set-up stays pending."""
+        if not self._dirty:
+            return
         try:
-            self._ensure_setup()
+            self.setup()
         except ModelError as err:
-            message = f"initialisation failed: {err}"
-            if message != self._setup_error:
-                self.fail(message)
-            self._setup_error = message
-            for name in self._real_outputs:  # no set-up, no outputs: NaN, never plausible numbers
+            for name in self._real_outputs:
                 self.values[name] = math.nan
-        else:
-            self._setup_error = None
+            raise ModelError(f"initialisation failed: {err}") from None
+        self._dirty = False
 
     def _check_inputs(self) -> None:
         for name in self._real_inputs:
@@ -159,7 +145,7 @@ class TableSlave(Fmi2Slave):
         if not self._real_vrs.issuperset(vrs):
             return super().get_real(vrs)  # raises TypeError naming the offending reference
         if self._in_init and self._dirty:
-            self._try_setup()
+            self._set_up()
         elif self._stale and not self._feedthrough_vrs.isdisjoint(vrs):
             self._refresh_feedthrough()
         names, values = self._names, self.values
@@ -178,13 +164,15 @@ class TableSlave(Fmi2Slave):
             self._stale = True  # feed-through outputs are recomputed when they are read
 
     def _refresh_feedthrough(self) -> None:
+        """Recompute the feed-through outputs; a ModelError leaves them NaN and is raised to the
+        get that asked (fmi2Error)."""
         self._stale = False
         try:
             self.feedthrough()
         except ModelError as err:
-            self.fail(f"feed-through outputs at the new inputs: {err}")
             for vr in self._feedthrough_vrs:
                 self.values[self._names[vr]] = math.nan
+            raise ModelError(f"feed-through outputs at the new inputs: {err}") from None
 
     def _fmi_variable(self, var: Variable):
         causality = Fmi2Causality[var.causality]
@@ -198,7 +186,7 @@ class TableSlave(Fmi2Slave):
 
         def getter() -> Any:
             if self._in_init and self._dirty:
-                self._try_setup()
+                self._set_up()
             elif feedthrough and self._stale:
                 self._refresh_feedthrough()
             return values[name]

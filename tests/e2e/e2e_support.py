@@ -18,16 +18,13 @@ TOYS = {"ToySource": "toy_source_fmu.py", "ToyGain": "toy_gain_fmu.py", "ToyLag"
 
 # Built in a subprocess so the toy modules are never imported into the test process.
 _BUILD = """
-import shutil, sys, tempfile
+import sys
 from pathlib import Path
-from pythonfmu.builder import FmuBuilder
-out, toys, repo = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
-with tempfile.TemporaryDirectory() as tmp:
-    pkg = Path(tmp) / "fmus"
-    shutil.copytree(repo / "fmus", pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.md"))
-    for pair in sys.argv[4:]:
-        name, script = pair.split("=")
-        FmuBuilder.build_FMU(toys / script, dest=out / f"{name}.fmu", project_files=[pkg])
+from harness.fmi_export import build_python_fmu
+out, toys = Path(sys.argv[1]), Path(sys.argv[2])
+for pair in sys.argv[4:]:
+    name, script = pair.split("=")
+    build_python_fmu(toys / script, out / f"{name}.fmu")
 """
 
 

@@ -5,30 +5,28 @@
  * Usage:
  *   fmi2_host <unzipped_fmu_dir> <model_identifier> <guid> <step> <n_steps>
  *             [--start t0] [--set vr=value ...] [--input vr=a:b ...] [--out vr ...] [--global]
- *             [--no-finalize]
+ *             [--end terminate|free|dlclose|none]
  *
  *   --set vr=value  fmi2SetReal before enterInitializationMode (parameters, initial inputs)
  *   --input vr=a:b  before doStep number k (k = 0 .. n_steps-1): fmi2SetReal(vr, a + b * k)
  *   --out vr        Real output to read after initialisation and after every step
  *   --global        dlopen the binary with RTLD_GLOBAL instead of RTLD_LOCAL (what most hosts use)
- *   --no-finalize   do not call the binary's finalizePythonInterpreter() before dlclose (see below)
+ *   --end ...       how far the orderly end goes before `main` returns: `dlclose` (default:
+ *                   fmi2Terminate, fmi2FreeInstance, dlclose), `free` (no dlclose), `terminate`
+ *                   (no fmi2FreeInstance either) or `none` (return right after the last step)
  *
  * Call sequence: dlopen(<dir>/binaries/linux64/<id>.so) -> fmi2Instantiate(resource location as
  * a file:// URI) -> set -> fmi2SetupExperiment -> fmi2EnterInitializationMode ->
  * fmi2ExitInitializationMode -> get -> (set inputs, fmi2DoStep, get)* -> fmi2Terminate ->
- * fmi2FreeInstance -> [finalizePythonInterpreter] -> dlclose.  t_k = t0 + k * step (not accumulated).
- *
- * finalizePythonInterpreter is a pythonfmu export (looked up with dlsym, optional): it runs
- * Py_Finalize now, while every library is still loaded. Otherwise pythonfmu finalizes Python in
- * its static destructor at process exit (dlclose does not unload it), after the destructors of
- * libraries loaded later (numpy's), which intermittently corrupts the heap at exit
- * ("free(): corrupted unsorted chunks", SIGABRT).
+ * fmi2FreeInstance -> dlclose -> return from main.  t_k = t0 + k * step (not accumulated).
+ * It calls nothing but FMI 2.0 functions, as any real host does.
  *
  * Output on stdout: one line per communication point, "t v1 v2 ..." printed with %.17g (exact
  * round trip of IEEE doubles).  FMU log messages go to stderr.
  *
  * Exit codes: 0 ok, 2 usage, 3 dlopen failed, 4 dlsym failed, 5 fmi2Instantiate returned NULL,
- * 6 an FMI call returned fmi2Error/fmi2Fatal/fmi2Discard/fmi2Pending, 7 the process received
+ * 6 an FMI call returned fmi2Fatal/fmi2Discard/fmi2Pending, 8 an FMI call returned fmi2Error,
+ * 7 the process received
  * SIGABRT/SIGSEGV inside the FMU (e.g. "Fatal Python error" of an embedded interpreter that
  * cannot start): reported with the FMI call that was running, instead of dying of the signal.
  */
@@ -46,7 +44,7 @@
 
 #define MAX_VARS 256
 
-enum { EXIT_USAGE = 2, EXIT_DLOPEN = 3, EXIT_DLSYM = 4, EXIT_INSTANTIATE = 5, EXIT_STATUS = 6,
+enum { EXIT_USAGE = 2, EXIT_DLOPEN = 3, EXIT_DLSYM = 4, EXIT_INSTANTIATE = 5, EXIT_STATUS = 6, EXIT_ERROR = 8,
        EXIT_SIGNAL = 7 };
 
 static volatile const char *current_call = "startup";
@@ -117,7 +115,8 @@ static void file_uri(const char *path, char *out, size_t size) {
 
 static void usage(void) {
     fprintf(stderr, "usage: fmi2_host <unzipped_fmu_dir> <model_identifier> <guid> <step> <n_steps> "
-                    "[--start t0] [--set vr=value ...] [--input vr=a:b ...] [--out vr ...] [--global] [--no-finalize]\n");
+                    "[--start t0] [--set vr=value ...] [--input vr=a:b ...] [--out vr ...] [--global] "
+                    "[--end terminate|free|dlclose|none]\n");
     exit(EXIT_USAGE);
 }
 
@@ -152,7 +151,7 @@ static void check(fmi2Status s, const char *call) {
         current_call = "fmi2FreeInstance";
         p_free(instance);
     }
-    exit(EXIT_STATUS);
+    exit(s == fmi2Error ? EXIT_ERROR : EXIT_STATUS);
 }
 
 int main(int argc, char **argv) {
@@ -165,20 +164,21 @@ int main(int argc, char **argv) {
     fmi2ValueReference set_vr[MAX_VARS], in_vr[MAX_VARS], out_vr[MAX_VARS];
     double set_val[MAX_VARS], in_a[MAX_VARS], in_b[MAX_VARS];
     size_t n_set = 0, n_in = 0, n_out = 0;
-    int dl_scope = RTLD_LOCAL, finalize = 1;
+    int dl_scope = RTLD_LOCAL;
+    const char *end_at = "dlclose";
     for (int i = 6; i < argc; ++i) {
         const char *opt = argv[i];
         if (!strcmp(opt, "--global")) {
             dl_scope = RTLD_GLOBAL;
             continue;
         }
-        if (!strcmp(opt, "--no-finalize")) {
-            finalize = 0;
-            continue;
-        }
         if (i + 1 >= argc) usage();
         const char *arg = argv[++i], *rest;
-        if (!strcmp(opt, "--start")) {
+        if (!strcmp(opt, "--end")) {
+            if (strcmp(arg, "terminate") && strcmp(arg, "free") && strcmp(arg, "dlclose") && strcmp(arg, "none"))
+                usage();
+            end_at = arg;
+        } else if (!strcmp(opt, "--start")) {
             t0 = parse_double(arg);
         } else if (!strcmp(opt, "--set") && n_set < MAX_VARS) {
             set_vr[n_set] = (fmi2ValueReference)parse_vr(arg, &rest);
@@ -264,17 +264,18 @@ int main(int argc, char **argv) {
         check(p_step(instance, t, step, fmi2True), "fmi2DoStep");
     }
     fflush(stdout);
-    current_call = "fmi2Terminate";
-    check(p_terminate(instance), "fmi2Terminate");
-    current_call = "fmi2FreeInstance";
-    p_free(instance);
-    void (*finalize_python)(void) = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");
-    if (finalize && finalize_python) {
-        current_call = "finalizePythonInterpreter";
-        finalize_python();
+    if (strcmp(end_at, "none")) {
+        current_call = "fmi2Terminate";
+        check(p_terminate(instance), "fmi2Terminate");
     }
-    current_call = "dlclose";
-    dlclose(lib);
+    if (!strcmp(end_at, "free") || !strcmp(end_at, "dlclose")) {
+        current_call = "fmi2FreeInstance";
+        p_free(instance);
+    }
+    if (!strcmp(end_at, "dlclose")) {
+        current_call = "dlclose";
+        dlclose(lib);
+    }
     current_call = "exit";
     return 0;
 }

@@ -1,10 +1,9 @@
-"""Fixtures of the FMI-host tests: the compiled C importer and post-processed FMUs (built once)."""
+"""Fixtures of the FMI-host tests: the compiled C importer and built FMUs (built once)."""
 
 from __future__ import annotations
 
 import shutil
 import subprocess
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +15,7 @@ REPO = HERE.parent.parent
 TOY_SCRIPT = HERE / "toy_host_fmu.py"
 TOY_README = HERE / "toy_README.md"
 #: The real FMUs the importer must run (when their adapters exist).
-REAL_FMUS = ("PlatformDynamics", "HydraulicActuator")
+REAL_FMUS = ("PlatformDynamics", "HydraulicActuator", "Setpoint", "RateController", "ForceController")
 
 
 @dataclass(frozen=True)
@@ -28,16 +27,6 @@ class BuiltFmu:
     unzipped: Path
     identifier: str
     guid: str
-
-
-def _build_toy(dest: Path) -> Path:
-    """The toy FMU built like harness.build does it (the `fmus` package bundled)."""
-    from pythonfmu.builder import FmuBuilder
-
-    with tempfile.TemporaryDirectory(prefix="toy_build_") as tmp:
-        package = Path(tmp) / "fmus"
-        shutil.copytree(REPO / "fmus", package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-        return Path(FmuBuilder.build_FMU(TOY_SCRIPT, dest=dest, project_files=[package]))
 
 
 def _toy_readme(folder: Path) -> Path:
@@ -88,35 +77,14 @@ def host_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def toy_unpatched(tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
-    """The toy FMU exactly as pythonfmu builds it."""
-    root = tmp_path_factory.mktemp("toy_unpatched")
-    fmu = _build_toy(root / "ToyHost.fmu")
-    return unzip(fmu, root / "unzipped", "ToyHost")
-
-
-@pytest.fixture(scope="session")
-def toy_fmu(tmp_path_factory: pytest.TempPathFactory, toy_unpatched: BuiltFmu) -> BuiltFmu:
-    """The toy FMU after the build's post-processing (binary patched, documentation added)."""
-    from harness.fmu_postprocess import adapter_variables, add_documentation, patch_fmu_binary
+def toy_fmu(tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
+    """The toy FMU built as `harness build` builds every FMU, with its documentation page."""
+    from harness.fmi_export import build_python_fmu
+    from harness.fmu_postprocess import adapter_variables, add_documentation
 
     root = tmp_path_factory.mktemp("toy")
-    fmu = root / "ToyHost.fmu"
-    shutil.copy2(toy_unpatched.fmu, fmu)
-    patch_fmu_binary(fmu)
+    fmu = build_python_fmu(TOY_SCRIPT, root / "ToyHost.fmu")
     add_documentation(fmu, _toy_readme(root / "readme"), adapter_variables(TOY_SCRIPT))
-    return unzip(fmu, root / "unzipped", "ToyHost")
-
-
-@pytest.fixture(scope="session")
-def toy_no_rpath(tmp_path_factory: pytest.TempPathFactory, toy_unpatched: BuiltFmu) -> BuiltFmu:
-    """The toy FMU with libpython as a needed library but no RUNPATH."""
-    from harness.fmu_postprocess import patch_fmu_binary
-
-    root = tmp_path_factory.mktemp("toy_no_rpath")
-    fmu = root / "ToyHost.fmu"
-    shutil.copy2(toy_unpatched.fmu, fmu)
-    patch_fmu_binary(fmu, rpath=False)
     return unzip(fmu, root / "unzipped", "ToyHost")
 
 
@@ -124,9 +92,8 @@ _real_cache: dict[str, BuiltFmu] = {}
 
 
 def real_fmu(name: str, tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
-    """A real FMU built into the tmp dir and post-processed; skipped while its adapter is missing."""
+    """A real FMU built into the tmp dir as `harness build` builds it."""
     from harness.build import FMU_SOURCES, build_fmu
-    from harness.fmu_postprocess import adapter_variables, add_documentation, patch_fmu_binary
 
     if name in _real_cache:
         return _real_cache[name]
@@ -135,8 +102,5 @@ def real_fmu(name: str, tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
         pytest.skip(f"{name}: adapter {source.script.relative_to(REPO)} does not exist yet")
     root = tmp_path_factory.mktemp(name)
     fmu = build_fmu(source, root)
-    patch_fmu_binary(fmu)
-    if source.readme.exists():
-        add_documentation(fmu, source.readme, adapter_variables(source.script))
     _real_cache[name] = unzip(fmu, root / "unzipped", name)
     return _real_cache[name]

@@ -1,34 +1,25 @@
-"""Our FMUs in an FMI host that is not a Python program: the C importer against fmpy, bit for bit.
+"""Our FMUs in an FMI host that is not a Python program, started with an empty environment.
 
-The expected failure messages are the ones docs/HOSTS.md predicts.
+The C importer (fmi2_host.c) calls nothing but FMI 2.0 functions. Every FMU must load, match fmpy
+bit for bit, report errors as FMI 2.0 says, and leave the process with exit status 0 however the
+host ends (with or without fmi2Terminate, fmi2FreeInstance, dlclose). docs/HOSTS.md states the same.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from host_support import REAL_FMUS, BuiltFmu, real_fmu
 
-from harness.host_env import host_environment
-
 N_STEPS = 200
-#: A deterministic base environment: no python3 on PATH, nothing inherited from the test run.
-BASE_ENV = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"}
-
-
-def documented_env(**changes: str | None) -> dict[str, str]:
-    env = {**BASE_ENV, **host_environment()}
-    for name, value in changes.items():
-        if value is None:
-            env.pop(name, None)
-        else:
-            env[name] = value
-    return env
+#: The whole environment of every host run: no Python variable, no python3 on PATH.
+EMPTY_ENV = {"PATH": "/usr/bin:/bin"}
+END_MODES = ("dlclose", "free", "terminate", "none")
 
 
 # ------------------------------------------------------------------ what the host runs
@@ -55,17 +46,19 @@ def host_plan(fmu: BuiltFmu) -> tuple[float, list[tuple[int, float, float]], lis
     return step, inputs, outputs
 
 
-def run_host(host_exe: Path, fmu: BuiltFmu, env: dict[str, str], *extra: str,
-             sets: dict[int, float] | None = None, n_steps: int = N_STEPS) -> subprocess.CompletedProcess:
+def run_host(host_exe: Path, fmu: BuiltFmu, *extra: str, env: dict[str, str] | None = None,
+             sets: dict[int, float] | None = None, n_steps: int = N_STEPS, guid: str | None = None,
+             wrapper: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
     step, inputs, outputs = host_plan(fmu)
-    cmd = [str(host_exe), str(fmu.unzipped), fmu.identifier, fmu.guid, repr(step), str(n_steps)]
+    cmd = [*wrapper, str(host_exe), str(fmu.unzipped), fmu.identifier, guid or fmu.guid, repr(step),
+           str(n_steps)]
     for vr, value in (sets or {}).items():
         cmd += ["--set", f"{vr}={value!r}"]
     for vr, a, b in inputs:
         cmd += ["--input", f"{vr}={a!r}:{b!r}"]
     for vr in outputs:
         cmd += ["--out", str(vr)]
-    return subprocess.run([*cmd, *extra], env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run([*cmd, *extra], env=env or EMPTY_ENV, capture_output=True, text=True, timeout=600)
 
 
 def parse_rows(stdout: str) -> list[list[float]]:
@@ -111,48 +104,54 @@ def assert_clean_failure(result: subprocess.CompletedProcess, code: int, *messag
         assert message in result.stderr, f"{message!r} not in stderr:\n{result.stderr}"
 
 
-# ------------------------------------------------------------------ the importer itself
-def test_host_has_no_python_of_its_own(host_exe: Path) -> None:
-    from harness.fmu_postprocess import _patchelf
+def needed_libraries(binary: Path) -> list[str]:
+    """DT_NEEDED entries of an ELF file (readelf from binutils, which comes with the compiler)."""
+    readelf = shutil.which("readelf")
+    if readelf is None:
+        pytest.skip("readelf (binutils) is not installed")
+    out = subprocess.run([readelf, "-d", str(binary)], capture_output=True, text=True, check=True).stdout
+    return re.findall(r"\(NEEDED\)\s+Shared library: \[([^\]]+)\]", out)
 
-    needed = _patchelf("--print-needed", str(host_exe)).split()
-    assert needed, "the host links at least libc"
-    assert not [n for n in needed if "python" in n], needed
+
+def broken_copy(fmu: BuiltFmu, tmp_path: Path, **cfg: str) -> BuiltFmu:
+    """An unzipped copy of `fmu` with keys of resources/fmi2_python.cfg replaced (all `path=`
+    lines by one when `path` is given)."""
+    folder = tmp_path / "broken"
+    shutil.copytree(fmu.unzipped, folder)
+    cfg_file = folder / "resources" / "fmi2_python.cfg"
+    lines = cfg_file.read_text().splitlines()
+    for key, value in cfg.items():
+        kept = [ln for ln in lines if not ln.startswith(f"{key}=")]
+        lines = kept + [f"{key}={v}" for v in value.split(";")]
+    cfg_file.write_text("\n".join(lines) + "\n")
+    return BuiltFmu(fmu.name, fmu.fmu, folder, fmu.identifier, fmu.guid)
+
+
+# ------------------------------------------------------------------ the importer and the binary
+def test_neither_host_nor_fmu_binary_links_python(host_exe: Path, toy_fmu: BuiltFmu) -> None:
+    binary = toy_fmu.unzipped / "binaries" / "linux64" / f"{toy_fmu.identifier}.so"
+    for path in (host_exe, binary):
+        needed = needed_libraries(path)
+        assert needed, "links at least libc"
+        assert not [n for n in needed if "python" in n], (path, needed)
 
 
 def test_host_usage_error_is_reported(host_exe: Path) -> None:
-    result = subprocess.run([str(host_exe)], capture_output=True, text=True, env=BASE_ENV)
+    result = subprocess.run([str(host_exe)], capture_output=True, text=True, env=EMPTY_ENV)
     assert_clean_failure(result, 2, "usage: fmi2_host")
 
 
 def test_missing_binary_is_a_dlopen_error(host_exe: Path, toy_fmu: BuiltFmu, tmp_path: Path) -> None:
     fmu = BuiltFmu("ToyHost", toy_fmu.fmu, tmp_path, "NoSuchModel", toy_fmu.guid)
-    result = run_host(host_exe, fmu, documented_env())
+    result = run_host(host_exe, fmu)
     assert_clean_failure(result, 3, "fmi2_host: dlopen failed:", "NoSuchModel.so: cannot open shared object")
 
 
-def test_wrong_guid_is_not_checked_by_pythonfmu(host_exe: Path, toy_fmu: BuiltFmu) -> None:
-    """Measured pythonfmu 0.7 quirk: fmi2Instantiate does not compare the GUID."""
-    fmu = BuiltFmu("ToyHost", toy_fmu.fmu, toy_fmu.unzipped, toy_fmu.identifier, "not-the-guid")
-    assert run_host(host_exe, fmu, documented_env(), n_steps=2).returncode == 0
-
-
-def test_fmu_crash_in_instantiate_is_reported(host_exe: Path, toy_fmu: BuiltFmu, tmp_path: Path) -> None:
-    broken = tmp_path / "broken"
-    shutil.copytree(toy_fmu.unzipped, broken)
-    (broken / "resources" / "slavemodule.txt").unlink()
-    fmu = BuiltFmu("ToyHost", toy_fmu.fmu, broken, toy_fmu.identifier, toy_fmu.guid)
-    result = run_host(host_exe, fmu, documented_env(), n_steps=2)
-    # measured: pythonfmu 0.7 dereferences a null pointer; the host reports it and exits normally
-    assert_clean_failure(
-        result, 7, "fmi2_host: the FMU terminated the process with SIGSEGV during fmi2Instantiate"
-    )
-
-
-# ------------------------------------------------------------------ bit-exact agreement with fmpy
-def test_toy_matches_fmpy_and_an_analytic_answer(host_exe: Path, toy_fmu: BuiltFmu) -> None:
+# ------------------------------------------------------------------ bit-exact, empty environment
+def test_toy_matches_fmpy_an_analytic_answer_and_the_recorded_python(host_exe: Path,
+                                                                     toy_fmu: BuiltFmu) -> None:
     sets = {0: 3.0, 1: 0.5}  # k, x0
-    result = run_host(host_exe, toy_fmu, documented_env(), sets=sets)
+    result = run_host(host_exe, toy_fmu, sets=sets)
     assert result.returncode == 0, result.stderr
     rows = parse_rows(result.stdout)
     assert rows == fmpy_rows(toy_fmu, sets=sets)
@@ -160,101 +159,134 @@ def test_toy_matches_fmpy_and_an_analytic_answer(host_exe: Path, toy_fmu: BuiltF
     h, n = rows[1][0], len(rows) - 1
     assert rows[-1][1] == pytest.approx(3.0 * 0.25 * (n - 1))
     assert rows[-1][2] == pytest.approx(0.5 + 3.0 * 0.25 * h * n * (n - 1) / 2, rel=1e-12)
-    # the FMU ran on the interpreter and packages of the documented environment
-    env = host_environment()
-    assert f"numpy={env['PYTHONPATH']}/numpy/" in result.stderr
-    assert f"os={os.path.realpath(env['PYTHONHOME'])}/lib/" in result.stderr
+    # with no variable set, the FMU ran on the interpreter, stdlib and packages the build recorded
+    import sys
+
+    import numpy
+
+    assert f"numpy={os.path.realpath(numpy.__file__)}" in result.stderr
+    assert f"os={os.path.realpath(os.__file__)}" in result.stderr
+    from harness.fmi_export import libpython_path
+
+    assert f"libpython={libpython_path()}" in result.stderr
+    assert f"prefix={sys.base_prefix}" in result.stderr  # no site: the venv is a path, not a prefix
 
 
 @pytest.mark.parametrize("name", REAL_FMUS)
-def test_real_fmu_matches_fmpy(host_exe: Path, name: str, tmp_path_factory: pytest.TempPathFactory) -> None:
+def test_real_fmu_matches_fmpy_bit_for_bit(host_exe: Path, name: str,
+                                           tmp_path_factory: pytest.TempPathFactory) -> None:
     fmu = real_fmu(name, tmp_path_factory)
-    result = run_host(host_exe, fmu, documented_env())
+    result = run_host(host_exe, fmu)
     assert result.returncode == 0, result.stderr
     rows = parse_rows(result.stdout)
     assert len(rows) == N_STEPS + 1
     assert rows == fmpy_rows(fmu)
 
 
-def test_rtld_global_host_needs_no_preload(host_exe: Path, toy_fmu: BuiltFmu) -> None:
-    result = run_host(host_exe, toy_fmu, documented_env(LD_PRELOAD=None), "--global", n_steps=20)
-    assert result.returncode == 0, result.stderr
-    assert parse_rows(result.stdout) == fmpy_rows(toy_fmu, n_steps=20)
+@pytest.mark.parametrize("scope", ["--local", "--global"])
+@pytest.mark.parametrize("end", END_MODES)
+def test_every_way_of_leaving_exits_zero(host_exe: Path, toy_fmu: BuiltFmu, scope: str, end: str) -> None:
+    extra = ("--end", end) if scope == "--local" else ("--global", "--end", end)
+    for _ in range(1):  # heap corruption at exit is intermittent: bench/hosts.py repeats
+        result = run_host(host_exe, toy_fmu, *extra, n_steps=5)
+        assert result.returncode == 0, result.stderr
 
 
-# ------------------------------------------------------------------ without the environment
-def test_unpatched_binary_does_not_load(host_exe: Path, toy_unpatched: BuiltFmu) -> None:
-    result = run_host(host_exe, toy_unpatched, documented_env(LD_PRELOAD=None), n_steps=5)
-    assert_clean_failure(result, 3, "fmi2_host: dlopen failed:", "undefined symbol: _Py_NoneStruct")
+@pytest.mark.parametrize("name", REAL_FMUS)
+def test_real_fmus_exit_zero_without_any_cleanup(host_exe: Path, name: str,
+                                                 tmp_path_factory: pytest.TempPathFactory) -> None:
+    fmu = real_fmu(name, tmp_path_factory)
+    for extra in (("--end", "none"), ("--global", "--end", "dlclose")):
+        result = run_host(host_exe, fmu, *extra, n_steps=5)
+        assert result.returncode == 0, result.stderr
 
 
-def test_unpatched_binary_loads_with_preload(host_exe: Path, toy_unpatched: BuiltFmu) -> None:
-    result = run_host(host_exe, toy_unpatched, documented_env(), n_steps=5)
-    assert result.returncode == 0, result.stderr
-
-
-def test_without_preload_numpy_extensions_fail(host_exe: Path, toy_fmu: BuiltFmu) -> None:
-    result = run_host(host_exe, toy_fmu, documented_env(LD_PRELOAD=None), n_steps=5)
-    assert_clean_failure(result, 5, "Importing the numpy C-extensions failed", "undefined symbol: Py",
-                         "fmi2_host: fmi2Instantiate returned NULL")
-
-
-def test_bad_pythonhome_is_a_fatal_python_error(host_exe: Path, toy_fmu: BuiltFmu, tmp_path: Path) -> None:
-    result = run_host(host_exe, toy_fmu, documented_env(PYTHONHOME=str(tmp_path / "none")), n_steps=5)
-    assert_clean_failure(result, 1, "Fatal Python error: init_fs_encoding",
-                         "ModuleNotFoundError: No module named 'encodings'")
-
-
-def test_without_pythonhome_the_python3_on_path_decides(
-    host_exe: Path, toy_fmu: BuiltFmu, tmp_path: Path
-) -> None:
-    """pythonfmu calls Py_Initialize without a program name: the home is found from `python3`
-    on PATH. A python3 whose prefix has a landmark but no stdlib breaks the FMU."""
+def test_python_variables_of_the_host_environment_do_not_matter(host_exe: Path, toy_fmu: BuiltFmu,
+                                                                tmp_path: Path) -> None:
+    """The embedded interpreter is isolated: wrong PYTHONHOME/PYTHONPATH or a broken python3 on
+    PATH (which decided the stdlib of pythonfmu's binaries) change nothing."""
     fake = tmp_path / "fakepython"
     (fake / "bin").mkdir(parents=True)
     (fake / "bin" / "python3").write_text("#!/bin/sh\n")
     (fake / "bin" / "python3").chmod(0o755)
-    (fake / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}").mkdir(parents=True)
-    (fake / "lib" / f"python{sys.version_info[0]}.{sys.version_info[1]}" / "os.py").write_text("")
-    env = documented_env(PYTHONHOME=None, PATH=f"{fake / 'bin'}:/usr/bin:/bin")
-    result = run_host(host_exe, toy_fmu, env, n_steps=5)
-    assert_clean_failure(result, 1, "Fatal Python error: init_fs_encoding",
-                         "No module named 'encodings'", f"sys.prefix = '{fake}'")
-    # with PYTHONHOME the same PATH is harmless
-    result = run_host(host_exe, toy_fmu, documented_env(PATH=env["PATH"]), n_steps=5)
+    env = {"PATH": f"{fake / 'bin'}:/usr/bin:/bin", "PYTHONHOME": str(tmp_path / "none"),
+           "PYTHONPATH": str(tmp_path / "none")}
+    result = run_host(host_exe, toy_fmu, env=env, n_steps=20)
     assert result.returncode == 0, result.stderr
+    assert parse_rows(result.stdout) == fmpy_rows(toy_fmu, n_steps=20)
 
 
-def test_without_pythonpath_numpy_is_not_the_venvs(host_exe: Path, toy_fmu: BuiltFmu) -> None:
-    env = documented_env(PYTHONPATH=None)
-    result = run_host(host_exe, toy_fmu, env, n_steps=5)
-    venv_numpy = f"numpy={host_environment()['PYTHONPATH']}/numpy/"
-    if result.returncode == 0:  # the base interpreter happens to have numpy (this machine)
-        assert "toy-env numpy=" in result.stderr and venv_numpy not in result.stderr
+# ------------------------------------------------------------------ errors as FMI 2.0 says
+def test_wrong_guid_is_refused(host_exe: Path, toy_fmu: BuiltFmu) -> None:
+    result = run_host(host_exe, toy_fmu, n_steps=2, guid="not-the-guid")
+    assert_clean_failure(result, 5, "GUID 'not-the-guid' does not match", toy_fmu.guid,
+                         "fmi2_host: fmi2Instantiate returned NULL")
+
+
+@pytest.mark.parametrize("content", [None, "no_such_module"])
+def test_bad_slave_module_is_an_instantiate_error(host_exe: Path, toy_fmu: BuiltFmu, tmp_path: Path,
+                                                  content: str | None) -> None:
+    fmu = broken_copy(toy_fmu, tmp_path)
+    slavemodule = fmu.unzipped / "resources" / "slavemodule.txt"
+    if content is None:
+        slavemodule.unlink()
     else:
-        assert_clean_failure(result, 5, "No module named 'numpy'")
+        slavemodule.write_text(content)
+    result = run_host(host_exe, fmu, n_steps=2)
+    assert_clean_failure(result, 5, "slavemodule.txt", "fmi2_host: fmi2Instantiate returned NULL")
 
 
-def test_no_rpath_binary_takes_libpython_from_the_library_path(
-    host_exe: Path, toy_no_rpath: BuiltFmu
+def test_moved_venv_is_an_instantiate_error_naming_it(host_exe: Path, toy_fmu: BuiltFmu,
+                                                       tmp_path: Path) -> None:
+    cfg = (toy_fmu.unzipped / "resources" / "fmi2_python.cfg").read_text().splitlines()
+    stdlib = [ln.partition("=")[2] for ln in cfg if ln.startswith("path=") and "site-packages" not in ln]
+    gone = str(tmp_path / "moved-venv" / "site-packages")
+    fmu = broken_copy(toy_fmu, tmp_path, path=";".join([*stdlib, gone]))
+    result = run_host(host_exe, fmu, n_steps=2)
+    assert_clean_failure(result, 5, "No module named", "recorded at build time are gone", gone)
+
+
+def test_missing_libpython_is_an_instantiate_error(host_exe: Path, toy_fmu: BuiltFmu,
+                                                   tmp_path: Path) -> None:
+    fmu = broken_copy(toy_fmu, tmp_path, libpython=str(tmp_path / "libpython3.11.so.1.0"))
+    result = run_host(host_exe, fmu, n_steps=2)
+    assert_clean_failure(result, 5, "cannot load the Python runtime recorded at build time",
+                         "rebuild the FMUs", "fmi2_host: fmi2Instantiate returned NULL")
+
+
+def test_missing_stdlib_is_an_instantiate_error(host_exe: Path, toy_fmu: BuiltFmu, tmp_path: Path) -> None:
+    fmu = broken_copy(toy_fmu, tmp_path, path=str(tmp_path / "no-stdlib"))
+    result = run_host(host_exe, fmu, n_steps=2)
+    assert_clean_failure(result, 5, "the embedded Python did not start",
+                         "fmi2_host: fmi2Instantiate returned NULL")
+
+
+def test_bad_parameter_is_fmi2error_from_exit_initialization(
+    host_exe: Path, tmp_path_factory: pytest.TempPathFactory
 ) -> None:
-    """Without RUNPATH the binary's libpython comes from LD_LIBRARY_PATH; without that, from the
-    system library directories: another build of Python (or none: a dlopen error)."""
-    ours = os.path.realpath(Path(host_environment()["LD_PRELOAD"]))
-    result = run_host(host_exe, toy_no_rpath, documented_env(LD_PRELOAD=None), "--global", n_steps=5)
-    assert result.returncode == 0, result.stderr
-    assert f"libpython={ours}" in result.stderr
-    result = run_host(host_exe, toy_no_rpath, documented_env(LD_PRELOAD=None, LD_LIBRARY_PATH=None),
-                      "--global", n_steps=5)
-    if result.returncode == 3:
-        assert_clean_failure(result, 3, "fmi2_host: dlopen failed:", "libpython")
-    else:
-        assert f"libpython={ours}" not in result.stderr, "the system loader found our libpython"
+    fmu = real_fmu("HydraulicActuator", tmp_path_factory)
+    from fmpy import read_model_description
+
+    vr = next(v.valueReference for v in read_model_description(str(fmu.fmu)).modelVariables if v.name == "A1")
+    result = run_host(host_exe, fmu, sets={vr: 0.0}, n_steps=2)
+    assert_clean_failure(result, 8, "fmi2ExitInitializationMode returned fmi2Error", "A1")
 
 
-def test_rpath_binary_needs_no_library_path(host_exe: Path, toy_fmu: BuiltFmu) -> None:
-    ours = os.path.realpath(Path(host_environment()["LD_PRELOAD"]))
-    result = run_host(host_exe, toy_fmu, documented_env(LD_PRELOAD=None, LD_LIBRARY_PATH=None),
-                      "--global", n_steps=5)
-    assert result.returncode == 0, result.stderr
-    assert f"libpython={ours}" in result.stderr
+# ------------------------------------------------------------------ memory
+@pytest.mark.slow
+def test_valgrind_sees_no_access_to_freed_memory(
+    host_exe: Path, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """Deterministic where the crash is not: pythonfmu 0.7's binaries show one read of a block
+    freed by __run_exit_handlers per FMU binary, even in runs that exit 0. numba is off only to
+    keep the run short under valgrind (its JIT takes minutes there); bench/hosts.py runs with it."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed (apt-get install valgrind)")
+    fmu = real_fmu("PlatformDynamics", tmp_path_factory)
+    result = run_host(host_exe, fmu, n_steps=2, env={**EMPTY_ENV, "STEWART_NO_NUMBA": "1"},
+                      wrapper=(valgrind, "--error-exitcode=99"))
+    assert "ERROR SUMMARY" in result.stderr, result.stderr[-2000:]
+    assert "free'd" not in result.stderr, result.stderr[-4000:]
+    assert "Invalid free" not in result.stderr
+    assert parse_rows(result.stdout)[-1][0] == pytest.approx(2 * host_plan(fmu)[0])

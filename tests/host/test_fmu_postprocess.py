@@ -1,4 +1,4 @@
-"""Post-processing of built FMUs: patched binary, generated documentation, fmpy validation."""
+"""Post-processing of built FMUs: generated documentation, fmpy validation, the host environment."""
 
 from __future__ import annotations
 
@@ -12,46 +12,13 @@ from host_support import BuiltFmu, real_fmu
 
 from fmus.common.variables import Variable
 from harness.build import FMU_SOURCES
-from harness.fmu_postprocess import (
-    _patchelf,
-    documentation_html,
-    markdown_to_html,
-    patch_fmu_binary,
-    readme_images,
-)
-from harness.host_env import format_shell, host_environment, libpython_soname
+from harness.fmu_postprocess import documentation_html, markdown_to_html, readme_images
+from harness.host_env import format_shell, host_environment
 
 
 def members(fmu: Path) -> dict[str, bytes]:
     with zipfile.ZipFile(fmu) as zf:
         return {name: zf.read(name) for name in zf.namelist()}
-
-
-def test_patched_binary_needs_libpython_and_has_the_runpath(toy_fmu: BuiltFmu) -> None:
-    so = toy_fmu.unzipped / "binaries" / "linux64" / f"{toy_fmu.identifier}.so"
-    assert libpython_soname() in _patchelf("--print-needed", str(so)).split()
-    assert _patchelf("--print-rpath", str(so)).strip() == str(Path(host_environment()["LD_LIBRARY_PATH"]))
-
-
-def test_post_processing_changes_only_the_binary_and_documentation(
-    toy_unpatched: BuiltFmu, toy_fmu: BuiltFmu
-) -> None:
-    before, after = members(toy_unpatched.fmu), members(toy_fmu.fmu)
-    so = f"binaries/linux64/{toy_fmu.identifier}.so"
-    added = set(after) - set(before)
-    assert added == {"documentation/index.html", "documentation/toy_plot.png"}
-    assert after[so] != before[so]
-    assert {n: d for n, d in after.items() if n != so and n not in added} == {
-        n: d for n, d in before.items() if n != so
-    }
-    assert after["documentation/toy_plot.png"].startswith(b"\x89PNG")
-
-
-def test_patching_is_idempotent(toy_fmu: BuiltFmu, tmp_path: Path) -> None:
-    copy = tmp_path / "again.fmu"
-    copy.write_bytes(toy_fmu.fmu.read_bytes())
-    patch_fmu_binary(copy)
-    assert members(copy) == members(toy_fmu.fmu)
 
 
 def test_toy_documentation_page(toy_fmu: BuiltFmu) -> None:
@@ -105,8 +72,9 @@ def test_host_environment_is_this_installation() -> None:
     env = host_environment()
     assert (Path(env["PYTHONHOME"]) / "lib").is_dir()
     assert (Path(env["PYTHONPATH"]) / "numpy").is_dir()
-    assert Path(env["LD_PRELOAD"]).is_file()
-    assert Path(env["LD_PRELOAD"]).parent == Path(env["LD_LIBRARY_PATH"])
+    if "LD_PRELOAD" in env:  # only where this Python has a shared libpython
+        assert Path(env["LD_PRELOAD"]).is_file()
+        assert Path(env["LD_PRELOAD"]).parent == Path(env["LD_LIBRARY_PATH"])
 
 
 def test_format_shell_round_trips_through_sh() -> None:

@@ -7,8 +7,6 @@ real scenarios. Built with pythonfmu's builder and packed into an SSP 1.0 archiv
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -81,17 +79,10 @@ SSD = """<?xml version="1.0" encoding="UTF-8"?>
 
 def build_toy_fmus(dest: Path) -> dict[str, Path]:
     """Build both toy FMUs (bundling the project's `fmus` package) into `dest`."""
-    from pythonfmu.builder import FmuBuilder
+    from harness.fmi_export import build_python_fmu
 
     dest.mkdir(parents=True, exist_ok=True)
-    out = {}
-    with tempfile.TemporaryDirectory(prefix="sweep_toy_") as tmp:
-        package = Path(tmp) / "fmus"
-        shutil.copytree(REPO_ROOT / "fmus", package,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.md"))
-        for name, script in TOY_SCRIPTS.items():
-            out[name] = Path(FmuBuilder.build_FMU(script, dest=dest / f"{name}.fmu", project_files=[package]))
-    return out
+    return {name: build_python_fmu(script, dest / f"{name}.fmu") for name, script in TOY_SCRIPTS.items()}
 
 
 def build_toy_archive(

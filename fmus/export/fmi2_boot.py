@@ -1,0 +1,82 @@
+"""Boot code of our FMI 2.0 export library, run by fmi2_python.c in a namespace of its own.
+
+`harness build` copies this file to `resources/fmi2_boot.py` of every FMU. The bridge executes it
+once per FMU binary (it is never imported, so two builds' copies cannot shadow each other) and calls:
+
+* `load_slave_class(resources, guid)`: the FMU's slave class, after checking the GUID the host
+  passed against the FMU's modelDescription.xml. The bundled packages carry build-unique names
+  (`harness build` renames them, see harness/fmi_export.py), so FMUs of different builds in one
+  process each import their own code, and FMUs of one build share it.
+* `describe_exception(exc)`: one bounded line for the host's log: type, message, where.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import traceback
+from pathlib import Path
+from xml.etree import ElementTree
+
+MAX_MESSAGE = 2000
+
+
+def _model_guid(resources: Path) -> str | None:
+    description = resources.parent / "modelDescription.xml"
+    try:
+        return ElementTree.parse(description).getroot().get("guid")
+    except (OSError, ElementTree.ParseError):
+        return None
+
+
+def _missing_recorded_paths(resources: Path) -> list[str]:
+    """The interpreter paths recorded at build time that no longer exist (a moved venv)."""
+    try:
+        lines = (resources / "fmi2_python.cfg").read_text(encoding="utf-8").splitlines()
+    except OSError:
+        return []
+    paths = [line.partition("=")[2] for line in lines if line.startswith("path=")]
+    return [p for p in paths if not Path(p).exists()]
+
+
+def _is_slave_class(obj: object) -> bool:
+    return isinstance(obj, type) and any(base.__name__ == "Fmi2Slave" for base in obj.__mro__[1:])
+
+
+def load_slave_class(resources: str, guid: str) -> type:
+    """Import the FMU's slave module (named in resources/slavemodule.txt) and return the most
+    derived Fmi2Slave subclass it defines."""
+    folder = Path(resources)
+    expected = _model_guid(folder)
+    if guid and expected is not None and guid != expected:
+        raise ValueError(f"GUID {guid!r} does not match this FMU's modelDescription.xml ({expected!r})")
+    try:
+        module_name = (folder / "slavemodule.txt").read_text(encoding="utf-8").strip()
+    except OSError as err:
+        raise FileNotFoundError(f"{folder}/slavemodule.txt: {err.strerror}") from None
+    if not module_name.isidentifier() or not (folder / f"{module_name}.py").is_file():
+        raise FileNotFoundError(f"{folder}/slavemodule.txt names {module_name!r}: no such module there")
+    if resources not in sys.path:
+        sys.path.insert(0, resources)
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as err:
+        missing = _missing_recorded_paths(folder)
+        hint = f"; the Python paths recorded at build time are gone: {', '.join(missing)}" if missing else ""
+        raise ImportError(f"{module_name}: {err}{hint}") from err
+    classes = [obj for obj in vars(module).values() if _is_slave_class(obj) and obj.__module__ == module_name]
+    if not classes:
+        raise TypeError(f"{module_name} defines no Fmi2Slave subclass")
+    return max(classes, key=lambda cls: len(cls.__mro__))
+
+
+def describe_exception(exc: BaseException) -> str:
+    """`Type: message (at file:line in function)`, on one line of at most MAX_MESSAGE characters."""
+    text = " ".join(str(exc).split()) or "(no message)"
+    where = ""
+    frames = traceback.extract_tb(exc.__traceback__) if exc.__traceback__ else []
+    if frames and type(exc).__name__ != "ModelError":  # a model error names its cause already
+        last = frames[-1]
+        where = f" (at {Path(last.filename).name}:{last.lineno} in {last.name})"
+    line = f"{type(exc).__name__}: {text}{where}"
+    return line if len(line) <= MAX_MESSAGE else line[: MAX_MESSAGE - 3] + "..."

@@ -1,0 +1,253 @@
+"""Our FMI 2.0 export library put into a pythonfmu-built FMU archive (see fmus/export/README.md).
+
+`export_fmu(path)` rewrites an archive that pythonfmu's builder wrote:
+
+* `binaries/`: pythonfmu's prebuilt binaries (whose exit-time use-after-free crashes hosts) are
+  replaced by ours, compiled here from `fmus/export/*.c` against this interpreter's headers:
+  `binaries/linux64/<modelIdentifier>.so` (fmi2_loader.c, no libpython dependency) and
+  `binaries/linux64/fmi2_python.so` (fmi2_python.c). Only linux64 is built.
+* `resources/fmi2_python.cfg`: the interpreter the FMU starts in a host that has none (version,
+  libpython, executable, module search path), read at fmi2Instantiate:
+  no environment to set.
+* `resources/fmi2_boot.py`: the slave-class loader, run by the bridge.
+* The bundled Python code gets build-unique names: `fmus` -> `fmus_<digest>`, `pythonfmu` ->
+  `pythonfmu_<digest>` and the slave module `<name>` -> `<name>_<digest>` (imports rewritten), the
+  digest being that of the bundled sources. Two FMUs of one build share their code in one process;
+  FMUs of different builds each run their own.
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from collections.abc import Iterable
+from pathlib import Path, PurePosixPath
+
+from harness.errors import HarnessError
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+EXPORT_SOURCES = REPO_ROOT / "fmus" / "export"
+#: Where the compiled library is cached (keyed by its sources and the interpreter).
+DEFAULT_CACHE = REPO_ROOT / "build" / "export"
+LOADER_SOURCE = EXPORT_SOURCES / "fmi2_loader.c"
+BRIDGE_SOURCE = EXPORT_SOURCES / "fmi2_python.c"
+BOOT_SOURCE = EXPORT_SOURCES / "fmi2_boot.py"
+BRIDGE_NAME = "fmi2_python.so"
+CONFIG_NAME = "fmi2_python.cfg"
+BOOT_NAME = "fmi2_boot.py"
+BINARY_DIR = "binaries/linux64"
+RENAMED_PACKAGES = ("fmus", "pythonfmu")
+_IMPORT_RE = re.compile(r"^(\s*(?:from|import)\s+)(" + "|".join(RENAMED_PACKAGES) + r")(?=[\s.])", re.M)
+
+
+# --------------------------------------------------------------------------------- compilation
+def _fmi_headers() -> Path:
+    import fmpy
+
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def compiler() -> str:
+    """The C compiler (`$CC`, else cc/gcc/clang on PATH); a HarnessError says what is missing."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return str(shutil.which(name))
+    raise HarnessError("no C compiler found (install gcc: apt-get install gcc)", "harness build")
+
+
+def _python_include() -> Path:
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").is_file():
+        raise HarnessError(
+            f"Python.h not found in {include}: install this interpreter's headers "
+            f"(Debian: apt-get install python{sys.version_info.major}.{sys.version_info.minor}-dev)",
+            "harness build",
+        )
+    return include
+
+
+def _compile(source: Path, output: Path, includes: Iterable[Path], libs: Iterable[str] = ()) -> None:
+    command = [compiler(), "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared",
+               "-fvisibility=hidden", *(f"-I{p}" for p in includes), "-o", str(output), str(source), *libs]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise HarnessError(f"compiling {source.name} failed: {result.stderr.strip()[:2000]}", "harness build")
+
+
+def compile_library(cache_dir: Path) -> tuple[Path, Path]:
+    """(loader, bridge) shared objects, compiled once per source and interpreter into `cache_dir`."""
+    key = hashlib.sha256()
+    for part in (LOADER_SOURCE.read_bytes(), BRIDGE_SOURCE.read_bytes(), sys.version.encode(),
+                 str(_python_include()).encode()):
+        key.update(part)
+    folder = Path(cache_dir) / key.hexdigest()[:16]
+    loader, bridge = folder / "fmi2_loader.so", folder / BRIDGE_NAME
+    if not (loader.is_file() and bridge.is_file()):
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            _compile(LOADER_SOURCE, Path(tmp) / loader.name, [_fmi_headers()], ["-ldl", "-lpthread"])
+            _compile(BRIDGE_SOURCE, Path(tmp) / bridge.name, [_python_include(), _fmi_headers()])
+            os.replace(Path(tmp) / loader.name, loader)
+            os.replace(Path(tmp) / bridge.name, bridge)
+    return loader, bridge
+
+
+# --------------------------------------------------------------------------------- interpreter
+def libpython_path() -> Path | None:
+    """This interpreter's shared libpython, or None when it has none (statically linked)."""
+    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY") or ""
+    if not name.startswith("libpython") or ".so" not in name:
+        return None
+    for folder in (sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LIBPL")):
+        multiarch = sysconfig.get_config_var("MULTIARCH") or ""
+        for candidate in (Path(folder or "") / name, Path(folder or "") / multiarch / name):
+            if folder and candidate.is_file():
+                return candidate.resolve()
+    return None
+
+
+def _search_path(exclude: Iterable[Path]) -> list[str]:
+    """This interpreter's module search path without the project checkout (the FMU bundles it)."""
+    excluded = [p.resolve() for p in exclude]
+    kept = []
+    for entry in sys.path:
+        if not entry or not Path(entry).exists():
+            continue
+        path = Path(entry).resolve()
+        if any(path == e or e in path.parents for e in excluded) and "site-packages" not in path.parts:
+            continue
+        if str(path) not in kept:
+            kept.append(str(path))
+    return kept
+
+
+def runtime_config(project_root: Path) -> str:
+    """The text of resources/fmi2_python.cfg for this interpreter."""
+    libpython = libpython_path()
+    lines = [
+        "# The Python this FMU starts in a host that runs none (written by harness build).",
+        f"version={sys.version_info.major}.{sys.version_info.minor}",
+        f"libpython={libpython or ''}",
+        f"executable={sys.executable}",
+        *(f"path={p}" for p in _search_path([project_root])),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------------- renaming
+def _digest(members: dict[str, bytes]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(members):
+        h.update(name.encode() + b"\0" + members[name] + b"\0")
+    return h.hexdigest()[:12]
+
+
+def rewrite_imports(source: str, names: dict[str, str], label: str) -> str:
+    """`from fmus.x import y` -> `from fmus_<d>.x import y` (likewise `import a.b as c`); refuses
+    a plain `import fmus...` (it would bind another name) and any import the rewrite missed."""
+    rewritten = _IMPORT_RE.sub(lambda m: m.group(1) + names[m.group(2)], source)
+    for node in ast.walk(ast.parse(rewritten, filename=label)):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                top = alias.name.split(".")[0]
+                if top in names or (top in names.values() and alias.asname is None):
+                    raise HarnessError(f"line {node.lineno}: use `from {alias.name} import ...`", label)
+        elif (isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
+              and node.module.split(".")[0] in names):
+            raise HarnessError(f"line {node.lineno}: import of {node.module} not rewritten", label)
+    return rewritten
+
+
+def _renamed_resources(resources: dict[str, bytes], slave_module: str) -> tuple[dict[str, bytes], str]:
+    """The resources/ members with build-unique package and slave-module names."""
+    packaged = {n: d for n, d in resources.items() if PurePosixPath(n).parts[0] in RENAMED_PACKAGES}
+    digest = _digest(packaged)
+    names = {package: f"{package}_{digest}" for package in RENAMED_PACKAGES}
+    slave_name = f"{slave_module}_{_digest({**packaged, slave_module: resources[f'{slave_module}.py']})}"
+    renamed: dict[str, bytes] = {}
+    for name, data in resources.items():
+        parts = PurePosixPath(name).parts
+        if parts[0] in names:
+            name = str(PurePosixPath(names[parts[0]], *parts[1:]))
+        elif name == f"{slave_module}.py":
+            name = f"{slave_name}.py"
+        if name.endswith(".py"):
+            data = rewrite_imports(data.decode("utf-8"), names, name).encode("utf-8")
+        renamed[name] = data
+    renamed["slavemodule.txt"] = slave_name.encode()
+    return renamed, slave_name
+
+
+# --------------------------------------------------------------------------------- the archive
+def copy_fmus_package(dest: Path, source: Path = REPO_ROOT / "fmus") -> Path:
+    """A clean copy of the `fmus` package to bundle into an FMU: no caches, docs, figures, nor
+    the export library (its binaries and boot file go elsewhere in the archive)."""
+    target = Path(dest) / "fmus"
+    skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.md", "*.png", "export")
+    shutil.copytree(source, target, ignore=skip)
+    return target
+
+
+def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None = None, *,
+                     bundle_fmus: bool = True, fmus_source: Path = REPO_ROOT / "fmus",
+                     cache_dir: Path = DEFAULT_CACHE) -> Path:
+    """The one way this project builds an FMU from a Python slave script: pythonfmu's builder
+    (modelDescription, resources, with the `fmus` package from `fmus_source` bundled), then
+    `export_fmu`."""
+    from pythonfmu.builder import FmuBuilder  # build-time only dependency
+
+    with tempfile.TemporaryDirectory(prefix="fmu_build_") as tmp:
+        bundled = [copy_fmus_package(Path(tmp), fmus_source)] if bundle_fmus else []
+        options: dict = {"project_files": bundled}
+        if documentation_folder is not None:
+            options["documentation_folder"] = Path(documentation_folder)
+        path = Path(FmuBuilder.build_FMU(Path(script), dest=Path(dest), **options))
+    export_fmu(path, cache_dir)
+    return path
+
+
+def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE, project_root: Path = REPO_ROOT) -> None:
+    """Rewrite the pythonfmu-built archive `fmu_path` in place for our export library."""
+    from harness.fmu_postprocess import model_identifier
+
+    fmu_path = Path(fmu_path)
+    identifier = model_identifier(fmu_path)
+    loader, bridge = compile_library(cache_dir)
+    with zipfile.ZipFile(fmu_path) as zin:
+        infos = zin.infolist()
+        contents = {info.filename: zin.read(info) for info in infos if not info.is_dir()}
+    resources = {n[len("resources/"):]: d for n, d in contents.items() if n.startswith("resources/")}
+    slave_module = resources.pop("slavemodule.txt", b"").decode().strip()
+    if f"{slave_module}.py" not in resources:
+        raise HarnessError(f"resources/slavemodule.txt names {slave_module!r}, not bundled", str(fmu_path))
+    renamed, _ = _renamed_resources(resources, slave_module)
+    renamed[CONFIG_NAME] = runtime_config(project_root).encode()
+    renamed[BOOT_NAME] = BOOT_SOURCE.read_bytes()
+    others = {n: d for n, d in contents.items() if not n.startswith(("resources/", "binaries/"))}
+    members = {
+        **others,
+        f"{BINARY_DIR}/{identifier}.so": loader.read_bytes(),
+        f"{BINARY_DIR}/{BRIDGE_NAME}": bridge.read_bytes(),
+        **{f"resources/{n}": d for n, d in sorted(renamed.items())},
+    }
+    fd, tmp_name = tempfile.mkstemp(prefix=fmu_path.name + ".", suffix=".tmp", dir=fmu_path.parent)
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(tmp_name, "w", zipfile.ZIP_DEFLATED) as zout:
+            for name, data in members.items():
+                info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+                zout.writestr(info, data)
+        os.replace(tmp_name, fmu_path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
