@@ -10,10 +10,10 @@
   libpython, executable, module search path), read at fmi2Instantiate:
   no environment to set.
 * `resources/fmi2_boot.py`: the slave-class loader, run by the bridge.
-* The bundled Python code gets build-unique names: `fmus` -> `fmus_<digest>`, `pythonfmu` ->
+* The bundled Python code gets FMU-unique names: `fmus` -> `fmus_<digest>`, `pythonfmu` ->
   `pythonfmu_<digest>` and the slave module `<name>` -> `<name>_<digest>` (imports rewritten), the
-  digest being that of the bundled sources. Two FMUs of one build share their code in one process;
-  FMUs of different builds each run their own.
+  digest being that of all the FMU's bundled sources. In one process every FMU (and every build
+  of it) runs its own code, from its own folder; instances of one FMU share it.
 """
 
 from __future__ import annotations
@@ -167,11 +167,11 @@ def rewrite_imports(source: str, names: dict[str, str], label: str) -> str:
 
 
 def _renamed_resources(resources: dict[str, bytes], slave_module: str) -> tuple[dict[str, bytes], str]:
-    """The resources/ members with build-unique package and slave-module names."""
-    packaged = {n: d for n, d in resources.items() if PurePosixPath(n).parts[0] in RENAMED_PACKAGES}
-    digest = _digest(packaged)
+    """The resources/ members with FMU-unique package and slave-module names: the digest covers
+    every bundled source, so each FMU (and each build of it) imports its own copy."""
+    digest = _digest({n: d for n, d in resources.items() if n.endswith(".py")})
     names = {package: f"{package}_{digest}" for package in RENAMED_PACKAGES}
-    slave_name = f"{slave_module}_{_digest({**packaged, slave_module: resources[f'{slave_module}.py']})}"
+    slave_name = f"{slave_module}_{digest}"
     renamed: dict[str, bytes] = {}
     for name, data in resources.items():
         parts = PurePosixPath(name).parts

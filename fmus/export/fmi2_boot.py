@@ -4,9 +4,9 @@
 once per FMU binary (it is never imported, so two builds' copies cannot shadow each other) and calls:
 
 * `load_slave_class(resources, guid)`: the FMU's slave class, after checking the GUID the host
-  passed against the FMU's modelDescription.xml. The bundled packages carry build-unique names
-  (`harness build` renames them, see harness/fmi_export.py), so FMUs of different builds in one
-  process each import their own code, and FMUs of one build share it.
+  passed against the FMU's modelDescription.xml. The bundled packages carry FMU-unique names
+  (`harness build` renames them, see harness/fmi_export.py), so every FMU, and every build of it,
+  imports its own code in a process that loads several.
 * `describe_exception(exc)`: one bounded line for the host's log: type, message, where.
 """
 

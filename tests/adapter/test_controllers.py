@@ -1,10 +1,12 @@
 """The controller FMU classes in process: parameter/input plumbing, sampling, state, errors."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 
+from fmus.common.errors import ModelError
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_H
 from fmus.common.parameters import REFERENCE
 from fmus.controllers.force_controller_fmu import ForceController
@@ -64,10 +66,11 @@ def test_setpoint_bad_parameter_fails_the_step_with_a_message():
     sp = Setpoint(instance_name="sp")
     sp.enter_initialization_mode()
     _set(sp, "profile", 7)
-    get(sp, "z_d")  # set-up runs, fails and logs; no exception (that would be fmi2Fatal)
-    assert any("profile" in m.msg for m in sp.log_queue)
-    sp.exit_initialization_mode()
-    assert not sp.do_step(0.0, 1e-3)
+    with pytest.raises(ModelError, match="initialisation failed: .*profile"):
+        get(sp, "z_d")  # the get that runs the set-up raises: fmi2Error from fmi2GetReal
+    assert math.isnan(sp.values["z_d"])  # never a plausible number
+    with pytest.raises(ModelError, match="profile"):  # and so do the calls after it
+        sp.exit_initialization_mode()
 
 
 def test_rate_controller_feed_through_and_hold():

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from fmus.common.errors import ModelError
 from fmus.hydraulics.actuator import ActuatorParams
 from fmus.hydraulics.cylinder import signed_sqrt
 from fmus.hydraulics.hydraulic_actuator_fmu import HydraulicActuator
@@ -87,19 +87,18 @@ def test_bad_parameter_is_reported_by_name(name, value):
     slave = HydraulicActuator(instance_name="limb1")
     slave.enter_initialization_mode()
     slave.set_real([_vr(slave, name)], [value])
-    slave.exit_initialization_mode()  # logs the error; never raises (that would be fmi2Fatal)
-    assert any(re.search(rf"\b{name}\b", m.msg) for m in slave.log_queue)
-    assert not slave.do_step(0.0, 1e-3)  # and the first step fails with the same message
+    with pytest.raises(ModelError, match=rf"initialisation failed: .*\b{name}\b"):
+        slave.exit_initialization_mode()  # the detecting call raises: fmi2Error
+    with pytest.raises(ModelError, match=rf"\b{name}\b"):
+        slave.do_step(0.0, 1e-3)  # a host that steps anyway gets the same error
 
 
 def test_initial_length_outside_stroke_is_reported():
     slave = HydraulicActuator(instance_name="limb1")
     slave.enter_initialization_mode()
     slave.set_real([_vr(slave, "L")], [P.b2 - 0.01])
-    get(slave, "F")  # outputs read in initialisation mode run the set-up, which logs the error
-    assert any("stroke" in m.msg for m in slave.log_queue)
-    slave.exit_initialization_mode()
-    assert not slave.do_step(0.0, 1e-3)
+    with pytest.raises(ModelError, match="stroke"):
+        get(slave, "F")  # outputs read in initialisation mode run the set-up, which raises
 
 
 def test_nan_input_fails_the_step_with_the_input_named():

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from fmus.common.errors import ModelError
 from fmus.common.kinematics import Geometry, inverse_kinematics, limb_rates
 from fmus.common.parameters import REFERENCE
 from fmus.common.substeps import substeps
@@ -119,9 +120,8 @@ def test_geometry_parameters_are_in_radians():
 def test_bad_parameters_fail_with_a_message(values, word):
     slave = PlatformDynamics(instance_name="pd")
     slave.values.update(values)
-    assert slave.do_step(0.0, 1e-3) is False
-    messages = [m.msg for m in slave.log_queue]
-    assert any(word in m for m in messages), messages
+    with pytest.raises(ModelError, match=f"initialisation failed: .*{word}"):
+        slave.do_step(0.0, 1e-3)
 
 
 def test_nan_input_fails_and_keeps_the_state():

@@ -176,18 +176,18 @@ def test_step_failure_mid_run_keeps_the_results(chain_ssp, tmp_path):
     assert cols["time"][-1] == pytest.approx(0.5) and len(cols["time"]) == 51
 
 
-def test_python_exception_in_an_fmu_is_a_fatal_failure(chain_ssp, tmp_path):
+def test_python_exception_in_an_fmu_is_an_error_of_that_call(chain_ssp, tmp_path):
     out = tmp_path / "c.csv"
     proc = run_cli("run", chain_ssp, "--set", "src.t_crash=0.2", "--output", out, "--quiet")
-    assert_one_line_error(proc, "component src", "t=0.2 s", "fmi2Fatal", "toy crash requested")
+    assert_one_line_error(proc, "component src", "t=0.2 s", "fmi2Error", "RuntimeError: toy crash requested")
     assert read_csv(out)["time"][-1] == pytest.approx(0.2)
 
 
 def test_a_bug_in_a_model_is_a_logged_error_not_fatal(chain_ssp, tmp_path):
     out = tmp_path / "b.csv"
     proc = run_cli("run", chain_ssp, "--set", "src.t_bug=0.2", "--output", out, "--quiet")
-    assert_one_line_error(proc, "component src", "t=0.2 s", "fmi2Discard", "internal error RuntimeError",
-                          "toy bug requested")
+    assert_one_line_error(proc, "component src", "t=0.2 s", "fmi2Error", "RuntimeError: toy bug requested",
+                          "toy_source_fmu")  # the location of the bug
     assert read_csv(out)["time"][-1] == pytest.approx(0.2)
 
 

@@ -129,7 +129,9 @@ def test_bad_parameter_fails_initialisation_naming_it(slave, capfd):
     slave.setupExperiment(startTime=0.0)
     slave.setReal([slave.vr["beta"]], [0.0])
     slave.enterInitializationMode()
-    slave.exitInitializationMode()  # the error is logged here; the instance stays usable
-    with pytest.raises(Exception, match="(?i)discard|error"):
-        slave.doStep(0.0, 1e-3)
+    from fmpy.fmi1 import FMICallException
+
+    with pytest.raises(FMICallException) as caught:  # the call that detects it returns fmi2Error
+        slave.exitInitializationMode()
+    assert caught.value.status == 3  # fmi2Error
     assert "parameter beta must be > 0" in capfd.readouterr().out

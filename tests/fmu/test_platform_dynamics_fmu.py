@@ -93,15 +93,13 @@ def test_any_communication_step_lands_on_the_same_trajectory(platform_fmu):
     assert coarse["z"][-1] == pytest.approx(fine["z"][-1], abs=1e-10)
 
 
-def test_bad_parameter_is_reported_by_the_fmu(platform_fmu):
+def test_bad_parameter_is_reported_by_the_fmu(platform_fmu, capfd):
+    """fmi2Error from the call that detects it, with the reason logged even without debug logging.
+    (fmpy's default logger prints; a custom `logger=` would leave fmpy's one process-wide logger
+    proxy pointing at a freed callback after simulate_fmu returns: docs/HOSTS.md.)"""
     from fmpy import simulate_fmu
+    from fmpy.fmi1 import FMICallException
 
-    messages = []
-    try:  # the first doStep is refused (fmi2Discard): fmpy stops the run early or raises
-        result = simulate_fmu(platform_fmu, stop_time=0.01, step_size=1e-3, start_values={"top_mass": -1.0},
-                              logger=lambda *args: messages.append(args[-1]), debug_logging=True)
-    except Exception:  # noqa: BLE001 - fmpy raises a plain Exception on a failed call
-        result = None
-    assert result is None or result["time"][-1] < 0.01
-    text = " ".join(m.decode() if isinstance(m, bytes) else str(m) for m in messages)
-    assert "mass" in text
+    with pytest.raises(FMICallException, match=r"fmi2ExitInitializationMode failed with status 3 \(error\)"):
+        simulate_fmu(platform_fmu, stop_time=0.01, step_size=1e-3, start_values={"top_mass": -1.0})
+    assert "parameter mass (top member) must be positive" in capfd.readouterr().out

@@ -1,9 +1,9 @@
 """Toy FMU for the harness tests: a step source y = y0 + amplitude * (t >= t_step).
 
-Fault injection: from `t_fail` on, the model fails with a ModelError (host sees fmi2Discard); from
-`t_bug` on, the model raises a plain Python exception, which TableSlave still turns into a logged
-error and fmi2Discard; from `t_crash` on, do_step itself raises past TableSlave's guard, as a
-foreign FMU might (host sees fmi2Fatal).
+Fault injection: from `t_fail` on, the model refuses the step with a ModelError (host sees
+fmi2Discard); from `t_bug` on, the model raises a plain Python exception (a bug: fmi2Error with its
+location); from `t_crash` on, do_step itself raises past TableSlave, as a foreign slave class
+might (also fmi2Error: our export library has no path from Python to fmi2Fatal).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ class ToySource(TableSlave):
         Variable("t_step", "parameter", 0.0, "s", "step time"),
         Variable("t_fail", "parameter", INF, "s", "time from which do_step reports a model error"),
         Variable("t_bug", "parameter", INF, "s", "time from which the model raises a RuntimeError"),
-        Variable("t_crash", "parameter", INF, "s", "time from which do_step raises (fmi2Fatal)"),
+        Variable("t_crash", "parameter", INF, "s", "time from which do_step itself raises (fmi2Error)"),
         Variable("y", "output", 0.0, "m", "source output"),
     )
 
@@ -45,5 +45,5 @@ class ToySource(TableSlave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if current_time + step_size > self.values["t_crash"] + 1e-12:
-            raise RuntimeError("toy crash requested")  # past TableSlave's guard: fmi2Fatal
+            raise RuntimeError("toy crash requested")  # past TableSlave: fmi2Error
         return super().do_step(current_time, step_size)
