@@ -7,7 +7,9 @@ is the load they carry: the weight of the top member plus the share of the upper
 actuators carry. `GravityEstimator` averages w over the samples with t_start <= t <= t_end; after the
 window (t > t_end) the estimate is frozen and returned as w_ff, and the controller adds the limb
 forces F_ff = H^-1 w_ff at the current pose. Before and during the window w_ff = 0 (the controller
-holds the platform with its PD law alone).
+holds the platform with its PD law alone). Times are compared by `fmus.common.time_rule` (a sample
+within 1 ns of an edge is inside), so a master that sums t += h takes the same samples as one that
+computes t0 + k*h.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fmus.common.errors import ModelError
+from fmus.common.time_rule import past, within
 
 
 @dataclass(frozen=True)
@@ -51,17 +54,20 @@ class GravityEstimator:
         """Mean sampled wrench (N, N m), or None before the first sample."""
         return None if self.samples == 0 else self.wrench_sum / self.samples
 
+    def feedforward(self, t: float) -> np.ndarray:
+        """The feed-forward wrench w_ff at time t from the samples taken so far; takes no sample."""
+        if not past(t, self.window.t_end):
+            return np.zeros(6)
+        if self.samples == 0:
+            raise ModelError(
+                f"gravity feed-forward: no sample fell in the estimation window [t_ff_start, t_ff_end] = "
+                f"[{self.window.t_start}, {self.window.t_end}] s (communication step too long?)"
+            )
+        return self.wrench_sum / self.samples
+
     def update(self, t: float, wrench_measured: np.ndarray) -> np.ndarray:
         """Take the sample of time t (if inside the window) and return the feed-forward wrench w_ff."""
-        if self.window.t_start <= t <= self.window.t_end:
+        if within(t, self.window.t_start, self.window.t_end):
             self.wrench_sum = self.wrench_sum + np.asarray(wrench_measured, dtype=float)
             self.samples += 1
-            return np.zeros(6)
-        if t > self.window.t_end:
-            if self.samples == 0:
-                raise ModelError(
-                    f"gravity feed-forward: no sample fell in the estimation window [t_ff_start, t_ff_end] = "
-                    f"[{self.window.t_start}, {self.window.t_end}] s (communication step too long?)"
-                )
-            return self.wrench_sum / self.samples
-        return np.zeros(6)
+        return self.feedforward(t)

@@ -211,7 +211,10 @@ class ForceControlOptions:
 class ForceControlLaw:
     """The force scheme with its internal state (weight estimate, forward-kinematics seed).
 
-    `evaluate` is called once per sampling instant with the inputs at that instant.
+    `evaluate(t, ...)` is called once per sampling instant with the inputs at that instant: it takes the
+    weight estimate's sample and moves the forward-kinematics seed. `evaluate(t, ..., sample=False)`
+    is the law at time t with the state as it is (initial outputs, feed-through reads): it changes
+    nothing, so it gives what a sampling evaluation at the same time and inputs would output.
     """
 
     def __init__(
@@ -234,15 +237,17 @@ class ForceControlLaw:
         self.w_ff = np.zeros(6)
 
     def measured_pose_twist(
-        self, pose: np.ndarray, twist: np.ndarray, L: np.ndarray, Ldot: np.ndarray
+        self, pose: np.ndarray, twist: np.ndarray, L: np.ndarray, Ldot: np.ndarray, move_seed: bool = True
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The pose inputs, or (pose_from_fk) forward kinematics of L seeded by the previous pose."""
+        """The pose inputs, or (pose_from_fk) forward kinematics of L seeded by the previous pose
+        (which becomes the next seed when `move_seed`)."""
         if not self.options.pose_from_fk:
             return _vec6("pose", pose), _vec6("twist", twist)
         pose_fk, twist_fk = pose_twist_from_limbs(
             self.geometry, _vec6("L", L), _vec6("Ldot", Ldot), self.seed_pose, self.limits
         )
-        self.seed_pose = pose_fk
+        if move_seed:
+            self.seed_pose = pose_fk
         return pose_fk, twist_fk
 
     def evaluate(
@@ -256,13 +261,17 @@ class ForceControlLaw:
         L: np.ndarray | None = None,
         Ldot: np.ndarray | None = None,
         wrench_d: np.ndarray | None = None,
+        sample: bool = True,
     ) -> ForceLawOutput:
-        """One sampling instant: measured pose, weight estimate update, eqs. (10)-(11)."""
-        pose_m, twist_m = self.measured_pose_twist(pose, twist, L, Ldot)
+        """Measured pose, feed-forward at t (`sample`: take the estimate's sample first), eqs. (10)-(11)."""
+        pose_m, twist_m = self.measured_pose_twist(pose, twist, L, Ldot, move_seed=sample)
         F_meas = _vec6("F_meas", F_meas)
-        if self.estimator is not None:
+        w_ff = self.w_ff
+        if self.estimator is not None and sample:
             H = jacobian_at(self.geometry, pose_m)
-            self.w_ff = self.estimator.update(t, H @ F_meas)
+            w_ff = self.w_ff = self.estimator.update(t, H @ F_meas)
+        elif self.estimator is not None:
+            w_ff = self.estimator.feedforward(t)
         return force_control(
             self.geometry,
             self.gains,
@@ -272,7 +281,7 @@ class ForceControlLaw:
             pose_m,
             twist_m,
             F_meas,
-            self.w_ff,
+            w_ff,
             np.asarray(self.options.force_mode, dtype=bool),
             wrench_d,
         )

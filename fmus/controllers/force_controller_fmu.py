@@ -10,7 +10,7 @@ from pythonfmu.enums import Fmi2Status
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
-from fmus.controllers.force_control import ForceControlLaw
+from fmus.controllers.force_control import ForceControlLaw, ForceLawOutput
 from fmus.controllers.tables import (
     AXES,
     DESIRED_POSE,
@@ -25,7 +25,12 @@ from fmus.controllers.tables import (
 
 class ForceController(TableSlave):
     """Static law sampled at each doStep with the inputs at the start of the step (zero-order hold);
-    the weight estimate and the forward-kinematics seed are internal state (saved with the FMU state)."""
+    the weight estimate and the forward-kinematics seed are internal state (saved with the FMU state).
+
+    `time` is the current communication point (the start time, then t + h after each doStep(t, h)):
+    feed-through reads evaluate the law there, without taking a sample, so they give what the next
+    doStep will output for the same inputs. The `ff_*` outputs (no direct dependency) are written by
+    initialisation and doStep only: the feed-forward of the last sampling instant."""
 
     VARIABLES = FORCE_CONTROLLER_VARIABLES
     description = (
@@ -37,6 +42,11 @@ class ForceController(TableSlave):
         self.geometry = Geometry.reference()
         self.law: ForceControlLaw | None = None
         self.cond_warned = False
+        self.time = 0.0
+
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self.time = float(start_time)
+        self._dirty = True
 
     def _get(self, names: tuple[str, ...]) -> np.ndarray:
         return np.array([self.values[n] for n in names], dtype=float)
@@ -47,20 +57,20 @@ class ForceController(TableSlave):
         self.geometry = geometry_from_values(v)
         self.law = ForceControlLaw(self.geometry, gains, limits, options, self._get(MEASURED_POSE))
         self.cond_warned = False
-        self._evaluate(None)
+        self._sampled(self._evaluate(self.time, sample=False))
 
     def step(self, t: float, h: float) -> None:
-        self._evaluate(t)
+        self._sampled(self._evaluate(t, sample=True))
+        self.time = t + h
 
     def feedthrough(self) -> None:
-        """The spool commands depend directly on the inputs: re-evaluate the law at the new inputs
-        (no sample for the weight estimate: that happens once per doStep)."""
-        self._evaluate(None)
+        """The spool commands depend directly on the inputs: the law at the new inputs and the current
+        communication point; no sample, no state change (that happens once per doStep)."""
+        self._evaluate(self.time, sample=False)
 
-    def _evaluate(self, t: float | None) -> None:
-        # t None (initialisation): outputs from the initial inputs, no sample for the weight estimate
+    def _evaluate(self, t: float, sample: bool) -> ForceLawOutput:
         out = self.law.evaluate(
-            -np.inf if t is None else t,
+            t,
             self._get(DESIRED_POSE),
             self._get(DESIRED_TWIST),
             self._get(MEASURED_POSE),
@@ -69,10 +79,15 @@ class ForceController(TableSlave):
             self.vec("L", 6),
             self.vec("Ldot", 6),
             self._get(WRENCH),
+            sample=sample,
         )
         self.set_vec("xs", out.xs)
         self.set_vec("F_des", out.F_des)
         self.values["cond_H"] = out.cond_H
+        return out
+
+    def _sampled(self, out: ForceLawOutput) -> None:
+        """After initialisation or a doStep: the feed-forward outputs and the conditioning warning."""
         for a, value in zip(AXES, self.law.w_ff, strict=True):
             self.values[f"ff_{a}"] = float(value)
         if out.cond_H > self.law.limits.warn and not self.cond_warned:

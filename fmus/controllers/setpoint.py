@@ -7,12 +7,16 @@ the pose for every profile (not the Euler-angle rates).
 
 Profiles (`SetpointParameters.profile`):
 
-* 0 `STEP`: `pose_0` before `t_start`, `pose_1` from `t_start` on (t >= t_start - 1 ns). The twist is zero
-  (the derivative of a step is an impulse that a sampled reference cannot carry).
+* 0 `STEP`: `pose_0` before `t_start`, `pose_1` from `t_start` on. The twist is zero (the derivative
+  of a step is an impulse that a sampled reference cannot carry).
 * 1 `SMOOTH`: quintic point-to-point from `pose_0` at `t_start` to `pose_1` at `t_start + duration`,
   s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5: zero velocity and zero acceleration at both ends.
 * 2 `SINE`: `pose_0 + amplitude * sin(2 pi frequency (t - t_start) + phase)` per axis from `t_start`
   on, `pose_0` before (with a non-zero phase the reference jumps at `t_start`).
+
+"From `t_start` on" and "at `t_start + duration`" follow `fmus.common.time_rule`: a time within 1 ns
+of an edge counts as at it, so accumulated communication times such as 0.09 + 0.01 =
+0.09999999999999999 do not delay the step by one communication step.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import numpy as np
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import omega_from_euler_rates
 from fmus.common.parameters import REFERENCE
+from fmus.common.time_rule import reached
 
 STEP, SMOOTH, SINE = 0, 1, 2
 PROFILES = {STEP: "step", SMOOTH: "smooth point-to-point (quintic)", SINE: "sine"}
@@ -34,9 +39,6 @@ _NOMINAL = tuple(float(v) for v in REFERENCE.nominal_pose)
 #: The paper's move: z from 1.400 m to 1.402 m (its (0,0,140.0) -> (0,0,140.2) read as cm).
 PAPER_FINAL_POSE = (_NOMINAL[0], _NOMINAL[1], _NOMINAL[2] + 0.002, *_NOMINAL[3:])
 PAPER_T_START = 0.1  # s: "the move was commanded at 0.1 s"
-#: The step counts as reached within this time before t_start (accumulated communication times such as
-#: 0.09 + 0.01 = 0.09999999999999999 must not delay the step by one communication step).
-TIME_TOLERANCE = 1e-9  # s
 
 
 def _six(name: str, values: tuple[float, ...] | np.ndarray) -> np.ndarray:
@@ -102,13 +104,20 @@ def quintic(tau: float) -> tuple[float, float, float]:
 def pose_and_rates(params: SetpointParameters, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Desired pose and its time derivative d(pose)/dt (Euler-angle rates, not omega) at time t."""
     p0 = params.array("pose_0")
+    started = reached(t, params.t_start)
     if params.profile == STEP:
-        return (params.array("pose_1") if t >= params.t_start - TIME_TOLERANCE else p0), np.zeros(6)
+        return (params.array("pose_1") if started else p0), np.zeros(6)
     if params.profile == SMOOTH:
-        s, ds, _ = quintic((t - params.t_start) / params.duration)
+        if not started:
+            tau = 0.0
+        elif reached(t, params.t_start + params.duration):
+            tau = 1.0
+        else:
+            tau = (t - params.t_start) / params.duration
+        s, ds, _ = quintic(tau)
         delta = params.array("pose_1") - p0
         return p0 + s * delta, delta * ds / params.duration
-    if t < params.t_start:
+    if not started:
         return p0, np.zeros(6)
     w = 2.0 * math.pi * params.array("frequency")
     arg = w * (t - params.t_start) + params.array("phase")
