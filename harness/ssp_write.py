@@ -17,10 +17,16 @@ from pathlib import Path
 
 from lxml import etree
 
-from fmus.common.variables import UNIT_BASE
+from fmus.common.variables import UNIT_BASE, xml_real
 from harness.ssp import NS, OSP_ANNOTATION, SSD_NAME
 
 Value = float | int | bool | str
+
+#: The name of every ssv:ParameterSet the project writes. Ecos applies the sets of ONE name (its
+#: --parameterSet option), across components; libcosim and harness apply every component's (one)
+#: binding whatever its name. One shared name lets Ecos apply all of a scenario's values with
+#: `--parameterSet scenario`, while files stay shared between scenarios.
+PARAMETER_SET_NAME = "scenario"
 
 
 def _e(parent: etree._Element | None, prefix: str, tag: str, **attrs: str) -> etree._Element:
@@ -37,7 +43,7 @@ NS_MAP = {p: NS[p] for p in ("ssc", "ssd", "ssv", "osp")}
 def _fmt(value: Value) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
-    return repr(value) if isinstance(value, float) else str(value)
+    return xml_real(value) if isinstance(value, float) else str(value)
 
 
 def _type_name(value: Value) -> str:
@@ -117,7 +123,7 @@ class SystemWriter:
             if c.step is not None:
                 anns = _e(comp, "ssd", "Annotations")
                 ann = _e(anns, "ssc", "Annotation", type=OSP_ANNOTATION)
-                _e(ann, "osp", "StepSizeHint", value=repr(float(c.step)))
+                _e(ann, "osp", "StepSizeHint", value=xml_real(c.step))
         if self.connections:
             conns = _e(system, "ssd", "Connections")
             for a, ac, b, bc in self.connections:
@@ -134,14 +140,14 @@ class SystemWriter:
             u_el = _e(root, "ssd", "Units")
             for unit in units:
                 _unit_element(u_el, unit)
-        exp = _e(root, "ssd", "DefaultExperiment", startTime=repr(float(self.start)))
+        exp = _e(root, "ssd", "DefaultExperiment", startTime=xml_real(self.start))
         if self.stop is not None:
-            exp.set("stopTime", repr(float(self.stop)))
+            exp.set("stopTime", xml_real(self.stop))
         if self.step is not None:
             anns = _e(exp, "ssd", "Annotations")
             ann = _e(anns, "ssc", "Annotation", type=OSP_ANNOTATION)
             alg = _e(ann, "osp", "Algorithm")
-            _e(alg, "osp", "FixedStepAlgorithm", baseStepSize=repr(float(self.step)))
+            _e(alg, "osp", "FixedStepAlgorithm", baseStepSize=xml_real(self.step))
         return etree.ElementTree(root)
 
     def write(self, folder: Path, filename: str = SSD_NAME) -> Path:

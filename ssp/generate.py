@@ -10,7 +10,9 @@ pose change needs no new parameter file.
 
 libcosim applies only the first ParameterBinding of a component, so every component has exactly one
 .ssv; files are shared where the values are the same (one `actuator_*.ssv` for all six actuators,
-one setpoint file for all scenarios). The geometry appears in the platform's and in the
+one setpoint file for all scenarios). Ecos applies only the parameter sets of one name (its
+`--parameterSet`), so every .ssv has the same ParameterSet name, `scenario`
+(harness.ssp_write.PARAMETER_SET_NAME). The geometry appears in the platform's and in the
 controllers' files: the generator writes it from one source and a test checks the copies agree.
 """
 
@@ -31,7 +33,7 @@ from fmus.controllers.tables import (
 )
 from fmus.hydraulics.table import VARIABLES as ACTUATOR_VARIABLES
 from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
-from harness.ssp_write import SystemWriter, write_ssv
+from harness.ssp_write import PARAMETER_SET_NAME, SystemWriter, write_ssv
 
 SSP_DIR = Path(__file__).resolve().parent
 N_LIMBS = 6
@@ -157,8 +159,7 @@ def write_all(folder: Path) -> list[Path]:
     """Write every SSD (<scenario>.ssd) and SSV into `folder`."""
     written = []
     for filename, (model, overrides) in parameter_files().items():
-        name = filename.removesuffix(".ssv")
-        written.append(write_ssv(folder / filename, name, model.parameters(overrides)))
+        written.append(write_ssv(folder / filename, PARAMETER_SET_NAME, model.parameters(overrides)))
     for name in SCENARIOS:
         written.append(scenario(name).write(folder, f"{name}.ssd"))
     return written

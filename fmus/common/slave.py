@@ -38,7 +38,7 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from fmus.common.errors import ModelError
-from fmus.common.variables import UNIT_BASE, Variable, check_table
+from fmus.common.variables import UNIT_BASE, Variable, check_table, xml_real
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PLUMBING = frozenset(
@@ -245,9 +245,18 @@ class TableSlave(Fmi2Slave):
         options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
         options.update(model_options or {})
         root = super().to_xml(options)
+        self._write_exact_starts(root)
         self._add_units(root)
         self._write_model_structure(root)
         return root
+
+    def _write_exact_starts(self, root: Element) -> None:
+        """pythonfmu writes Real start values with 16 digits, 1 ulp off for some doubles: rewrite them
+        so that they parse back to the value the FMU starts with."""
+        for var, element in zip(self.VARIABLES, root.find("ModelVariables"), strict=True):
+            real = element.find("Real")
+            if real is not None and "start" in real.attrib:
+                real.set("start", xml_real(self.values[var.name]))
 
     def _add_units(self, root: Element) -> None:
         used = sorted({v.unit for v in self.VARIABLES if v.type == "Real"})

@@ -7,6 +7,7 @@ ModelStructure (through `depends_on`) and the variable table in the FMU's README
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -143,6 +144,17 @@ def check_table(variables: Sequence[Variable]) -> None:
         unknown = set(v.depends_on) - inputs
         if unknown:
             raise ValueError(f"output {v.name} depends on unknown inputs {sorted(unknown)}")
+
+
+def xml_real(value: float) -> str:
+    """A Real as XML text (modelDescription start values, SSV values, SSD times) that parses back to
+    the same double: the shortest round-trip form (`repr`), checked. Non-finite values are refused
+    (xs:double spells them INF/NaN and no start value or parameter of ours may be one)."""
+    x = float(value)
+    text = repr(x)
+    if not math.isfinite(x) or float(text) != x:
+        raise ValueError(f"cannot write {value!r} as an exact finite XML Real")
+    return text
 
 
 def _fmt(value: float | int | bool | str) -> str:
