@@ -3,7 +3,10 @@ and serialized) restores bit-identically."""
 
 from __future__ import annotations
 
+import importlib
 import shutil
+import zipfile
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -85,3 +88,24 @@ def test_saved_state_restores_bit_identically(fmu):
         slave.terminate()
         slave.freeInstance()
         shutil.rmtree(unzipdir, ignore_errors=True)
+
+
+def test_start_values_parse_back_to_the_values_the_fmu_starts_with(fmu):
+    """Every start value in modelDescription.xml, parsed as a double (int, bool), is bit for bit the
+    value the FMU class starts with (pythonfmu's own 16 digits were 1 ulp off for 13 of them)."""
+    name, path = fmu
+    source = next(s for s in FMU_SOURCES if s.model_name == name)
+    module = importlib.import_module(f"fmus.{source.script.parent.name}.{source.script.stem}")
+    starts = getattr(module, name)(instance_name="starts").values
+    root = ElementTree.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
+    parse = {"Real": float, "Integer": int, "Boolean": lambda text: text == "true"}
+    checked = 0
+    for sv in root.iter("ScalarVariable"):
+        for kind, to_value in parse.items():
+            el = sv.find(kind)
+            if el is not None and "start" in el.attrib:
+                value = to_value(el.get("start"))
+                assert value == starts[sv.get("name")] and type(value) is type(starts[sv.get("name")]), (
+                    sv.get("name"), el.get("start"), starts[sv.get("name")])
+                checked += 1
+    assert checked == sum(sv.find("*").get("start") is not None for sv in root.iter("ScalarVariable")) > 0
