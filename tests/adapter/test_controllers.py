@@ -143,3 +143,40 @@ def test_pose_from_forward_kinematics_uses_the_limb_inputs():
     ref.do_step(0.0, 0.001)
     for k in range(1, 7):
         assert get(fc, f"F_des[{k}]") == pytest.approx(get(ref, f"F_des[{k}]"), rel=1e-8)
+
+
+def _force_run(reread: bool) -> tuple[list[list[float]], list[str], list[str]]:
+    """ForceController with the weight estimate and forward kinematics on, limb inputs moving each
+    step; optionally re-reading every output after each set and after each doStep."""
+    fc = start(ForceController, pose_from_fk=True, gravity_ff=True, t_ff_start=0.002, t_ff_end=0.004)
+    outputs = [vr for vr, var in fc.vars.items() if var.causality.name == "output"]
+    names = [fc.vars[vr].name for vr in outputs]
+    rows, findings = [], []
+    for k in range(8):
+        pose = NOMINAL + [1e-4 * k, 0.0, 2e-4 * k, 0.0, 1e-4 * k, 0.0]
+        L = inverse_kinematics(GEOM, pose).length
+        before = fc.get_real(outputs) if reread else None
+        fc.set_real([_vr(fc, f"L[{i + 1}]") for i in range(6)], [float(x) for x in L])
+        fc.set_real([_vr(fc, f"F_meas[{i + 1}]") for i in range(6)], [500.0 + 10 * k + i for i in range(6)])
+        if reread:
+            after_set = fc.get_real(outputs)
+        assert fc.do_step(k * 1e-3, 1e-3)
+        rows.append(fc.get_real(outputs))
+        if reread:
+            for name, b, s, d in zip(names, before, after_set, rows[-1], strict=True):
+                if name.startswith("ff_") and s != b:
+                    findings.append(f"{name} changed on a set at step {k}: {b} -> {s}")
+                if not name.startswith("ff_") and s != d:
+                    findings.append(f"{name} at step {k}: feed-through {s}, doStep {d}")
+    return rows, names, findings
+
+
+def test_force_controller_feedthrough_reads_change_nothing():
+    """A read after setting the inputs of t is the law at t (doStep(t) outputs the same), touches
+    neither the weight estimate nor the forward-kinematics seed, and leaves ff_* as they were: the
+    run equals one without the reads bit for bit, through the window and after it."""
+    plain, names, _ = _force_run(reread=False)
+    rereading, _, findings = _force_run(reread=True)
+    assert findings == []
+    assert rereading == plain
+    assert plain[-1][names.index("ff_z")] > 2000  # the estimate (six limbs of 500 .. 585 N) is in use
