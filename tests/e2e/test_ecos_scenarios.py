@@ -11,6 +11,9 @@ records at t_k are the law at the inputs of t_k, which harness's Jacobi outputs 
 (after doStep(t_k)); they are compared with that shift.
 """
 
+import csv
+import os
+import shutil
 import subprocess
 import sys
 from importlib.metadata import PackageNotFoundError, distribution
@@ -21,6 +24,7 @@ import pytest
 from e2e_support import run_cli
 
 from harness.build import scenario_path
+from harness.host_env import host_environment
 from harness.recorder import read_csv
 from harness.ssp_write import PARAMETER_SET_NAME
 
@@ -33,9 +37,7 @@ FEEDTHROUGH = {"step_rate": ["controller.i[1]"], "step_force": ["controller.xs[1
                "step_force_ff": ["controller.xs[1]"]}
 
 
-@pytest.mark.fmu
-@pytest.mark.parametrize(("scenario", "step", "stop"), RUNS)
-def test_scenario_in_ecos_equals_jacobi(scenario, step, stop, tmp_path):
+def _archive_for_ecos(scenario: str) -> Path:
     for package in ("ecospy", "tbb"):
         try:
             distribution(package)
@@ -44,6 +46,18 @@ def test_scenario_in_ecos_equals_jacobi(scenario, step, stop, tmp_path):
     archive = scenario_path(scenario)
     if not archive.exists():
         pytest.skip(f"{archive} not built: run `make build`")
+    return archive
+
+
+def _dist_file(package: str, path_end: str) -> Path:
+    """A file installed by `package` whose path ends with `path_end`."""
+    return Path(next(f for f in distribution(package).files if str(f).endswith(path_end)).locate())
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize(("scenario", "step", "stop"), RUNS)
+def test_scenario_in_ecos_equals_jacobi(scenario, step, stop, tmp_path):
+    archive = _archive_for_ecos(scenario)
     same_row = [*POSE, "setpoint.z_d", "actuator1.p1", "actuator1.p2", *STATE[scenario]]
     names = same_row + FEEDTHROUGH[scenario]
     ecos_csv = tmp_path / "ecos.csv"
@@ -74,3 +88,43 @@ def test_scenario_in_ecos_equals_jacobi(scenario, step, stop, tmp_path):
         assert np.array_equal(ecos[name][:-1], ours[name][1:]), name
     if scenario == "step_force_ff":
         assert ecos["controller.ff_z"][-1] == pytest.approx(2822, rel=0.01)  # gravity_ff applied
+
+
+@pytest.mark.fmu
+def test_ecos_command_line_recipe(tmp_path):
+    """docs/HOSTS.md's recipe: the wheel's `ecos` binary (copied: it lacks execute bits), libtbb
+    on the library path, the non-Python-host environment, `--parameterSet scenario`. Its CSV has
+    6 decimals, so it is compared with Jacobi to 1e-6 (the gravity feed-forward must be on)."""
+    archive = _archive_for_ecos("step_force_ff")
+    exe = tmp_path / "ecos"
+    shutil.copy(_dist_file("ecospy", "binaries/ecos"), exe)
+    exe.chmod(0o755)
+    env = {**os.environ, **host_environment()}  # after issue 11 point 2 the FMUs may need none of it
+    env["LD_LIBRARY_PATH"] = f"{_dist_file('tbb', '/libtbb.so.12').parent}:{env.get('LD_LIBRARY_PATH', '')}"
+    stop = 0.09  # past the feed-forward window
+    # the CLI steps while its summed time + h <= stopTime: 0.0899 + 1e-4 > 0.09, so ask half a step more
+    proc = subprocess.run(
+        [str(exe), "simulate", "--path", str(archive), "--stepSize", "1e-4",
+         "--stopTime", repr(stop + 0.5e-4), "--parameterSet", PARAMETER_SET_NAME, "-l", "warn"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
+    )
+    result = tmp_path / "step_force_ff.csv"
+    assert result.exists(), (proc.returncode, proc.stderr[-2000:])
+    with open(result) as f:
+        rows = list(csv.reader(f, skipinitialspace=True))
+    # Known issue (issue 11, point 1): an abort at exit after the CSV is complete is tolerated until
+    # the new export library lands; then tighten to `assert proc.returncode == 0`.
+    last = dict(zip(rows[0], rows[-1], strict=True))
+    assert len(rows) == 902 and abs(float(last["time"]) - stop) < 1e-9, (len(rows), last["time"])
+    assert last["controller::gravity_ff[BOOL]"] == "1" and last["actuator1::valve_type[INT]"] == "2"
+    k = int(last["iterations"])
+    out = tmp_path / "jacobi.csv"
+    names = ["platform.z", "platform.x", "controller.ff_z"]
+    run = run_cli("run", archive, "--algorithm", "jacobi", "--stop-time", repr(stop), "--output", out,
+                  "--quiet", "--variables", ",".join(names))
+    assert run.returncode == 0, run.stderr
+    ours = read_csv(out)
+    for name in names:
+        ecos_value = float(last[name.replace(".", "::", 1) + "[REAL]"])
+        assert ecos_value == pytest.approx(ours[name][k], abs=1e-6), name
+    assert float(last["controller::ff_z[REAL]"]) == pytest.approx(2822, rel=0.01)
