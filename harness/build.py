@@ -74,7 +74,8 @@ def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
 
 
 SSP_SOURCES = REPO_ROOT / "ssp"
-SCENARIOS = ("step_rate", "step_force", "step_force_ff")
+SCENARIOS = ("step_rate", "step_force", "step_force_ff", "paper_step_rate", "paper_step_force",
+             "paper_step_force_ff")
 
 
 def scenario_path(name: str, build_dir: Path = BUILD_DIR) -> Path:

@@ -77,7 +77,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     results = compare(
         args.archives, args.out_dir, step=args.step, algorithm=args.algorithm, interval=args.interval,
-        sets=args.set or (), progress=not args.quiet,
+        sets=args.set or (), progress=not args.quiet, stop_time=args.stop_time,
     )
     print(format_table(results), end="")
     print(f"wrote {args.out_dir / 'comparison.csv'} and {args.out_dir / 'comparison.png'}")
@@ -146,6 +146,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("archives", type=Path, nargs="+", help="scenario archives (.ssp or folders)")
     p.add_argument("--out-dir", type=Path, default=Path("build/results"), help="default: build/results")
     p.add_argument("--step", type=_positive_float, help="communication step in s (default: each archive's)")
+    p.add_argument("--stop-time", type=_positive_float,
+                   help="the same stop time for every scenario, and one time axis in the figure")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     p.add_argument("--interval", type=_positive_float, help="output interval in s (a multiple of the step)")
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override in every scenario")

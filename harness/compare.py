@@ -20,7 +20,7 @@ RECORDED = ("platform.x", "platform.y", "platform.z", "platform.alpha", "platfor
             "setpoint.*_d")
 TABLE_COLUMNS = ("scenario", "settling_time_s", "rise_time_s", "overshoot_pct", "steady_state_error_m",
                  "peak_dev_x_m", "peak_dev_y_m", "int_dev_x_m_s", "int_dev_y_m_s", "wall_time_s",
-                 "real_time_factor")
+                 "real_time_factor", "settling_time_5pct_s", "time_to_98pct_s")
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,8 @@ class SchemeResult:
             "int_dev_y_m_s": m.other_integral_deviation.get("y", math.nan),
             "wall_time_s": self.wall_time,
             "real_time_factor": self.real_time_factor,
+            "settling_time_5pct_s": m.step.settling_time_5,
+            "time_to_98pct_s": m.step.time_to_98,
         }
 
 
@@ -64,8 +66,10 @@ def compare(
     interval: float | None = None,
     sets: Sequence[str] = (),
     progress: bool = True,
+    stop_time: float | None = None,
 ) -> list[SchemeResult]:
-    """Run every archive, write `<scenario>.csv`, `comparison.csv` and `comparison.png` into out_dir."""
+    """Run every archive, write `<scenario>.csv`, `comparison.csv` and `comparison.png` into out_dir.
+    With `stop_time` every scenario runs to that time and the figure shares one time axis."""
     out_dir.mkdir(parents=True, exist_ok=True)
     results = []
     for archive in archives:
@@ -73,12 +77,12 @@ def compare(
         result = run_scenario(
             archive,
             RunOptions(step=step, algorithm=algorithm, output=out_dir / f"{name}.csv", interval=interval,
-                       variables=RECORDED, sets=sets, progress=progress),
+                       variables=RECORDED, sets=sets, progress=progress, stop_time=stop_time),
         )
         results.append(SchemeResult(name, result.output, result.metrics, result.wall_time,
                                     result.real_time_factor))
     write_table(results, out_dir / "comparison.csv")
-    plot_comparison(results, out_dir / "comparison.png")
+    plot_comparison(results, out_dir / "comparison.png", share_time=stop_time is not None)
     return results
 
 
@@ -114,15 +118,16 @@ def format_table(results: Sequence[SchemeResult]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_comparison(results: Sequence[SchemeResult], path: Path) -> Path:
-    """x and y (um, from their initial value) and z (mm) against time, one column per scenario."""
+def plot_comparison(results: Sequence[SchemeResult], path: Path, share_time: bool = False) -> Path:
+    """x and y (um, from their initial value) and z (mm) against time, one column per scenario
+    (`share_time`: one time axis for all columns)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, len(results), figsize=(4.2 * len(results), 7.5), sharex="col",
-                             squeeze=False)
+    fig, axes = plt.subplots(3, len(results), figsize=(4.2 * len(results), 7.5),
+                             sharex="all" if share_time else "col", squeeze=False)
     for col, r in enumerate(results):
         data = {k: np.asarray(v) for k, v in read_csv(r.csv).items()}
         t = data["time"]

@@ -9,6 +9,10 @@ with a steady-state error still has a settling time; r = (y - y0) / (y_end - y0)
 * settling time: from t_step to the last instant |y - y_end| > band * |d| (band = 2 % of the
   commanded step), interpolated to the crossing of the band; 0 if never outside; NaN if that is in
   the last 10 % of the record (the response has not shown that it stays settled).
+* 5 % settling time (`settling_time_5`): the same with a 5 % band.
+* time to 98 % (`time_to_98`): from t_step to the first instant the response has covered 98 % of the
+  commanded move, (y - y0) / d >= 0.98 (interpolated; NaN if never): the reading "final position
+  reached" of a response that does not settle at the commanded value is the settling time instead.
 * overshoot: max(0, max r - 1) as a fraction of the response's final change (0.05 = 5 %).
 * steady-state error: y_final - y_end, the commanded final value minus the response at the end.
 * peak deviation of another axis: max |q(t) - q(t_step)| over t >= t_step.
@@ -42,6 +46,8 @@ class StepMetrics:
     settling_time: float
     overshoot: float
     steady_state_error: float
+    settling_time_5: float = math.nan  # s: settling time to a 5 % band
+    time_to_98: float = math.nan  # s: first time (y - y0) / (y_final - y0) >= 0.98
 
     def as_dict(self) -> dict[str, float]:
         return dict(self.__dict__)
@@ -71,6 +77,8 @@ class PoseStepMetrics:
             f"commanded axis {self.axis}: {s.y0:.6g} -> {s.y_final:.6g} {unit} at t={s.t_step:.6g} s",
             f"  rise time (10-90%)   {s.rise_time:.6g} s",
             f"  settling time (2%)   {s.settling_time:.6g} s",
+            f"  settling time (5%)   {s.settling_time_5:.6g} s",
+            f"  first at 98% of move {s.time_to_98:.6g} s",
             f"  overshoot            {100 * s.overshoot:.4g} %",
             f"  steady-state error   {s.steady_state_error:.6g} {unit}",
         ]
@@ -119,20 +127,24 @@ def step_metrics(
     t10, t90 = _first_crossing(t, r, 0.1), _first_crossing(t, r, 0.9)
     rise = t90 - t10 if math.isfinite(t90) else math.nan
     err = np.abs(yy - y_end) / abs(d)
-    outside = np.nonzero(err > band)[0]
-    if len(outside) == 0:
-        settling = 0.0
-    else:
-        i = int(outside[-1])
-        e0, e1 = err[i], err[i + 1]
-        frac = (e0 - band) / (e0 - e1) if e0 != e1 else 1.0
-        settling = float(t[i] + frac * (t[i + 1] - t[i]) - t_step)
-        if settling > 0.9 * (t[-1] - t_step):
-            settling = math.nan
     overshoot = max(0.0, float(np.max(r)) - 1.0)
     return StepMetrics(
-        float(t_step), float(y0), float(y_final), float(rise), settling, overshoot, float(y_final - yy[-1])
+        float(t_step), float(y0), float(y_final), float(rise), _settling(t, err, band, t_step), overshoot,
+        float(y_final - yy[-1]), _settling(t, err, 0.05, t_step),
+        _first_crossing(t, (yy - y0) / d, 0.98) - t_step,
     )
+
+
+def _settling(t: np.ndarray, err: np.ndarray, band: float, t_step: float) -> float:
+    """Time from t_step to the last exit of `err` (relative to the step) from `band`, interpolated."""
+    outside = np.nonzero(err > band)[0]
+    if len(outside) == 0:
+        return 0.0
+    i = int(outside[-1])
+    e0, e1 = err[i], err[i + 1]
+    frac = (e0 - band) / (e0 - e1) if e0 != e1 else 1.0
+    settling = float(t[i] + frac * (t[i + 1] - t[i]) - t_step)
+    return math.nan if settling > 0.9 * (t[-1] - t_step) else settling
 
 
 def _setpoint_column(columns: Mapping[str, np.ndarray], axis: str, component: str) -> str | None:

@@ -39,10 +39,17 @@ SERVO, PROPORTIONAL = 1, 2
 
 #: Scenario defaults: the paper's move (z 1.400 -> 1.402 m at t = 0.1 s).
 STOP_TIME = {"step_rate": 2.5, "step_force": 0.4, "step_force_ff": 0.4}
+#: The calibrated scenarios (studies/paper_set.py CALIBRATED, gains of the paper's rule): each is the
+#: reference scenario it names with the paper_* parameter files; the same steps, and stop times that
+#: show the settled response (the rate scheme settles in ~0.12 s here).
+PAPER = {"paper_step_rate": "step_rate", "paper_step_force": "step_force",
+         "paper_step_force_ff": "step_force_ff"}
+STOP_TIME.update({"paper_step_rate": 0.6, "paper_step_force": 0.4, "paper_step_force_ff": 0.4})
 #: s: the largest steps that keep the co-simulated z within 1 % of the move (20 um) of the monolithic
 #: reference at all times for both master algorithms (`python -m studies.accuracy`, README Results):
 #: the rate scheme 5e-4 s (Jacobi diverges at 1e-3 s), the force schemes 1e-4 s (Jacobi: 32 um at 2e-4 s).
 BASE_STEP = {"step_rate": 5e-4, "step_force": 1e-4, "step_force_ff": 1e-4}
+BASE_STEP.update({paper: BASE_STEP[ref] for paper, ref in PAPER.items()})
 
 POSE = ("x", "y", "z", "alpha", "beta", "gamma")
 TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
@@ -103,6 +110,31 @@ def parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
         "rate_controller.ssv": (RATE, {}),
         "force_controller.ssv": (FORCE, {"gravity_ff": False}),
         "force_controller_ff.ssv": (FORCE, {"gravity_ff": True}),
+        **paper_parameter_files(),
+    }
+
+
+def paper_parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
+    """The paper_* SSV files: the calibrated set and the gains of the paper's rule."""
+    from studies.paper_set import (
+        CALIBRATED_FORCE_GAINS,
+        CALIBRATED_RATE_GAINS,
+        calibrated_parameters,
+        component_values,
+    )
+
+    values = component_values(calibrated_parameters())
+    hold = {"init_mode": 2, **values["actuator"]}
+    g = CALIBRATED_FORCE_GAINS
+    force = {"kf": g.kf, **{f"Kp_{a}": k for a, k in zip(POSE, g.Kp, strict=True)},
+             **{f"Kv_{a}": k for a, k in zip(POSE, g.Kv, strict=True)}}
+    return {
+        "paper_platform.ssv": (PLATFORM, values["platform"]),
+        "paper_actuator_servovalve.ssv": (ACTUATOR, {**hold, "valve_type": SERVO}),
+        "paper_actuator_proportional.ssv": (ACTUATOR, {**hold, "valve_type": PROPORTIONAL}),
+        "paper_rate_controller.ssv": (RATE, {"kp": CALIBRATED_RATE_GAINS.kp, "kv": CALIBRATED_RATE_GAINS.kv}),
+        "paper_force_controller.ssv": (FORCE, {**force, "gravity_ff": False}),
+        "paper_force_controller_ff.ssv": (FORCE, {**force, "gravity_ff": True}),
     }
 
 
@@ -112,6 +144,7 @@ def _limb(name: str, k: int) -> str:
 
 def scenario(name: str) -> SystemWriter:
     """The system structure of one scenario."""
+    paper, name = name, PAPER.get(name, name)  # a paper_* scenario: its reference one, paper_* files
     scheme = "rate" if name == "step_rate" else "force"
     controller = RATE if scheme == "rate" else FORCE
     controller_ssv = {
@@ -120,12 +153,17 @@ def scenario(name: str) -> SystemWriter:
         "step_force_ff": "force_controller_ff.ssv",
     }[name]
     actuator_ssv = "actuator_servovalve.ssv" if scheme == "rate" else "actuator_proportional.ssv"
+    platform_ssv = "platform.ssv"
+    if paper in PAPER:
+        controller_ssv, actuator_ssv, platform_ssv = (f"paper_{f}" for f in (controller_ssv, actuator_ssv,
+                                                                            platform_ssv))
+    name = paper
     system = SystemWriter(name, start=0.0, stop=STOP_TIME[name], step=BASE_STEP[name])
     system.component("setpoint", SETPOINT.source, SETPOINT.connectors(), parameters="setpoint_paper_move.ssv")
     system.component("controller", controller.source, controller.connectors(), parameters=controller_ssv)
     for k in range(1, N_LIMBS + 1):
         system.component(f"actuator{k}", ACTUATOR.source, ACTUATOR.connectors(), parameters=actuator_ssv)
-    system.component("platform", PLATFORM.source, PLATFORM.connectors(), parameters="platform.ssv")
+    system.component("platform", PLATFORM.source, PLATFORM.connectors(), parameters=platform_ssv)
 
     for signal in DESIRED:
         system.connect("setpoint", signal, "controller", signal)
@@ -150,7 +188,7 @@ def scenario(name: str) -> SystemWriter:
     return system
 
 
-SCENARIOS = ("step_rate", "step_force", "step_force_ff")
+SCENARIOS = ("step_rate", "step_force", "step_force_ff", *PAPER)
 
 
 def write_all(folder: Path) -> list[Path]:

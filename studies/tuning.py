@@ -1,8 +1,15 @@
-"""One tuning procedure for both schemes, starting from the linearised analysis.
+"""Two tuning procedures, each the same for both schemes, starting from the linearised analysis.
 
     .venv/bin/python -m studies.tuning            # writes build/results/tuning.csv, prints the table
 
-Procedure (the same for the rate and the force scheme):
+**The paper's rule** ("If the gains are increased any further, the system will become unstable";
+`edge_rung`, `growth_ratio`, used by `python -m studies.calibration`): start from the linear
+proposal, raise the whole gain set on the same sqrt(2) ladder and keep the highest rung below the
+first one on which the co-simulation is unstable. The linear gain margin M of the proposal says
+where to look (rung k* = the highest with sqrt(2)^k < M); the co-simulation then checks k* (must
+decay) and k* + 1 (must grow), and moves down or up a rung while it disagrees.
+
+**The 6 dB variant** (today's defaults), procedure:
 
 1. Start from the gains the linearised analysis proposes (fmus/controllers/gains.py, chosen by
    `propose_rate_gains` / `propose_force_gains`).
@@ -32,7 +39,7 @@ from fmus.controllers.gains import (
     FORCE_TUNING_SCALE,
     RATE_TUNING_SCALE,
 )
-from fmus.controllers.linear_analysis import gain_margin, linear_model
+from fmus.controllers.linear_analysis import gain_margin, linear_model, scaled_gains
 from fmus.controllers.rate_control import RateGains
 from fmus.controllers.tables import AXES
 from harness.build import scenario_path
@@ -42,6 +49,10 @@ SCALES = (0.5, 0.5 * math.sqrt(2), 1.0, math.sqrt(2), 2.0)
 MARGIN = 2.0  # the gains must tolerate another factor 2 (6 dB) before the linear loop is unstable
 MAX_OVERSHOOT = 0.10
 SCENARIO = {"rate": "step_rate", "force": "step_force_ff"}
+LADDER = math.sqrt(2.0)  # one ladder for both procedures
+#: recorded for the stability check of the paper's rule: the platform twist
+TWIST_COLUMNS = ("platform.vx", "platform.vy", "platform.vz", "platform.wx", "platform.wy", "platform.wz")
+ARM = 0.5  # m: angular velocity times the top joint radius, so both parts of the twist are m/s
 
 
 @dataclass(frozen=True)
@@ -70,15 +81,45 @@ def proposal(scheme: str) -> RateGains | ForceGains:
     return ForceGains(tuple(k / s for k in g.Kp), tuple(k / s for k in g.Kv), g.kf / s, g.xs_max)
 
 
-def scaled_sets(scheme: str, scale: float) -> list[str]:
-    """`--set` overrides of the controller for the proposed gains times `scale`."""
-    g = proposal(scheme)
+def scaled_sets(scheme: str, scale: float, gains: RateGains | ForceGains | None = None) -> list[str]:
+    """`--set` overrides of the controller for the proposed gains (or `gains`) times `scale`."""
+    return gain_sets(scaled_gains(proposal(scheme) if gains is None else gains, scale))
+
+
+def gain_sets(g: RateGains | ForceGains) -> list[str]:
+    """`--set` overrides of the controller for the gain set `g`."""
     if isinstance(g, RateGains):
-        return [f"controller.kp={g.kp * scale!r}", f"controller.kv={g.kv * scale!r}"]
-    sets = [f"controller.kf={g.kf * scale!r}"]
+        return [f"controller.kp={g.kp!r}", f"controller.kv={g.kv!r}"]
+    sets = [f"controller.kf={g.kf!r}"]
     for k, axis in enumerate(AXES):
-        sets += [f"controller.Kp_{axis}={g.Kp[k] * scale!r}", f"controller.Kv_{axis}={g.Kv[k] * scale!r}"]
+        sets += [f"controller.Kp_{axis}={g.Kp[k]!r}", f"controller.Kv_{axis}={g.Kv[k]!r}"]
     return sets
+
+
+def edge_rung(margin: float) -> int:
+    """The highest ladder rung k (gains x sqrt(2)^k) that the linear loop tolerates: sqrt(2)^k < margin."""
+    if not margin > 1.0:
+        raise ValueError(f"the proposal must be stable (linear gain margin {margin} <= 1)")
+    k = math.floor(math.log(margin) / math.log(LADDER))
+    return k - 1 if LADDER**k >= margin else k
+
+
+def growth_ratio(time: Sequence[float], columns: dict[str, Sequence[float]], window: float) -> float:
+    """Stability of a co-simulated run from its last two windows of length `window` (s): the peak
+    platform speed |v| + ARM |omega| over the last window over the peak in the one before.
+    < 1: the motion decays (stable), > 1: it grows (unstable). Offsets (a sag) do not enter."""
+    import numpy as np
+
+    t = np.asarray(time, dtype=float)
+    v = np.sqrt(sum(np.asarray(columns[c], dtype=float) ** 2 for c in TWIST_COLUMNS[:3]))
+    w = np.sqrt(sum(np.asarray(columns[c], dtype=float) ** 2 for c in TWIST_COLUMNS[3:]))
+    speed = v + ARM * w
+    end = t[-1]
+    late = speed[t > end - window]
+    early = speed[(t > end - 2 * window) & (t <= end - window)]
+    if not len(late) or not len(early):
+        raise ValueError(f"the run is shorter than two windows of {window} s")
+    return float(np.max(late) / np.max(early)) if np.max(early) > 0 else math.inf
 
 
 def base_margin(scheme: str) -> float:

@@ -71,7 +71,7 @@ def limb_inclusive_mass_matrix(
     |u x v_j|^2 (swing about the base joint, I_swing = J_lower + m_lower b_lower^2 + J_upper +
     m_upper (l - b_upper)^2) + 1/2 J_upper_axial (u.omega)^2 (the rod spins with the top member).
     """
-    pose = np.asarray(REFERENCE.nominal_pose if pose is None else pose, dtype=float)
+    pose = np.asarray(params.nominal_pose if pose is None else pose, dtype=float)
     kin = inverse_kinematics(geometry, pose)
     M6 = top_member_mass_matrix(params, kin.R_base_top)
     limb = params.limb
@@ -170,6 +170,7 @@ class LinearModel:
     lengths: np.ndarray  # (6,) m
     actuator: ActuatorLinearisation  # identical limbs: one linearisation at the mean length
     actuators: tuple[ActuatorLinearisation, ...]
+    params: PlatformParameters = REFERENCE  # the parameter set the model was built from
 
 
 def linear_model(
@@ -178,8 +179,9 @@ def linear_model(
     params: PlatformParameters = REFERENCE,
     mass_matrix: np.ndarray | None = None,
 ) -> LinearModel:
-    """Assemble M6 (default: `limb_inclusive_mass_matrix`), H and the actuator linearisations."""
-    geometry = Geometry.reference() if geometry is None else geometry
+    """Assemble M6 (default: `limb_inclusive_mass_matrix`), H and the actuator linearisations of the
+    parameter set `params` (any `PlatformParameters`, e.g. a candidate of a calibration)."""
+    geometry = Geometry.from_layout(params.joints) if geometry is None else geometry
     pose = np.asarray(params.nominal_pose if pose is None else pose, dtype=float)
     kin = inverse_kinematics(geometry, pose)
     M6 = (
@@ -197,6 +199,7 @@ def linear_model(
         kin.length,
         linear_actuator(params, float(np.mean(kin.length))),
         acts,
+        params,
     )
 
 
@@ -379,7 +382,7 @@ def propose_force_gains(
     zeta_min: float = 0.15,
     omega_grid: np.ndarray | None = None,
     kf_grid: np.ndarray | None = None,
-    xs_max: float = REFERENCE.valve.max_opening,
+    xs_max: float | None = None,
 ) -> GainProposal:
     """Starting gains of the force scheme.
 
@@ -387,7 +390,9 @@ def propose_force_gains(
     (omega_n, zeta) in every task direction (`place_rigid_body_poles`); for each force-loop gain kf of
     the grid the full linear model (cylinders, proportional valves) is evaluated. The pair with the
     fastest slowest pole whose damping is >= zeta, with no pole less damped than zeta_min, wins.
+    `xs_max` (the spool command saturation carried by the gains) defaults to the model's valve.
     """
+    xs_max = model.params.valve.max_opening if xs_max is None else xs_max
     omega_grid = np.geomspace(10.0, 400.0, 33) if omega_grid is None else np.asarray(omega_grid, dtype=float)
     if kf_grid is None:
         kf_grid = np.geomspace(1e-2, 1e1, 31) / (model.actuator.prop_tau * model.actuator.force_rate_gain)
@@ -405,14 +410,16 @@ def propose_rate_gains(
     zeta_min: float = 0.0,
     kp_grid: np.ndarray | None = None,
     kv_ratio_grid: np.ndarray | None = None,
-    rated_current: float = REFERENCE.servo_valve.rated_current,
+    rated_current: float | None = None,
 ) -> GainProposal:
     """Starting gains of the rate scheme (same kp, kv for every limb).
 
     Over a grid of kp (A/m) and kv = ratio kp (A.s/m) the full linear model (cylinders, servovalves)
     is evaluated; the pair with the fastest slowest pole whose damping is >= zeta, with no pole less
-    damped than zeta_min (default: merely stable), wins.
+    damped than zeta_min (default: merely stable), wins. `rated_current` (the current saturation
+    carried by the gains) defaults to the model's servovalve.
     """
+    rated_current = model.params.servo_valve.rated_current if rated_current is None else rated_current
     kp_grid = np.geomspace(1e-3, 20.0, 57) if kp_grid is None else np.asarray(kp_grid, dtype=float)
     if kv_ratio_grid is None:
         kv_ratio_grid = np.concatenate([[0.0], np.geomspace(1e-4, 1e-1, 19)])
@@ -422,6 +429,14 @@ def propose_rate_gains(
         for r in kv_ratio_grid
     ]
     return _best(candidates, zeta, zeta_min, "rate")
+
+
+def scaled_gains(gains: RateGains | ForceGains, factor: float) -> RateGains | ForceGains:
+    """Every loop gain times `factor` (rate: kp, kv; force: Kp, Kv, kf); saturations unchanged."""
+    if isinstance(gains, RateGains):
+        return RateGains(gains.kp * factor, gains.kv * factor, gains.rated_current)
+    return ForceGains(tuple(factor * k for k in gains.Kp), tuple(factor * k for k in gains.Kv),
+                      gains.kf * factor, gains.xs_max)
 
 
 def gain_margin(
@@ -438,14 +453,8 @@ def gain_margin(
     still stable at `factor_max`; ModelError if it is unstable at factor 1.
     """
 
-    def scaled(f: float) -> RateGains | ForceGains:
-        if isinstance(gains, RateGains):
-            return RateGains(gains.kp * f, gains.kv * f, gains.rated_current)
-        return ForceGains(tuple(f * k for k in gains.Kp), tuple(f * k for k in gains.Kv), gains.kf * f,
-                          gains.xs_max)
-
     def stable(f: float) -> bool:
-        return bool(np.max(closed_loop_poles(model, scheme, scaled(f)).real) < 0.0)
+        return bool(np.max(closed_loop_poles(model, scheme, scaled_gains(gains, f)).real) < 0.0)
 
     if not stable(1.0):
         raise ModelError(f"{scheme} scheme: the closed loop is unstable at the given gains")
@@ -465,3 +474,35 @@ def rate_gain_margin(model: LinearModel | None = None) -> float:
     from fmus.controllers.gains import DEFAULT_RATE_GAINS
 
     return gain_margin(model or linear_model(), "rate", DEFAULT_RATE_GAINS)
+
+
+# --------------------------------------------------------------------------- step response
+def step_response(
+    model: LinearModel,
+    scheme: str,
+    gains: RateGains | ForceGains,
+    step: np.ndarray | tuple[float, ...] = (0.0, 0.0, 2e-3, 0.0, 0.0, 0.0),
+    t_end: float = 1.0,
+    n: int = 2001,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(t, q) of the linear closed loop (no saturation) after a step of the desired pose by `step`
+    (m, rad; base-frame position and rotation vector) at t = 0 from rest; q is (n, 6), the pose error
+    from the initial pose. The desired pose enters only the controller rows, as -A[:, q] dq_d (the
+    laws use q - q_d), so the response is exp(A t) integrated against that column (augmented-matrix
+    exponential, exact for the zero-order-hold-free linear model)."""
+    from scipy.linalg import expm
+
+    A = full_state_matrix(model, scheme, gains)
+    b = -A[:, _Q] @ np.asarray(step, dtype=float)
+    N = A.shape[0]
+    aug = np.zeros((N + 1, N + 1))
+    aug[:N, :N], aug[:N, N] = A, b
+    t = np.linspace(0.0, t_end, n)
+    phi = expm(aug * (t[1] - t[0]))
+    x = np.zeros(N + 1)
+    x[N] = 1.0
+    q = np.empty((n, 6))
+    for k in range(n):
+        q[k] = x[_Q]
+        x = phi @ x
+    return t, q

@@ -40,6 +40,7 @@ METRIC_COLUMNS = (
     "axis", "t_step", "y0", "y_final", "rise_time", "settling_time", "overshoot", "steady_state_error",
     *(f"peak_dev_{a}" for a in METRIC_AXES),
     *(f"int_dev_{a}" for a in METRIC_AXES),
+    "settling_time_5", "time_to_98",
 )
 
 

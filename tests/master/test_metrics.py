@@ -20,6 +20,8 @@ def test_first_order_response():
     assert m.settling_time == pytest.approx(tau * math.log(50), rel=1e-5)
     assert m.overshoot == 0.0
     assert m.steady_state_error == pytest.approx(math.exp(-1.5 / tau), abs=1e-12)
+    assert m.settling_time_5 == pytest.approx(tau * math.log(20), rel=1e-5)
+    assert m.time_to_98 == pytest.approx(tau * math.log(50), rel=1e-5)
 
 
 def test_second_order_overshoot_and_settling_of_a_negative_step():
@@ -34,6 +36,11 @@ def test_second_order_overshoot_and_settling_of_a_negative_step():
     outside = np.nonzero(np.abs(y - y[-1]) > 0.02 * 0.5)[0][-1]
     assert T[outside] <= m.settling_time <= T[outside + 1]
     assert m.settling_time < 4 / (zeta * wn) * 1.2
+    outside5 = np.nonzero(np.abs(y - y[-1]) > 0.05 * 0.5)[0][-1]
+    assert T[outside5] <= m.settling_time_5 <= T[outside5 + 1] and m.settling_time_5 < m.settling_time
+    # first reaching 98 % of the move: before the first peak, long before settling
+    first = np.nonzero(r >= 0.98)[0][0]
+    assert T[first - 1] <= m.time_to_98 <= T[first] < math.pi / wd
 
 
 def test_steady_state_error_does_not_hide_settling():
@@ -41,6 +48,7 @@ def test_steady_state_error_does_not_hide_settling():
     m = step_metrics(T, y, 0.1, 0.0, 1.0)
     assert m.rise_time == 0.0 and m.settling_time == 0.0
     assert m.steady_state_error == pytest.approx(0.5)
+    assert math.isnan(m.time_to_98)  # it never covers 98 % of the commanded move
 
 
 def test_still_moving_at_the_end_gives_nan():

@@ -1,0 +1,197 @@
+"""The parameters the paper leaves open, their plausible ranges, and the set calibrated on its rate figure.
+
+The paper (Nanua) gives no hydraulic, valve or mass numbers; it says only that the valves are Moog
+Type 30 flow-control servovalves (ref. [8]) and that the cylinder damping c "was adjusted to obtain a
+response that closely approximated the response from the actual mechanism". `OPEN` lists every
+number that moves its two figures (the rate scheme's 0.122 s, the force scheme's 0.058 s) with a
+range and the reasoning; `apply` maps a point of that space onto the reference set
+(fmus/common/parameters.py), `fmu_sets` onto the scenario archives' parameters. `CALIBRATED` is the
+point `python -m studies.calibration` chose (see its docstring and the README); the `paper_*`
+scenarios are generated from it by ssp/generate.py.
+
+Pure: imports fmus only (ssp/generate.py imports this module).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+
+from fmus.common.parameters import REFERENCE, PlatformParameters
+from fmus.controllers.force_control import ForceGains
+from fmus.controllers.rate_control import RateGains
+
+#: Valve pressure drop at which a servovalve's flow is rated (Moog: 1000 psi = 70 bar across the
+#: valve, 35 bar per metering land).
+RATED_DROP = 7.0e6  # Pa
+ROD_RATIO = 36.0 / 63.0  # rod / bore diameter of the reference cylinder (kept for every bore)
+LPM = 1e-3 / 60.0  # m^3/s per l/min
+
+
+def rated_flow(p: PlatformParameters) -> float:
+    """Flow through one land (m^3/s) at full opening and half the rated valve drop."""
+    return p.valve.flow_gain * p.valve.max_opening * math.sqrt(0.5 * RATED_DROP)
+
+
+def _cyl(p: PlatformParameters, **kw: float) -> PlatformParameters:
+    return replace(p, cylinder=replace(p.cylinder, **kw))
+
+
+def _bore(p: PlatformParameters, d: float) -> PlatformParameters:
+    a2 = math.pi * d**2 / 4
+    return _cyl(p, area_cap=a2, area_rod_side=a2 * (1 - ROD_RATIO**2))
+
+
+def _mass(p: PlatformParameters, m: float) -> PlatformParameters:
+    s = m / p.top.mass  # the same radii of gyration: inertias scale with the mass
+    top = replace(p.top, mass=m, Jxx=p.top.Jxx * s, Jyy=p.top.Jyy * s, Jzz=p.top.Jzz * s)
+    return replace(p, top=top)
+
+
+def _flow(p: PlatformParameters, q_lpm: float) -> PlatformParameters:
+    ks = q_lpm * LPM / (p.valve.max_opening * math.sqrt(0.5 * RATED_DROP))
+    return replace(p, valve=replace(p.valve, flow_gain=ks))
+
+
+@dataclass(frozen=True)
+class OpenParameter:
+    """One number the paper does not give: its range (SI unless the unit says otherwise) and why."""
+
+    name: str
+    unit: str
+    low: float
+    high: float
+    log: bool  # sample on a log scale
+    source: str
+    apply: Callable[[PlatformParameters, float], PlatformParameters]
+    read: Callable[[PlatformParameters], float]
+
+
+OPEN: tuple[OpenParameter, ...] = (
+    OpenParameter(
+        "c", "N.s/m", 2.0e3, 4.0e4, True,
+        "viscous damping of the prismatic joint, which the paper fitted to its rig: 0.3 .. 6.4 kN at the "
+        "reference cylinder's full-flow speed 0.16 m/s, i.e. 0.5 .. 10 % of its 65 kN stall force (seal "
+        "and guide friction of servo cylinders: a few %; the paper's c lumps every loss it fitted)",
+        lambda p, v: _cyl(p, damping=v), lambda p: p.cylinder.damping),
+    OpenParameter(
+        "top_mass", "kg", 100.0, 400.0, True,
+        "top member with its payload (inertias scaled with it): a 1.1 m frame of aluminium (~100 kg) to "
+        "steel with a payload plate (~400 kg)",
+        _mass, lambda p: p.top.mass),
+    OpenParameter(
+        "beta", "Pa", 0.7e9, 1.6e9, False,
+        "effective bulk modulus: mineral oil 1.4 .. 1.8 GPa, lowered by hoses and ~1 % entrained air to "
+        "0.7 .. 1.2 GPa (Merritt 1967, sec. 2.6)",
+        lambda p, v: _cyl(p, bulk_modulus=v), lambda p: p.cylinder.bulk_modulus),
+    OpenParameter(
+        "dead_volume", "m3", 2.0e-5, 3.0e-4, True,
+        "per chamber: a valve on a manifold at the cylinder (20 cm^3) .. hoses of 1-2 m to a remote "
+        "valve (300 cm^3)",
+        lambda p, v: _cyl(p, dead_volume_cap=v, dead_volume_rod=v), lambda p: p.cylinder.dead_volume_cap),
+    OpenParameter(
+        "K1", "m3/(s.Pa)", 1.0e-15, 2.0e-13, True,
+        "laminar cross-piston leakage: practically none (0.0006 l/min at 10 MPa) .. a worn seal "
+        "(0.12 l/min at 10 MPa)",
+        lambda p, v: _cyl(p, leakage=v), lambda p: p.cylinder.leakage),
+    OpenParameter(
+        "bore", "m", 0.05, 0.08, False,
+        "cylinder bore (rod 0.57 of it): ISO 3320 bores 50 .. 80 mm for a platform of this size",
+        _bore, lambda p: math.sqrt(4 * p.cylinder.area_cap / math.pi)),
+    OpenParameter(
+        "f_servo", "Hz", 80.0, 250.0, False,
+        "servovalve natural frequency (second-order model, zeta 0.7): Type 30 sizes have their -90 deg "
+        "point at ~100 Hz (Series 35) .. 200+ Hz (Series 30/31)",
+        lambda p, v: replace(p, servo_valve=replace(p.servo_valve, natural_frequency=2 * math.pi * v)),
+        lambda p: p.servo_valve.natural_frequency / (2 * math.pi)),
+    OpenParameter(
+        "ps", "Pa", 7.0e6, 21.0e6, False,
+        "supply pressure: 70 bar .. 210 bar (3000 psi, the Type 30 catalogue's rating pressure)",
+        lambda p, v: _cyl(p, supply_pressure=v), lambda p: p.cylinder.supply_pressure),
+    OpenParameter(
+        "q_rated", "l/min", 5.0, 45.0, True,
+        "valve rated flow at 70 bar valve drop (both valves: the paper keeps the same maximum opening): "
+        "Type 30 catalogue, Series 30 .. 34 (max rated flow 12 .. 73 l/min at 210 bar)",
+        _flow, lambda p: rated_flow(p) / LPM),
+    OpenParameter(
+        "tau_prop", "s", 1.0e-3, 5.0e-3, True,
+        "proportional valve time constant (direct operated, spool position loop): 30 .. 150 Hz",
+        lambda p, v: replace(p, proportional_valve=replace(p.proportional_valve, time_constant=v)),
+        lambda p: p.proportional_valve.time_constant),
+)
+BY_NAME = {o.name: o for o in OPEN}
+
+
+def apply(values: Mapping[str, float], base: PlatformParameters = REFERENCE) -> PlatformParameters:
+    """The reference set with the named open parameters replaced (unknown names: KeyError)."""
+    p = base
+    for name, value in values.items():
+        p = BY_NAME[name].apply(p, float(value))
+    return p
+
+
+def reference_values() -> dict[str, float]:
+    """The reference set as a point of the open space."""
+    return {o.name: o.read(REFERENCE) for o in OPEN}
+
+
+#: The actuator FMU parameters and where each lives in PlatformParameters (the FMU defaults are
+#: the REFERENCE values of the same fields, fmus/hydraulics/actuator.py).
+ACTUATOR_FIELDS: dict[str, tuple[str, str]] = {
+    "A1": ("cylinder", "area_rod_side"), "A2": ("cylinder", "area_cap"), "b1": ("cylinder", "b1"),
+    "b2": ("cylinder", "b2"), "V01": ("cylinder", "dead_volume_rod"), "V02": ("cylinder", "dead_volume_cap"),
+    "beta": ("cylinder", "bulk_modulus"), "ps": ("cylinder", "supply_pressure"),
+    "pr": ("cylinder", "return_pressure"), "K1": ("cylinder", "leakage"), "c": ("cylinder", "damping"),
+    "Ks": ("valve", "flow_gain"), "x_max": ("valve", "max_opening"),
+    "i_rated": ("servo_valve", "rated_current"), "omega_v": ("servo_valve", "natural_frequency"),
+    "zeta_v": ("servo_valve", "damping_ratio"), "tau_v": ("proportional_valve", "time_constant"),
+}
+PLATFORM_FIELDS: dict[str, str] = {"top_mass": "mass", "top_Jxx": "Jxx", "top_Jyy": "Jyy", "top_Jzz": "Jzz"}
+
+
+def component_values(p: PlatformParameters) -> dict[str, dict[str, float]]:
+    """Per component type ('actuator', 'platform') the FMU parameters that differ from REFERENCE."""
+    act = {}
+    for name, (group, attr) in ACTUATOR_FIELDS.items():
+        v = float(getattr(getattr(p, group), attr))
+        if v != float(getattr(getattr(REFERENCE, group), attr)):
+            act[name] = v
+    plat = {n: float(getattr(p.top, a)) for n, a in PLATFORM_FIELDS.items()
+            if getattr(p.top, a) != getattr(REFERENCE.top, a)}
+    return {"actuator": act, "platform": plat}
+
+
+def fmu_sets(p: PlatformParameters, n_limbs: int = 6) -> list[str]:
+    """`--set` overrides that make a reference scenario archive run with parameter set `p`."""
+    values = component_values(p)
+    sets = [f"actuator{k}.{n}={v!r}" for k in range(1, n_limbs + 1) for n, v in values["actuator"].items()]
+    return sets + [f"platform.{n}={v!r}" for n, v in values["platform"].items()]
+
+
+# --------------------------------------------------------------------------- the calibrated set
+#: The representative calibrated point (`python -m studies.calibration`, stage 2): the reference set
+#: with only the paper's own fitted constant, the damping c, changed so that the rate scheme tuned by
+#: the paper's rule reaches 0.122 s (linear bisection 2.664e4 N.s/m, rounded to 3 digits).
+CALIBRATED: dict[str, float] = {"c": 2.66e4}
+#: The rungs of the paper's rule at CALIBRATED (sqrt(2) ladder from the linear proposals), as the
+#: co-simulation bracketed them: the rate scheme decays at 3 and grows at 4, the force scheme decays
+#: at 2 and grows at 3 (tests/e2e/test_paper_calibrated.py checks both edges).
+CALIBRATED_RATE_RUNG = 3
+CALIBRATED_FORCE_RUNG = 2
+
+
+def calibrated_parameters() -> PlatformParameters:
+    """The reference set with CALIBRATED applied."""
+    return apply(CALIBRATED)
+
+
+#: The gains of the paper's rule at CALIBRATED: the linear proposals there (rate: kv/kp grid of
+#: studies.calibration; force: as fmus/controllers/gains.py) times sqrt(2)^rung, rounded to 3 digits
+#: (a test checks them against the proposals).
+CALIBRATED_RATE_GAINS = RateGains(kp=1.38, kv=1.38e-3)  # A/m, A.s/m
+CALIBRATED_FORCE_GAINS = ForceGains(
+    Kp=(2.22e7, 2.22e7, 2.28e7, 2.37e6, 2.38e6, 4.16e6),  # N/m, N.m/rad
+    Kv=(1.55e5, 1.55e5, 1.60e5, 1.66e4, 1.66e4, 2.91e4),  # N.s/m, N.m.s/rad
+    kf=3.42e-7,  # m/N
+)
