@@ -151,7 +151,8 @@ def calibrate_c(reading: str = "settling_time", iterations: int = 14) -> float:
     lo, hi = math.log(o.low), math.log(o.high)
 
     def time_at(log_c: float) -> float:
-        return getattr(linear_rule(apply({"c": math.exp(log_c)}), "rate").response, reading)
+        value = getattr(linear_rule(apply({"c": math.exp(log_c)}), "rate").response, reading)
+        return value if math.isfinite(value) else math.inf  # not reached within the response: slow
 
     if not time_at(hi) < TARGET < time_at(lo):
         return math.nan
@@ -174,10 +175,15 @@ class Candidate:
     tested: dict[int, float] | None = None  # rung -> co-simulated growth ratio (inf: failed run)
     rows: dict[int, dict[str, str]] | None = None
 
+    def stable(self, k: int) -> bool:
+        """Rung k decayed in the co-simulation: the platform's speed fell over the last two windows
+        and z settled (a run that saturates into a bounded oscillation or drifts off is not stable)."""
+        return self.tested[k] < 1.0 and math.isfinite(_f(self.rows.get(k), "settling_time"))
+
     def chosen(self) -> int | None:
         """The rule's rung: the one below the lowest unstable rung, once both were co-simulated."""
         tested = self.tested or {}
-        unstable = [k for k, g in tested.items() if not g < 1.0]
+        unstable = [k for k in tested if not self.stable(k)]
         if not unstable:
             return None
         k = min(unstable) - 1
@@ -187,7 +193,7 @@ class Candidate:
         tested = self.tested or {}
         if not tested:
             return [self.linear_rung, self.linear_rung + 1]
-        unstable = [k for k, g in tested.items() if not g < 1.0]
+        unstable = [k for k in tested if not self.stable(k)]
         if not unstable:
             return [max(tested) + 1]
         k = min(unstable) - 1

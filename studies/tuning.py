@@ -7,7 +7,10 @@
 proposal, raise the whole gain set on the same sqrt(2) ladder and keep the highest rung below the
 first one on which the co-simulation is unstable. The linear gain margin M of the proposal says
 where to look (rung k* = the highest with sqrt(2)^k < M); the co-simulation then checks k* (must
-decay) and k* + 1 (must grow), and moves down or up a rung while it disagrees.
+decay) and k* + 1 (must grow), and moves down or up a rung while it disagrees. A rung is stable
+when the platform's speed decays over the run's last two windows (`growth_ratio` < 1) and z settles
+within the run (a finite 2 % settling time): a run that saturates into a bounded oscillation, or
+drifts off, has a speed envelope that does not grow, yet it is not stable.
 
 **The 6 dB variant** (today's defaults), procedure:
 

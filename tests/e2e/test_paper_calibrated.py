@@ -67,15 +67,20 @@ def test_force_prediction_and_improvement_are_the_readme_numbers(calibrated_runs
 BELOW, ABOVE = 0.9, 1.1
 
 
-@pytest.mark.parametrize("scheme,archive,stop,window", [
-    ("rate", "paper_step_rate", 0.7, 0.2), ("force", "paper_step_force", 0.4, 0.1)])
-def test_linear_and_cosim_agree_on_the_edge_of_stability(tmp_path, scheme, archive, stop, window):
+# The force scheme runs at a quarter of its scenario step: at 1e-4 s the sampled force loop's one-step
+# delay moves the co-simulated edge to 0.85 .. 0.9 of the linear one (measured: decays at 0.85, grows
+# at 0.9); at 2.5e-5 s it decays at 0.95 and grows at 1.05, so the difference is the sampling, not
+# the linearisation (README).
+@pytest.mark.parametrize("scheme,archive,stop,window,step", [
+    ("rate", "paper_step_rate", 0.7, 0.2, None), ("force", "paper_step_force", 0.4, 0.1, 2.5e-5)])
+def test_linear_and_cosim_agree_on_the_edge_of_stability(tmp_path, scheme, archive, stop, window, step):
     gains = CALIBRATED_RATE_GAINS if scheme == "rate" else CALIBRATED_FORCE_GAINS
     edge = gain_margin(linear_model(params=calibrated_parameters()), scheme, gains)
     ratios = {}
     for factor in (BELOW, ABOVE):
         result = run_scenario(_archive(archive), RunOptions(
-            stop_time=stop, output=tmp_path / f"{factor}.csv", progress=False, variables=list(TWIST_COLUMNS),
+            stop_time=stop, step=step, output=tmp_path / f"{factor}.csv", progress=False,
+            variables=list(TWIST_COLUMNS),
             sets=gain_sets(scaled_gains(gains, factor * edge))))
         cols = read_csv(result.output)
         ratios[factor] = growth_ratio(np.asarray(cols["time"]), cols, window)
