@@ -393,7 +393,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("build/results/calibration"))
     parser.add_argument("--samples", type=int, default=300, help="points of the linear map")
-    parser.add_argument("--candidates", type=int, default=6, help="points confirmed by co-simulation")
+    parser.add_argument("--candidates", type=int, default=8, help="points confirmed by co-simulation")
     parser.add_argument("--workers", type=int, default=2, help="Dask workers (0: serial, no Dask)")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()

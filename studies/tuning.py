@@ -12,6 +12,9 @@ when the platform's speed decays over the run's last two windows (`growth_ratio`
 within the run (a finite 2 % settling time): a run that saturates into a bounded oscillation, or
 drifts off, has a speed envelope that does not grow, yet it is not stable.
 
+`python -m studies.calibration` applies the rule (its row `reference` is the reference set under
+it); `python -m studies.tuning` below runs the 6 dB variant.
+
 **The 6 dB variant** (today's defaults), procedure:
 
 1. Start from the gains the linearised analysis proposes (fmus/controllers/gains.py, chosen by
