@@ -8,7 +8,6 @@ Errors a user can cause (bad archives, bad options, failing FMUs) are printed as
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -193,17 +192,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def entry() -> None:
-    """The console script: `main`, then a hard exit once everything is flushed.
-
-    pythonfmu 0.7's shared library runs a destructor at process exit that may read memory the
-    interpreter already freed (seen as a rare abort after numba code ran inside an FMU), which would
-    turn a successful run's exit code into 134. All results are closed and flushed by then, so the
-    process ends with os._exit and the exit code of the run.
-    """
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    """The console script: `main`, and its code as the exit status (a normal interpreter exit:
+    our FMU binaries run no code at exit, see fmus/export/README.md)."""
+    sys.exit(main())
 
 
 if __name__ == "__main__":

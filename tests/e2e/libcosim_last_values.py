@@ -28,8 +28,8 @@ def main() -> None:
     refs = [vr[n] for n in names]
     values = observer.last_real_values(slave_index=index[component], variable_references=refs)
     print(" ".join(repr(v) for v in values))
-    sys.stdout.flush()
-    os._exit(0)  # see harness.cli.entry: pythonfmu's exit-time destructor
+    # a normal interpreter exit: the test checks its status (libcosim aborted here with pythonfmu's
+    # binaries, after the results)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ records at t_k are the law at the inputs of t_k, which harness's Jacobi outputs 
 """
 
 import csv
-import os
 import shutil
 import subprocess
 import sys
@@ -24,7 +23,6 @@ import pytest
 from e2e_support import run_cli
 
 from harness.build import scenario_path
-from harness.host_env import host_environment
 from harness.recorder import read_csv
 from harness.ssp_write import PARAMETER_SET_NAME
 
@@ -68,11 +66,7 @@ def test_scenario_in_ecos_equals_jacobi(scenario, step, stop, tmp_path):
     )
     n = round(stop / step)
     assert f"complete {n + 1}" in proc.stdout, (proc.returncode, proc.stderr[-2000:])
-    # Known issue (issue 11, point 1): pythonfmu 0.7's export library may abort at process exit
-    # AFTER the results are complete. Judged from what was written; once our own export library
-    # replaces it, tighten this to `assert proc.returncode == 0`.
-    if proc.returncode != 0:
-        print(f"Ecos exited with {proc.returncode} after complete results (known exit-time abort)")
+    assert proc.returncode == 0, proc.stderr[-2000:]  # and it leaves the process cleanly
     ecos = read_csv(ecos_csv)
     out = tmp_path / "jacobi.csv"
     run = run_cli("run", archive, "--algorithm", "jacobi", "--step", repr(step), "--stop-time", repr(stop),
@@ -99,8 +93,8 @@ def test_ecos_command_line_recipe(tmp_path):
     exe = tmp_path / "ecos"
     shutil.copy(_dist_file("ecospy", "binaries/ecos"), exe)
     exe.chmod(0o755)
-    env = {**os.environ, **host_environment()}  # after issue 11 point 2 the FMUs may need none of it
-    env["LD_LIBRARY_PATH"] = f"{_dist_file('tbb', '/libtbb.so.12').parent}:{env.get('LD_LIBRARY_PATH', '')}"
+    # no Python variable: the FMUs start the interpreter their build recorded; Ecos needs libtbb
+    env = {"PATH": "/usr/bin:/bin", "LD_LIBRARY_PATH": str(_dist_file("tbb", "/libtbb.so.12").parent)}
     stop = 0.09  # past the feed-forward window
     # the CLI steps while its summed time + h <= stopTime: 0.0899 + 1e-4 > 0.09, so ask half a step more
     proc = subprocess.run(
@@ -112,8 +106,7 @@ def test_ecos_command_line_recipe(tmp_path):
     assert result.exists(), (proc.returncode, proc.stderr[-2000:])
     with open(result) as f:
         rows = list(csv.reader(f, skipinitialspace=True))
-    # Known issue (issue 11, point 1): an abort at exit after the CSV is complete is tolerated until
-    # the new export library lands; then tighten to `assert proc.returncode == 0`.
+    assert proc.returncode == 0, proc.stderr[-2000:]
     last = dict(zip(rows[0], rows[-1], strict=True))
     assert len(rows) == 902 and abs(float(last["time"]) - stop) < 1e-9, (len(rows), last["time"])
     assert last["controller::gravity_ff[BOOL]"] == "1" and last["actuator1::valve_type[INT]"] == "2"
