@@ -122,10 +122,10 @@ def model_figures() -> dict[str, dict[str, float]]:
         start = time.perf_counter()
         model.advance(y, forces, H_INTERNAL, 1)  # compiles (or loads from the cache)
         first = time.perf_counter() - start
-        kernels.rhs(y, forces, model.packed, out)
+        kernels.rhs(y, forces, np.zeros(6), model.packed, out)
         ten = best_us(lambda: model.advance(y, forces, H_INTERNAL / 10, 10), 5000)
         figures["numba"] = {
-            "eval_us": best_us(lambda: kernels.rhs(y, forces, model.packed, out), 20000),
+            "eval_us": best_us(lambda: kernels.rhs(y, forces, np.zeros(6), model.packed, out), 20000),
             "eval_in_loop_us": ten / 40.0,
             "advance_us": best_us(lambda: model.advance(y, forces, H_INTERNAL, 1), 20000),
             "first_call_s": first,

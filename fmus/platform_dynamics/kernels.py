@@ -226,8 +226,9 @@ def _solve_cholesky6(M, b, x):  # pragma: no cover - compiled
 
 
 @stable_cache_jit
-def rhs(y, forces, P, out):  # pragma: no cover - compiled
-    """dy/dt (12,) of y = [pose; twist] into `out` (RigidBodyModel.ode_rhs); status code."""
+def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
+    """dy/dt (12,) of y = [pose; twist] into `out` (RigidBodyModel.ode_rhs) under the actuator
+    forces (6,) and the external wrench [f_ext; m_ext] (6,); status code."""
     R = np.empty((3, 3))
     rho = np.empty((3, 6))
     u = np.empty((3, 6))
@@ -339,12 +340,12 @@ def rhs(y, forces, P, out):  # pragma: no cover - compiled
     M[3, 2] += a1
     M[4, 2] -= a0
     b = np.empty(6)
-    b[0] = -fs0
-    b[1] = -fs1
-    b[2] = -fs2 + mass * g_z
-    b[3] = -(w1 * Jw2 - w2 * Jw1) - m0 - J_ua * t0
-    b[4] = -(w2 * Jw0 - w0 * Jw2) - m1 - J_ua * t1
-    b[5] = -(w0 * Jw1 - w1 * Jw0) - m2 - J_ua * t2
+    b[0] = -fs0 + wrench[0]
+    b[1] = -fs1 + wrench[1]
+    b[2] = -fs2 + mass * g_z + wrench[2]
+    b[3] = -(w1 * Jw2 - w2 * Jw1) - m0 - J_ua * t0 + wrench[3]
+    b[4] = -(w2 * Jw0 - w0 * Jw2) - m1 - J_ua * t1 + wrench[4]
+    b[5] = -(w0 * Jw1 - w1 * Jw0) - m2 - J_ua * t2 + wrench[5]
     acc = np.empty(6)
     status = _solve_cholesky6(M, b, acc)
     if status != OK:
@@ -390,8 +391,9 @@ def limb_lengths_and_rates(y, P, out):  # pragma: no cover - compiled
 
 
 @stable_cache_jit
-def advance(y0, forces, dt, n, P, out):  # pragma: no cover - compiled
-    """n classical RK4 steps of dt with constant forces (RigidBodyModel.rk4_step, same arithmetic).
+def advance(y0, forces, wrench, dt, n, P, out):  # pragma: no cover - compiled
+    """n classical RK4 steps of dt with constant forces and external wrench (RigidBodyModel.rk4_step,
+    same arithmetic).
 
     out (24,): the final state [pose; twist] (12) then L (6) and Ldot (6) there. Status code; on
     failure `out` is unspecified.
@@ -407,22 +409,22 @@ def advance(y0, forces, dt, n, P, out):  # pragma: no cover - compiled
     half = 0.5 * dt
     sixth = dt / 6.0
     for _ in range(n):
-        status = rhs(y, forces, P, k1)
+        status = rhs(y, forces, wrench, P, k1)
         if status != OK:
             return status
         for k in range(12):
             tmp[k] = y[k] + half * k1[k]
-        status = rhs(tmp, forces, P, k2)
+        status = rhs(tmp, forces, wrench, P, k2)
         if status != OK:
             return status
         for k in range(12):
             tmp[k] = y[k] + half * k2[k]
-        status = rhs(tmp, forces, P, k3)
+        status = rhs(tmp, forces, wrench, P, k3)
         if status != OK:
             return status
         for k in range(12):
             tmp[k] = y[k] + dt * k3[k]
-        status = rhs(tmp, forces, P, k4)
+        status = rhs(tmp, forces, wrench, P, k4)
         if status != OK:
             return status
         for k in range(12):

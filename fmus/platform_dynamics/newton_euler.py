@@ -9,7 +9,8 @@ model; no per-limb algebra is reused. Same assumption set as `rigid_body`:
 * lower part: base point fixed (3) + zero spin about its own axis (1);
 * cylindrical joint lower/upper: upper CoM on the lower axis (2) + axes parallel (2);
 * top joint: coincident points (3) + zero relative spin about the limb axis (1);
-* actuator force F_i on the upper part +F u, on the lower part -F u; gravity on every body.
+* actuator force F_i on the upper part +F u, on the lower part -F u; gravity on every body; an
+  optional external wrench on the top member (force and moment about its CoM).
 
 Velocity constraints G V = 0 give the body velocities from the top twist; acceleration
 constraints G A = gamma with Lagrange multipliers give one KKT system
@@ -168,8 +169,10 @@ def accelerations(
     twist: np.ndarray,
     forces: np.ndarray,
     J_lower_axial: float = 0.0,
+    wrench: np.ndarray | None = None,
 ) -> np.ndarray:
-    """[a; alpha] (6,) of the top member from the 150x150 KKT system of all 13 bodies."""
+    """[a; alpha] (6,) of the top member from the 150x150 KKT system of all 13 bodies; `wrench`
+    [f_ext; m_ext] (base frame, at the top member's CoM) is an external load on body 0."""
     pose = np.asarray(pose, dtype=float)
     bs = bodies(geometry, params, pose, J_lower_axial)
     G = constraint_jacobian(geometry, bs)
@@ -189,6 +192,8 @@ def accelerations(
         u = bs.axis[i]
         Q[6 * (1 + 2 * i):6 * (1 + 2 * i) + 3] -= forces[i] * u
         Q[6 * (2 + 2 * i):6 * (2 + 2 * i) + 3] += forces[i] * u
+    if wrench is not None:
+        Q[:6] += np.asarray(wrench, dtype=float)
     kkt = np.zeros((n + N_CONSTRAINTS, n + N_CONSTRAINTS))
     kkt[:n, :n] = M
     kkt[:n, n:] = G.T

@@ -19,6 +19,7 @@ from fmus.platform_dynamics.table import (
     RATE_OUTPUTS,
     TWIST_OUTPUTS,
     VARIABLES,
+    WRENCH_INPUTS,
     initial_pose,
     rigid_body_parameters,
 )
@@ -29,7 +30,8 @@ DESCRIPTION = "Rigid-body dynamics of a 6-6 Stewart platform (Nanua 1990, compac
 
 
 class PlatformDynamics(TableSlave):
-    """Top member and six two-part limbs; inputs F[1..6] (N), outputs pose, twist, L, Ldot."""
+    """Top member and six two-part limbs; inputs F[1..6] (N) and the external wrench f_ext_*, m_ext_*
+    (N, N m), outputs pose, twist, L, Ldot."""
 
     VARIABLES = VARIABLES
 
@@ -63,10 +65,11 @@ class PlatformDynamics(TableSlave):
             raise ModelError(f"communication step size must be positive, got {h}")
         v = self.values
         forces = np.array([v[n] for n in FORCE_INPUTS], dtype=float)
+        wrench = np.array([v[n] for n in WRENCH_INPUTS], dtype=float)
         n = substeps(h, self.h_internal)
         # n RK4 sub-steps + L, Ldot at the end (numba kernel, numpy fallback); raises ModelError
         # (state non-finite, singular pose) before anything is committed
-        out = self.model.advance(self.y, forces, h / n, n)
+        out = self.model.advance(self.y, forces, h / n, n, wrench)
         self.y = out[:12]  # committed only after the whole step succeeded
         for name, value in zip(_OUTPUTS, out.tolist(), strict=True):
             v[name] = value

@@ -17,8 +17,10 @@ s the top joint:
 * ``a_s = a + alpha x rho + omega x (omega x rho)`` (eqs. 14-15);
 * the axial torque the top member applies to the upper part is
   ``tau u``, ``tau = J_ua (u . alpha + omega . udot)`` (eq. 17 with the transport term kept);
-* the top member: ``m a = m g - sum F3``,
-  ``J alpha + omega x J omega = -sum rho x F3 - sum tau u`` (eq. 12, Euler's sign).
+* the top member: ``m a = m g - sum F3 + f_ext``,
+  ``J alpha + omega x J omega = -sum rho x F3 - sum tau u + m_ext`` (eq. 12, Euler's sign), with
+  ``[f_ext; m_ext]`` an external wrench (base frame, moment about the CoM; zero by default: a
+  contact or a push, see fmus/environment).
 
 Eliminating F3 and tau gives ``M(pose) [a; alpha] = b(pose, twist, F)`` with the symmetric
 positive definite 6x6 matrix (eq. 18 in the base frame)::
@@ -252,7 +254,7 @@ class RigidBodyModel:
         return R, rho, limb / L, L
 
     def _assemble(
-        self, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray
+        self, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray, wrench: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """M (6,6), b (6,), L (6,), Ldot (6,) at one state (hot path, see the module docstring).
 
@@ -352,6 +354,8 @@ class RigidBodyModel:
                 -(w0 * Jw1 - w1 * Jw0) - (F_rf[0][1] - F_rf[1][0]) - J_ua * t2,
             ]
         )
+        if wrench is not None:
+            b += wrench  # the external wrench [f_ext; m_ext] acts on the top member alone
         return M, b, L, np.array(Ldot_l)
 
     # ------------------------------------------------------------------ public API
@@ -360,45 +364,50 @@ class RigidBodyModel:
         pose = np.asarray(pose, dtype=float)
         return self._assemble(pose, np.zeros(6), np.zeros(6))[0]
 
-    def accelerations(self, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        """[a; alpha] (6,): CoM acceleration and angular acceleration, base frame.
+    def accelerations(self, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray,
+                      wrench: np.ndarray | None = None) -> np.ndarray:
+        """[a; alpha] (6,): CoM acceleration and angular acceleration, base frame, under the
+        actuator forces and an optional external wrench [f_ext; m_ext] (6,) (base frame, at the CoM).
 
         Raises ModelError at a singular pose or when the result is not finite.
         """
-        M, b, _, _ = self._assemble(pose, twist, forces)
+        M, b, _, _ = self._assemble(pose, twist, forces, _wrench(wrench))
         acc = _solve_spd(M, b)
         return acc
 
-    def derivative(self, state: PlatformState, forces: np.ndarray) -> PlatformState:
+    def derivative(self, state: PlatformState, forces: np.ndarray,
+                   wrench: np.ndarray | None = None) -> PlatformState:
         """d/dt of the state: pose rates (Euler rates from omega) and twist rates."""
-        acc = self.accelerations(state.pose, state.twist, forces)
+        acc = self.accelerations(state.pose, state.twist, forces, wrench)
         pose_dot = np.empty(6)
         pose_dot[:3] = state.twist[:3]
         pose_dot[3:] = euler_rates_from_omega(state.pose[3:], state.twist[3:])
         return PlatformState(pose_dot, acc)
 
-    def ode_rhs(self, y: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    def ode_rhs(self, y: np.ndarray, forces: np.ndarray, wrench: np.ndarray | None = None) -> np.ndarray:
         """Flat form for ODE solvers: y = [pose; twist] (12,) -> dy/dt (12,)."""
         pose = y[:6]
         twist = y[6:12]
-        acc = self.accelerations(pose, twist, forces)
+        acc = self.accelerations(pose, twist, forces, wrench)
         out = np.empty(12)
         out[:3] = twist[:3]
         out[3:6] = euler_rates_from_omega(pose[3:], twist[3:])
         out[6:] = acc
         return out
 
-    def rk4_step(self, y: np.ndarray, forces: np.ndarray, dt: float) -> np.ndarray:
-        """One classical RK4 step of the flat state with constant actuator forces."""
-        k1 = self.ode_rhs(y, forces)
-        k2 = self.ode_rhs(y + (0.5 * dt) * k1, forces)
-        k3 = self.ode_rhs(y + (0.5 * dt) * k2, forces)
-        k4 = self.ode_rhs(y + dt * k3, forces)
+    def rk4_step(self, y: np.ndarray, forces: np.ndarray, dt: float,
+                 wrench: np.ndarray | None = None) -> np.ndarray:
+        """One classical RK4 step of the flat state with constant actuator forces (and wrench)."""
+        k1 = self.ode_rhs(y, forces, wrench)
+        k2 = self.ode_rhs(y + (0.5 * dt) * k1, forces, wrench)
+        k3 = self.ode_rhs(y + (0.5 * dt) * k2, forces, wrench)
+        k4 = self.ode_rhs(y + dt * k3, forces, wrench)
         return y + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
-    def advance(self, y: np.ndarray, forces: np.ndarray, dt: float, n: int = 1) -> np.ndarray:
-        """`n` RK4 steps of `dt` from y (12,) with constant forces: [y_end (12); L (6); Ldot (6)]
-        (24,), a new array.
+    def advance(self, y: np.ndarray, forces: np.ndarray, dt: float, n: int = 1,
+                wrench: np.ndarray | None = None) -> np.ndarray:
+        """`n` RK4 steps of `dt` from y (12,) with constant forces (and external wrench, default
+        zero): [y_end (12); L (6); Ldot (6)] (24,), a new array.
 
         The numba kernel when available, else (or when the kernel reports any failure) the numpy
         reference `rk4_step` / `limb_lengths_and_rates`, which raises the usual ModelError (the
@@ -406,12 +415,14 @@ class RigidBodyModel:
         to rounding (tests/unit/test_kernels_platform.py)."""
         y = np.ascontiguousarray(y, dtype=float)
         forces = np.ascontiguousarray(forces, dtype=float)
+        w = _wrench(wrench)
         if self.packed is not None:
-            status = _kernels().advance(y, forces, float(dt), int(n), self.packed, self._out)
+            w_kernel = _ZERO_WRENCH if w is None else np.ascontiguousarray(w)
+            status = _kernels().advance(y, forces, w_kernel, float(dt), int(n), self.packed, self._out)
             if status == 0:
                 return self._out.copy()
         for _ in range(n):
-            y = self.rk4_step(y, forces, dt)
+            y = self.rk4_step(y, forces, dt, w)
         if not np.all(np.isfinite(y)):
             raise ModelError("the state became non-finite")
         L, Ldot = self.limb_lengths_and_rates(y[:6], y[6:])
@@ -455,6 +466,19 @@ class RigidBodyModel:
         # at rest b(F) = b(0) + H F (the forces enter only through k = ... - F u); b = 0 holds it
         _, b0, _, _ = self._assemble(pose, np.zeros(6), np.zeros(6))
         return np.linalg.solve(H, -b0)
+
+
+_ZERO_WRENCH = np.zeros(6)
+
+
+def _wrench(wrench: np.ndarray | None) -> np.ndarray | None:
+    """The external wrench as a float (6,) array, None when absent."""
+    if wrench is None:
+        return None
+    w = np.asarray(wrench, dtype=float)
+    if w.shape != (6,):
+        raise ModelError(f"the external wrench must have 6 entries [f_ext; m_ext], got shape {w.shape}")
+    return w
 
 
 def _solve_spd(M: np.ndarray, b: np.ndarray) -> np.ndarray:

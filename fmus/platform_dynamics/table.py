@@ -55,6 +55,15 @@ VARIABLES: tuple[Variable, ...] = (
              "Maximum internal RK4 step; a communication step h uses ceil(h/h_internal) equal sub-steps"),
     # inputs
     *vector("F", 6, "input", 0.0, "N", "Actuator force of limb {i} (positive extends the limb)"),
+    *(
+        Variable(n, "input", 0.0, u, f"External {what} on the top member, base frame {axis}, at its CoM "
+                 "(a contact or a push; 0 = none)")
+        for n, u, what, axis in (
+            ("f_ext_x", "N", "force", "x"), ("f_ext_y", "N", "force", "y"), ("f_ext_z", "N", "force", "z"),
+            ("m_ext_x", "N.m", "moment", "x"), ("m_ext_y", "N.m", "moment", "y"),
+            ("m_ext_z", "N.m", "moment", "z"),
+        )
+    ),
     # outputs (functions of the state only)
     Variable("x", "output", REFERENCE.nominal_pose[0], "m", "Top member CoM x, base frame"),
     Variable("y", "output", REFERENCE.nominal_pose[1], "m", "Top member CoM y, base frame"),
@@ -76,6 +85,8 @@ VARIABLES: tuple[Variable, ...] = (
 )
 
 FORCE_INPUTS = names("F", 6)
+#: the external wrench [f_ext; m_ext] on the top member (base frame, at the CoM)
+WRENCH_INPUTS = ("f_ext_x", "f_ext_y", "f_ext_z", "m_ext_x", "m_ext_y", "m_ext_z")
 LENGTH_OUTPUTS = names("L", 6)
 RATE_OUTPUTS = names("Ldot", 6)
 HOLD_OUTPUTS = names("F_hold", 6)

@@ -35,7 +35,8 @@ def test_every_real_variable_has_a_unit_and_outputs_have_no_feedthrough():
         assert var.unit, var.name
         if var.causality == "output":
             assert var.depends_on == ()
-    assert {v.name for v in VARIABLES if v.causality == "input"} == set(names("F", 6))
+    assert {v.name for v in VARIABLES if v.causality == "input"} == {
+        *names("F", 6), "f_ext_x", "f_ext_y", "f_ext_z", "m_ext_x", "m_ext_y", "m_ext_z"}
 
 
 def test_default_parameters_reproduce_the_reference_geometry():
@@ -77,6 +78,21 @@ def test_step_equals_sub_stepped_rk4_and_lands_on_t_plus_h():
     np.testing.assert_allclose(state_of(slave), y, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(slave.vec("L", 6), inverse_kinematics(GEOM, y[:6]).length, rtol=1e-14)
     np.testing.assert_allclose(slave.vec("Ldot", 6), limb_rates(GEOM, y[:6], y[6:]), rtol=1e-10, atol=1e-14)
+
+
+def test_external_wrench_inputs_reach_the_model():
+    """f_ext_*, m_ext_* (base frame, at the CoM) enter one step exactly as the model's wrench."""
+    slave = make()
+    forces = holding_forces(GEOM, PARAMS, NOMINAL)
+    wrench = np.array([100.0, -200.0, 2000.0, 30.0, -40.0, 50.0])
+    slave.set_vec("F", forces)
+    for name, value in zip(("f_ext_x", "f_ext_y", "f_ext_z", "m_ext_x", "m_ext_y", "m_ext_z"), wrench,
+                           strict=True):
+        slave.values[name] = value
+    slave.step(0.0, 1e-3)
+    y = RigidBodyModel(GEOM, PARAMS).rk4_step(np.concatenate([NOMINAL, np.zeros(6)]), forces, 1e-3, wrench)
+    np.testing.assert_allclose(state_of(slave), y, rtol=1e-13, atol=1e-15)
+    assert slave.values["vz"] > 0.0  # 2 kN up on a held platform lifts it
 
 
 def test_extra_force_accelerates_upward():

@@ -55,7 +55,8 @@ def test_model_description_declares_units_and_no_feedthrough(platform_fmu):
     for var in md.modelVariables:
         assert var.unit == declared[var.name].unit, var.name
     assert md.outputs and all(not u.dependencies for u in md.outputs)
-    assert {v.name for v in md.modelVariables if v.causality == "input"} == {f"F[{i}]" for i in range(1, 7)}
+    assert {v.name for v in md.modelVariables if v.causality == "input"} == {
+        *(f"F[{i}]" for i in range(1, 7)), "f_ext_x", "f_ext_y", "f_ext_z", "m_ext_x", "m_ext_y", "m_ext_z"}
 
 
 def test_holding_forces_keep_the_pose_for_one_second(platform_fmu):

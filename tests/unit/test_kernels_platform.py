@@ -19,6 +19,7 @@ from fmus.platform_dynamics.rigid_body import RigidBodyModel, RigidBodyParameter
 GEOM = Geometry.reference()
 PARAMS = RigidBodyParameters.from_platform(REFERENCE)
 NOMINAL = np.array(REFERENCE.nominal_pose)
+ZERO_WRENCH = np.zeros(6)
 REF = RigidBodyModel(GEOM, PARAMS, backend="numpy")
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not importable (or STEWART_NO_NUMBA=1)")
@@ -61,10 +62,26 @@ def test_rhs_kernel_equals_the_numpy_reference_at_random_states(params):
     out = np.empty(12)
     worst = 0.0
     for y, F in zip(ys, Fs, strict=True):
-        assert kernels.rhs(y, F, fast.packed, out) == kernels.OK
+        assert kernels.rhs(y, F, ZERO_WRENCH, fast.packed, out) == kernels.OK
         expected = ref.ode_rhs(y, F)
         worst = max(worst, float(np.max(np.abs(out - expected))) / max(1.0, float(np.max(np.abs(expected)))))
     assert worst < 1e-12, worst
+
+
+@needs_numba
+def test_rhs_and_advance_kernels_with_an_external_wrench_equal_the_reference(fast):
+    """The external wrench [f_ext; m_ext] enters the kernel exactly as in the numpy reference."""
+    ys, Fs = random_states(100, seed=7)
+    rng = np.random.default_rng(8)
+    out = np.empty(12)
+    for y, F in zip(ys, Fs, strict=True):
+        w = np.concatenate([rng.uniform(-3e3, 3e3, 3), rng.uniform(-500.0, 500.0, 3)])
+        assert kernels.rhs(y, F, w, fast.packed, out) == kernels.OK
+        assert close(out, REF.ode_rhs(y, F, w), 1e-12)
+        assert close(fast.advance(y, F, 1e-3, 2, wrench=w)[:12],
+                     REF.rk4_step(REF.rk4_step(y, F, 1e-3, w), F, 1e-3, w), 1e-13)
+        # and it changes the answer (a wrench the kernel ignored would pass the line above only if 0)
+        assert not close(REF.ode_rhs(y, F, w), REF.ode_rhs(y, F), 1e-6)
 
 
 @needs_numba
@@ -73,11 +90,11 @@ def test_mass_matrix_part_of_the_kernel_via_zero_twist_unit_forces(fast):
     y = np.concatenate([NOMINAL + [0.02, -0.01, 0.03, 0.05, -0.04, 0.1], np.zeros(6)])
     base = np.full(6, 500.0)
     out0, out1 = np.empty(12), np.empty(12)
-    kernels.rhs(y, base, fast.packed, out0)
+    kernels.rhs(y, base, ZERO_WRENCH, fast.packed, out0)
     for i in range(6):
         F = base.copy()
         F[i] += 1.0
-        kernels.rhs(y, F, fast.packed, out1)
+        kernels.rhs(y, F, ZERO_WRENCH, fast.packed, out1)
         expected = REF.ode_rhs(y, F) - REF.ode_rhs(y, base)
         assert close(out1 - out0, expected, 1e-9)
 
@@ -127,15 +144,15 @@ def test_kernel_status_codes(fast):
     F = np.zeros(6)
     bad = y.copy()
     bad[0] = np.nan
-    assert kernels.rhs(bad, F, fast.packed, out) == kernels.POSE_NOT_FINITE
+    assert kernels.rhs(bad, F, ZERO_WRENCH, fast.packed, out) == kernels.POSE_NOT_FINITE
     bad = y.copy()
     bad[4] = np.pi / 2
-    assert kernels.rhs(bad, F, fast.packed, out) == kernels.EULER_SINGULAR
+    assert kernels.rhs(bad, F, ZERO_WRENCH, fast.packed, out) == kernels.EULER_SINGULAR
     bad = y.copy()
     bad[:3] = GEOM.p_base_joint[0] - GEOM.q_top_joint[0]
-    assert kernels.rhs(bad, F, fast.packed, out) == kernels.LIMB_TOO_SHORT
-    assert kernels.rhs(y, np.array([np.nan, 0, 0, 0, 0, 0]), fast.packed, out) != kernels.OK
-    assert kernels.rhs(y, np.full(6, np.inf), fast.packed, out) != kernels.OK
+    assert kernels.rhs(bad, F, ZERO_WRENCH, fast.packed, out) == kernels.LIMB_TOO_SHORT
+    assert kernels.rhs(y, np.array([np.nan, 0, 0, 0, 0, 0]), ZERO_WRENCH, fast.packed, out) != kernels.OK
+    assert kernels.rhs(y, np.full(6, np.inf), ZERO_WRENCH, fast.packed, out) != kernels.OK
 
 
 def _message(model: RigidBodyModel, y: np.ndarray, F: np.ndarray, dt: float = 1e-3, n: int = 1) -> str:

@@ -60,6 +60,19 @@ def test_compact_model_matches_brute_force_over_random_states():
     assert worst < 1e-8, worst
 
 
+def test_external_wrench_matches_brute_force_over_random_states():
+    """The external wrench on the top member: compact model = 13-body KKT system to round-off."""
+    rng = np.random.default_rng(12)
+    worst = 0.0
+    for pose, twist, forces in random_states(50, 13):
+        wrench = np.concatenate([rng.uniform(-5e3, 5e3, 3), rng.uniform(-1e3, 1e3, 3)])
+        compact = MODEL.accelerations(pose, twist, forces, wrench)
+        brute = ne.accelerations(GEOM, PARAMS, pose, twist, forces, wrench=wrench)
+        worst = max(worst, rel_err(compact, brute))
+        assert rel_err(compact, MODEL.accelerations(pose, twist, forces)) > 1e-4  # it matters
+    assert worst < 1e-8, worst
+
+
 def test_lower_part_axial_inertia_is_irrelevant():
     """Its spin is locked by the base joint, so its axial inertia cannot change anything."""
     pose, twist, forces = next(random_states(1, 5))

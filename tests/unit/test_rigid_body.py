@@ -97,6 +97,36 @@ def test_power_balance_at_random_states():
         assert (e_plus - e_minus) / (2 * eps) == pytest.approx(power, rel=1e-6, abs=1e-3)
 
 
+def test_power_balance_with_an_external_wrench():
+    """Virtual work of the external wrench: dE/dt = F . Ldot + f_ext . v + m_ext . omega."""
+    rng = np.random.default_rng(23)
+    for pose in random_poses(10, 24):
+        twist = np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.uniform(-1.0, 1.0, 3)])
+        forces = rng.uniform(-5e3, 5e3, 6)
+        wrench = np.concatenate([rng.uniform(-3e3, 3e3, 3), rng.uniform(-500.0, 500.0, 3)])
+        acc = MODEL.accelerations(pose, twist, forces, wrench)
+        eps = 1e-6
+        rate = pose_rate(pose, twist)
+        e_plus = energy(pose + eps * rate, twist + eps * acc)
+        e_minus = energy(pose - eps * rate, twist - eps * acc)
+        power = forces @ limb_rates(GEOM, pose, twist) + wrench @ twist
+        assert (e_plus - e_minus) / (2 * eps) == pytest.approx(power, rel=1e-6, abs=1e-3)
+
+
+@pytest.mark.parametrize("pose", [NOMINAL, *random_poses(3, 33, 0.15, 0.2)])
+def test_external_wrench_is_held_by_the_virtual_work_forces(pose):
+    """Statics by virtual work: H F + w_ext = grad V holds the platform still under a load w_ext."""
+    wrench = np.array([300.0, -200.0, 2000.0, 50.0, -80.0, 30.0])
+    forces = holding_forces(GEOM, PARAMS, pose) - np.linalg.solve(jacobian_H(GEOM, pose), wrench)
+    assert np.max(np.abs(MODEL.accelerations(pose, np.zeros(6), forces, wrench))) < 1e-10
+    assert np.max(np.abs(ne.accelerations(GEOM, PARAMS, pose, np.zeros(6), forces, wrench=wrench))) < 1e-9
+
+
+def test_external_wrench_shape_is_checked():
+    with pytest.raises(ModelError, match="external wrench"):
+        MODEL.accelerations(NOMINAL, np.zeros(6), np.zeros(6), np.zeros(3))
+
+
 # ------------------------------------------------------------------ statics
 @pytest.mark.parametrize("pose", [NOMINAL, *random_poses(5, 31, 0.15, 0.2)])
 def test_holding_forces_from_virtual_work_give_zero_accelerations(pose):
