@@ -29,6 +29,8 @@ FMU_SOURCES: tuple[FmuSource, ...] = tuple(
         ("Setpoint", "controllers", "setpoint_fmu.py"),
         ("RateController", "controllers", "rate_controller_fmu.py"),
         ("ForceController", "controllers", "force_controller_fmu.py"),
+        ("Environment", "environment", "environment_fmu.py"),
+        ("WrenchSetpoint", "environment", "wrench_setpoint_fmu.py"),
     )
 )
 
