@@ -76,7 +76,8 @@ def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
 
 
 SSP_SOURCES = REPO_ROOT / "ssp"
-SCENARIOS = ("step_rate", "step_force", "step_force_ff")
+SCENARIOS = ("step_rate", "step_force", "step_force_ff",
+             "contact_force", "contact_rate", "reduced_gravity", "reduced_gravity_rate")
 
 
 def scenario_path(name: str, build_dir: Path = BUILD_DIR) -> Path:

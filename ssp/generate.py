@@ -24,13 +24,22 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fmus.common.variables import Variable
+from fmus.controllers.linear_analysis import flow_feedforward_gain
 from fmus.controllers.tables import (
     FORCE_CONTROLLER_VARIABLES,
     RATE_CONTROLLER_VARIABLES,
     SETPOINT_VARIABLES,
 )
+from fmus.environment.table import (
+    COMMAND_OUTPUTS,
+    ENVIRONMENT_VARIABLES,
+    TOOL_HEIGHT,
+    WRENCH_OUTPUTS,
+    WRENCH_SETPOINT_VARIABLES,
+)
 from fmus.hydraulics.table import VARIABLES as ACTUATOR_VARIABLES
 from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
+from fmus.platform_dynamics.table import WRENCH_INPUTS as PLATFORM_WRENCH_INPUTS
 from harness.ssp_write import SystemWriter, write_ssv
 
 SSP_DIR = Path(__file__).resolve().parent
@@ -106,12 +115,24 @@ def parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
     }
 
 
+@dataclass(frozen=True)
+class Variant:
+    """A scenario built on the system of another one."""
+
+    name: str
+    stop: float
+    step: float
+    setpoint_ssv: str
+    controller_ssv: str | None  # None: the base scenario's
+
+
 def _limb(name: str, k: int) -> str:
     return f"{name}[{k}]"
 
 
-def scenario(name: str) -> SystemWriter:
-    """The system structure of one scenario."""
+def scenario(name: str, variant: Variant | None = None) -> SystemWriter:
+    """The system structure of one scenario (`variant`: another name, stop, step and parameter files
+    on the same system, for the force-control scenarios)."""
     scheme = "rate" if name == "step_rate" else "force"
     controller = RATE if scheme == "rate" else FORCE
     controller_ssv = {
@@ -120,8 +141,13 @@ def scenario(name: str) -> SystemWriter:
         "step_force_ff": "force_controller_ff.ssv",
     }[name]
     actuator_ssv = "actuator_servovalve.ssv" if scheme == "rate" else "actuator_proportional.ssv"
-    system = SystemWriter(name, start=0.0, stop=STOP_TIME[name], step=BASE_STEP[name])
-    system.component("setpoint", SETPOINT.source, SETPOINT.connectors(), parameters="setpoint_paper_move.ssv")
+    setpoint_ssv = "setpoint_paper_move.ssv"
+    title, stop, step = name, STOP_TIME.get(name), BASE_STEP.get(name)
+    if variant is not None:
+        title, stop, step = variant.name, variant.stop, variant.step
+        setpoint_ssv, controller_ssv = variant.setpoint_ssv, variant.controller_ssv or controller_ssv
+    system = SystemWriter(title, start=0.0, stop=stop, step=step)
+    system.component("setpoint", SETPOINT.source, SETPOINT.connectors(), parameters=setpoint_ssv)
     system.component("controller", controller.source, controller.connectors(), parameters=controller_ssv)
     for k in range(1, N_LIMBS + 1):
         system.component(f"actuator{k}", ACTUATOR.source, ACTUATOR.connectors(), parameters=actuator_ssv)
@@ -153,14 +179,85 @@ def scenario(name: str) -> SystemWriter:
 SCENARIOS = ("step_rate", "step_force", "step_force_ff")
 
 
+# --------------------------------------------------------------------------- force control (issue 15)
+ENVIRONMENT = Model("Environment", ENVIRONMENT_VARIABLES)
+WRENCH_SETPOINT = Model("WrenchSetpoint", WRENCH_SETPOINT_VARIABLES)
+FORCE_SCENARIOS = ("contact_force", "contact_rate", "reduced_gravity", "reduced_gravity_rate")
+FORCE_STOP_TIME = {"contact_force": 0.7, "contact_rate": 1.5, "reduced_gravity": 0.5,
+                   "reduced_gravity_rate": 0.5}
+#: the steps of the paper's move per scheme (BASE_STEP): the force scheme 1e-4 s, the rate scheme 5e-4 s
+FORCE_BASE_STEP = {"contact_force": 1e-4, "contact_rate": 5e-4, "reduced_gravity": 1e-4,
+                   "reduced_gravity_rate": 5e-4}
+#: the contact: a ceiling 1 mm above the tool point (0.1 m above the CoM) at the nominal pose
+CONTACT_GAP = 1e-3
+CONTACT_STIFFNESS = 1e7  # N/m
+CONTACT_FORCE = 2000.0  # N: the commanded press
+_Z0 = float(SETPOINT_VARIABLES[[v.name for v in SETPOINT_VARIABLES].index("z_0")].start)
+_CONTACT_ENV = {"plane_z": _Z0 + TOOL_HEIGHT + CONTACT_GAP, "stiffness": CONTACT_STIFFNESS}
+_PUSH_ENV = {"stiffness": 0.0, "push_force": 300.0, "push_dir_x": 0.6, "push_dir_y": 0.0, "push_dir_z": 0.8,
+             "push_start": 0.1, "push_duration": 0.05, "push_rise": 0.01}
+#: weight estimated from the very first sample (the actuators start holding the platform), so the
+#: force-mode axes never run without it
+_FF_AT_START = {"gravity_ff": True, "t_ff_start": 0.0, "t_ff_end": 0.0}
+#: free floating: force mode without damping on the translations, and the flow feed-forward that
+#: keeps the force loop from damping the motion (its linear-model optimum, stiffness / force-rate gain)
+_FREE = {"force_mode_x": True, "force_mode_y": True, "force_mode_z": True,
+         "Kv_x": 0.0, "Kv_y": 0.0, "Kv_z": 0.0,
+         "kv_flow": round(flow_feedforward_gain(), 6)}
+
+
+def force_parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
+    """SSV files of the force-control scenarios."""
+    return {
+        "setpoint_hold.ssv": (SETPOINT, {"z_1": _Z0}),
+        # the rate scheme can only be told where to go: the surface plus F / k, a stiffness it must know
+        "setpoint_contact_rate.ssv": (SETPOINT, {
+            "profile": 1, "t_start": 0.05, "duration": 0.3,
+            "z_1": _Z0 + CONTACT_GAP + CONTACT_FORCE / CONTACT_STIFFNESS}),
+        "force_controller_contact.ssv": (FORCE, {**_FF_AT_START, "force_mode_z": True}),
+        "force_controller_free.ssv": (FORCE, {**_FF_AT_START, **_FREE}),
+        "force_command_contact.ssv": (WRENCH_SETPOINT, {"f_d_z_hold": CONTACT_FORCE, "t_start": 0.05,
+                                                        "duration": 0.5, "ramp": 0.1}),
+        # residual gravity -gamma m g on f_d_z_hold (0: zero gravity), held from the start
+        "force_command_gravity.ssv": (WRENCH_SETPOINT, {"t_start": 0.0, "duration": 1e6, "ramp": 0.0}),
+        "environment_contact.ssv": (ENVIRONMENT, _CONTACT_ENV),
+        "environment_push.ssv": (ENVIRONMENT, _PUSH_ENV),
+    }
+
+
+def force_scenario(name: str) -> SystemWriter:
+    """A force-control scenario: the paper's system plus an `environment` (and a `force_command`)."""
+    base = "step_rate" if name.endswith("_rate") else "step_force"
+    contact = name.startswith("contact")
+    setpoint_ssv = "setpoint_contact_rate.ssv" if name == "contact_rate" else "setpoint_hold.ssv"
+    controller_ssv = None if base == "step_rate" else (
+        "force_controller_contact.ssv" if contact else "force_controller_free.ssv")
+    system = scenario(base, Variant(name, FORCE_STOP_TIME[name], FORCE_BASE_STEP[name], setpoint_ssv,
+                                    controller_ssv))
+    system.component("environment", ENVIRONMENT.source, ENVIRONMENT.connectors(),
+                     parameters="environment_contact.ssv" if contact else "environment_push.ssv")
+    for signal in POSE + TWIST:
+        system.connect("platform", signal, "environment", signal)
+    for out, inp in zip(WRENCH_OUTPUTS, PLATFORM_WRENCH_INPUTS, strict=True):
+        system.connect("environment", out, "platform", inp)
+    if base == "step_force":
+        system.component("force_command", WRENCH_SETPOINT.source, WRENCH_SETPOINT.connectors(),
+                         parameters="force_command_contact.ssv" if contact else "force_command_gravity.ssv")
+        for signal in COMMAND_OUTPUTS:
+            system.connect("force_command", signal, "controller", signal)
+    return system
+
+
 def write_all(folder: Path) -> list[Path]:
     """Write every SSD (<scenario>.ssd) and SSV into `folder`."""
     written = []
-    for filename, (model, overrides) in parameter_files().items():
+    for filename, (model, overrides) in (parameter_files() | force_parameter_files()).items():
         name = filename.removesuffix(".ssv")
         written.append(write_ssv(folder / filename, name, model.parameters(overrides)))
     for name in SCENARIOS:
         written.append(scenario(name).write(folder, f"{name}.ssd"))
+    for name in FORCE_SCENARIOS:
+        written.append(force_scenario(name).write(folder, f"{name}.ssd"))
     return written
 
 

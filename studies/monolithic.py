@@ -237,6 +237,7 @@ class MonolithicModel:
                 w_ff,
                 self.force_mode,
                 self.wrench_d,
+                Ldot,
             )
             cmd_i, cmd_x = np.zeros(N_LIMBS), law.xs
             out.update(xs_cmd=law.xs, F_des=law.F_des, cond_H=np.array(law.cond_H), w_ff=w_ff)

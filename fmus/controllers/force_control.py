@@ -67,6 +67,7 @@ class ForceGains:
     Kv: tuple[float, ...]  # N.s/m, N.m.s/rad
     kf: float  # m/N: spool opening per newton of force error (eq. 11)
     xs_max: float = REFERENCE.valve.max_opening  # m: spool saturation (same as the rate scheme)
+    kv_flow: float = 0.0  # s: flow feed-forward, spool opening per m/s of limb rate (0 = eq. 11 alone)
 
     def __post_init__(self) -> None:
         for name in ("Kp", "Kv"):
@@ -75,6 +76,8 @@ class ForceGains:
                 raise ModelError(f"force controller: {name} must be >= 0 on every axis, got {arr.tolist()}")
         if not (math.isfinite(self.kf) and self.kf >= 0):
             raise ModelError(f"force controller: kf must be finite and >= 0, got {self.kf}")
+        if not (math.isfinite(self.kv_flow) and self.kv_flow >= 0):
+            raise ModelError(f"force controller: kv_flow must be finite and >= 0, got {self.kv_flow}")
         if not (math.isfinite(self.xs_max) and self.xs_max > 0):
             raise ModelError(f"force controller: xs_max must be positive, got {self.xs_max}")
 
@@ -144,9 +147,16 @@ def limb_forces(H: np.ndarray, wrench: np.ndarray, limits: ConditionLimits) -> t
     return np.linalg.solve(H, wrench), cond
 
 
-def spool_commands(gains: ForceGains, F_des: np.ndarray, F_meas: np.ndarray) -> np.ndarray:
-    """Eq. (11): xs = sat(kf (F_des - F_meas), +-xs_max) (m)."""
+def spool_commands(gains: ForceGains, F_des: np.ndarray, F_meas: np.ndarray,
+                   Ldot: np.ndarray | None = None) -> np.ndarray:
+    """Eq. (11): xs = sat(kf (F_des - F_meas) + kv_flow Ldot, +-xs_max) (m).
+
+    The flow feed-forward kv_flow Ldot (measured limb rates) opens the spool for the flow the moving
+    limb needs, which eq. 11 alone can only get from a force error: without it the force loop acts on
+    the motion like a damper of about A / (K_q kf) per limb (fmus/controllers/linear_analysis.py)."""
     xs = gains.kf * (np.asarray(F_des, dtype=float) - np.asarray(F_meas, dtype=float))
+    if gains.kv_flow != 0.0:
+        xs = xs + gains.kv_flow * _vec6("Ldot", Ldot)
     return np.clip(xs, -gains.xs_max, gains.xs_max)
 
 
@@ -184,8 +194,10 @@ def force_control(
     w_ff: np.ndarray | None = None,
     force_mode: np.ndarray | None = None,
     wrench_d: np.ndarray | None = None,
+    Ldot: np.ndarray | None = None,
 ) -> ForceLawOutput:
-    """The whole force scheme at one sampling instant (eqs. 10-11 with the options above)."""
+    """The whole force scheme at one sampling instant (eqs. 10-11 with the options above; `Ldot`,
+    the measured limb rates, only for the flow feed-forward)."""
     pose, twist = _vec6("pose", pose), _vec6("twist", twist)
     e = pose_error(pose, _vec6("pose_d", pose_d))
     edot = twist - _vec6("twist_d", twist_d)
@@ -194,7 +206,7 @@ def force_control(
         w = w + np.asarray(w_ff, dtype=float)
     H = jacobian_at(geometry, pose)
     F_des, cond = limb_forces(H, w, limits)
-    return ForceLawOutput(spool_commands(gains, F_des, _vec6("F_meas", F_meas)), F_des, w, cond)
+    return ForceLawOutput(spool_commands(gains, F_des, _vec6("F_meas", F_meas), Ldot), F_des, w, cond)
 
 
 @dataclass(frozen=True)
@@ -275,4 +287,5 @@ class ForceControlLaw:
             self.w_ff,
             np.asarray(self.options.force_mode, dtype=bool),
             wrench_d,
+            Ldot,
         )

@@ -205,7 +205,27 @@ def linear_model(
 _Q, _V, _P1, _P2, _X = slice(0, 6), slice(6, 12), slice(12, 18), slice(18, 24), 24
 
 
-def _plant_rows(model: LinearModel, A: np.ndarray) -> None:
+@dataclass(frozen=True)
+class ContactLinearisation:
+    """A compliant contact linearised in task space: the wrench on the top member is
+    -stiffness q - damping twist (6x6 each, base frame, moments about the CoM)."""
+
+    stiffness: np.ndarray
+    damping: np.ndarray
+
+
+def plane_contact_linearisation(stiffness: float, damping: float, normal: np.ndarray,
+                                lever: np.ndarray) -> ContactLinearisation:
+    """A plane contact of normal stiffness k and damping c (fmus.environment.contact, friction and the
+    normal-force clip left out) at a tool point `lever` = R tool from the CoM: with the tool point's
+    velocity G twist, G = [I, -r^], the task-space matrices are G^T k n n^T G and G^T c n n^T G."""
+    n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    G = np.hstack([np.eye(3), -_skew(np.asarray(lever, dtype=float))])
+    P = G.T @ np.outer(n, n) @ G
+    return ContactLinearisation(stiffness * P, damping * P)
+
+
+def _plant_rows(model: LinearModel, A: np.ndarray, contact: ContactLinearisation | None = None) -> None:
     """Rigid body + cylinder rows of A (valve opening columns are filled by the caller)."""
     H, Minv = model.H, np.linalg.inv(model.M6)
     a1 = np.array([a.A1 for a in model.actuators])
@@ -216,6 +236,9 @@ def _plant_rows(model: LinearModel, A: np.ndarray) -> None:
     A[_V, _P2] = Minv @ H @ np.diag(a2)
     A[_V, _P1] = -Minv @ H @ np.diag(a1)
     A[_V, _V] = -Minv @ H @ np.diag(c) @ H.T
+    if contact is not None:  # M6 dtwist += -K_c q - C_c twist
+        A[_V, _Q] -= Minv @ contact.stiffness
+        A[_V, _V] -= Minv @ contact.damping
     for k, act in enumerate(model.actuators):
         g2, g1 = act.beta / act.V2, act.beta / act.V1
         A[18 + k, _V] = -g2 * act.A2 * H[:, k]
@@ -258,19 +281,25 @@ def rate_scheme_state_matrix(model: LinearModel, gains: RateGains) -> np.ndarray
     return A
 
 
-def force_scheme_state_matrix(model: LinearModel, gains: ForceGains) -> np.ndarray:
-    """A (30x30) of the force scheme: proportional valves, xs_cmd = kf (F_des - F),
-    F_des = -H^-1 (Kp q + Kv twist) (no saturation)."""
+def force_scheme_state_matrix(model: LinearModel, gains: ForceGains, force_mode: np.ndarray | None = None,
+                              contact: ContactLinearisation | None = None) -> np.ndarray:
+    """A (30x30) of the force scheme: proportional valves, xs_cmd = kf (F_des - F) + kv_flow Ldot,
+    F_des = -H^-1 (Kp q + Kv twist) (no saturation); in the `force_mode` directions the desired
+    wrench (a constant, no pole) replaces Kp q. `contact` adds an environment's stiffness and damping."""
     A = np.zeros((30, 30))
-    _plant_rows(model, A)
+    _plant_rows(model, A, contact)
     Hinv = np.linalg.inv(model.H)
     C_F = _force_row(model)
+    Kp = np.asarray(gains.Kp, dtype=float)
+    if force_mode is not None:
+        Kp = np.where(np.asarray(force_mode, dtype=bool), 0.0, Kp)
     F_des = np.zeros((6, 24))
-    F_des[:, _Q] = -Hinv @ np.diag(gains.Kp)
+    F_des[:, _Q] = -Hinv @ np.diag(Kp)
     F_des[:, _V] = -Hinv @ np.diag(gains.Kv)
     for k, act in enumerate(model.actuators):
         xs = _X + k
         A[xs, :24] = gains.kf * (F_des[k] - C_F[k]) / act.prop_tau
+        A[xs, _V] += gains.kv_flow * model.H[:, k] / act.prop_tau
         A[xs, xs] = -1.0 / act.prop_tau
         _spool_to_pressure(model, A, xs, k)
     return A
@@ -292,20 +321,25 @@ def restricted_poles(A: np.ndarray, conserved: np.ndarray) -> np.ndarray:
     return _sorted(eigvals(N.T @ A @ N))
 
 
-def full_state_matrix(model: LinearModel, scheme: str, gains: RateGains | ForceGains) -> np.ndarray:
-    """The unrestricted state matrix of scheme 'rate' or 'force'."""
-    if scheme == "rate" and isinstance(gains, RateGains):
+def full_state_matrix(model: LinearModel, scheme: str, gains: RateGains | ForceGains,
+                      force_mode: np.ndarray | None = None,
+                      contact: ContactLinearisation | None = None) -> np.ndarray:
+    """The unrestricted state matrix of scheme 'rate' or 'force' (force mode and contact: force only)."""
+    if scheme == "rate" and isinstance(gains, RateGains) and force_mode is None and contact is None:
         return rate_scheme_state_matrix(model, gains)
     if scheme == "force" and isinstance(gains, ForceGains):
-        return force_scheme_state_matrix(model, gains)
+        return force_scheme_state_matrix(model, gains, force_mode, contact)
     raise ModelError(
         f"linear analysis: scheme must be 'rate' (RateGains) or 'force' (ForceGains), got {scheme!r}"
     )
 
 
-def closed_loop_poles(model: LinearModel, scheme: str, gains: RateGains | ForceGains) -> np.ndarray:
-    """Closed-loop poles (rad/s) of the full linear model of a scheme (rigid body, cylinders, valves)."""
-    A = full_state_matrix(model, scheme, gains)
+def closed_loop_poles(model: LinearModel, scheme: str, gains: RateGains | ForceGains,
+                      force_mode: np.ndarray | None = None,
+                      contact: ContactLinearisation | None = None) -> np.ndarray:
+    """Closed-loop poles (rad/s) of the full linear model of a scheme (rigid body, cylinders, valves),
+    optionally with force-mode directions and a contact (force scheme)."""
+    A = full_state_matrix(model, scheme, gains, force_mode, contact)
     return restricted_poles(A, conserved_pressure_levels(model, A.shape[0]))
 
 
@@ -442,7 +476,7 @@ def gain_margin(
         if isinstance(gains, RateGains):
             return RateGains(gains.kp * f, gains.kv * f, gains.rated_current)
         return ForceGains(tuple(f * k for k in gains.Kp), tuple(f * k for k in gains.Kv), gains.kf * f,
-                          gains.xs_max)
+                          gains.xs_max, gains.kv_flow)
 
     def stable(f: float) -> bool:
         return bool(np.max(closed_loop_poles(model, scheme, scaled(f)).real) < 0.0)
@@ -465,3 +499,35 @@ def rate_gain_margin(model: LinearModel | None = None) -> float:
     from fmus.controllers.gains import DEFAULT_RATE_GAINS
 
     return gain_margin(model or linear_model(), "rate", DEFAULT_RATE_GAINS)
+
+
+def flow_feedforward_gain(model: LinearModel | None = None, params: PlatformParameters = REFERENCE,
+                          F_hold: float = 0.0) -> float:
+    """The kv_flow (s) that cancels the force change a limb's motion causes in the linear cylinder:
+    dF/dt = beta K_q (A2/V2 + A1/V1) xs - beta (A2^2/V2 + A1^2/V1) Ldot, so xs = kv_flow Ldot with
+    kv_flow = stiffness / force_rate_gain (mean limb length of the nominal pose by default).
+
+    Unlike the rest of this module, K_q is taken at the pressure drop the metering lands see at rest
+    (equal drops, ps - p2 = p1 - pr, holding F_hold: the actuators' equilibrium start), not at mid
+    pressure: with A1 < A2 that drop is 12.4 MPa, not 10.35 MPa, and the flow gain 9 % higher, which
+    matters here because any error leaves a damper (or an anti-damper) of (1 - ratio) c_f."""
+    act = (model or linear_model()).actuator
+    cyl = params.cylinder
+    p2 = (F_hold + (cyl.supply_pressure + cyl.return_pressure) * cyl.area_rod_side) / (
+        cyl.area_rod_side + cyl.area_cap)
+    K_q_rest = params.valve.flow_gain * math.sqrt(cyl.supply_pressure - p2)
+    return act.stiffness / act.force_rate_gain * act.K_q / K_q_rest
+
+
+def force_loop_damping(model: LinearModel | None = None, kf: float | None = None) -> np.ndarray:
+    """The task-space damping (6x6, N.s/m ...) the inner force loop (eq. 11, no flow feed-forward)
+    puts on the motion at low frequency: a limb moving at Ldot needs a spool opening A Ldot / K_q that
+    only a force error Ldot A / (K_q kf) produces, i.e. a damper c_f = stiffness / (force_rate_gain kf)
+    per limb, H c_f H^T in task space (the cylinders' viscous damping c is compensated: the load cell
+    measures it)."""
+    from fmus.controllers.gains import DEFAULT_FORCE_GAINS
+
+    model = model or linear_model()
+    kf = DEFAULT_FORCE_GAINS.kf if kf is None else kf
+    c_f = flow_feedforward_gain(model) / kf
+    return c_f * model.H @ model.H.T

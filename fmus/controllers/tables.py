@@ -170,6 +170,10 @@ def _force_table() -> tuple[Variable, ...]:
             "xs_max", "parameter", g.xs_max, "m", "saturation of the spool commands (valve max opening)"
         ),
         Variable(
+            "kv_flow", "parameter", g.kv_flow, "s",
+            "flow feed-forward: spool opening per m/s of measured limb rate, added to eq. 11 (0 = off)"
+        ),
+        Variable(
             "gravity_ff",
             "parameter",
             opt.gravity_ff,
@@ -247,7 +251,7 @@ def _force_table() -> tuple[Variable, ...]:
             "output",
             0.0,
             "m",
-            "spool command of limb {i}: sat(kf (F_des - F_meas))",
+            "spool command of limb {i}: sat(kf (F_des - F_meas) + kv_flow Ldot)",
             depends_on=(*law_inputs, "F_meas[{i}]"),
         )
         + vector(
@@ -306,6 +310,7 @@ def force_settings(values: Mapping[str, object]) -> tuple[ForceGains, ConditionL
         tuple(float(v[f"Kv_{a}"]) for a in AXES),
         float(v["kf"]),
         float(v["xs_max"]),
+        float(v["kv_flow"]),
     )
     limits = ConditionLimits(float(v["cond_H_warn"]), float(v["cond_H_max"]))
     options = ForceControlOptions(
