@@ -93,6 +93,11 @@ class MonolithicModel:
     """The whole system of one scenario as an ODE `rhs(t, y, piece)`."""
 
     def __init__(self, spec: SystemSpec) -> None:
+        if spec.environment is not None or spec.force_command is not None:
+            raise ValueError(
+                f"monolithic model: {spec.name} has an Environment or a WrenchSetpoint, which the monolithic "
+                "reference does not model (yet)"
+            )
         self.spec = spec
         self.scheme = spec.scheme
         pv = spec.values[spec.platform]

@@ -32,6 +32,12 @@ PLATFORM_MODEL = "PlatformDynamics"
 ACTUATOR_MODEL = "HydraulicActuator"
 RATE_MODEL = "RateController"
 FORCE_MODEL = "ForceController"
+ENVIRONMENT_MODEL = "Environment"
+WRENCH_SETPOINT_MODEL = "WrenchSetpoint"
+#: Environment wrench outputs -> PlatformDynamics external wrench inputs; WrenchSetpoint -> controller
+ENVIRONMENT_WRENCH = (("f_x", "f_ext_x"), ("f_y", "f_ext_y"), ("f_z", "f_ext_z"),
+                      ("m_x", "m_ext_x"), ("m_y", "m_ext_y"), ("m_z", "m_ext_z"))
+COMMANDED_WRENCH = ("f_d_x", "f_d_y", "f_d_z", "m_d_alpha", "m_d_beta", "m_d_gamma")
 
 Conn = tuple[str, str, str, str]  # (src, src_var, dst, dst_var)
 
@@ -60,6 +66,8 @@ class SystemSpec:
     start_time: float
     stop_time: float | None
     step_size: float | None
+    environment: str | None = None  # the Environment component (force-control scenarios)
+    force_command: str | None = None  # the WrenchSetpoint component
 
     def component_values(self, component: str) -> dict[str, object]:
         return self.values[component]
@@ -124,7 +132,8 @@ def identify(
     by_model: dict[str, list[str]] = {}
     for comp, model in models.items():
         by_model.setdefault(model, []).append(comp)
-    known = {SETPOINT_MODEL, PLATFORM_MODEL, ACTUATOR_MODEL, RATE_MODEL, FORCE_MODEL}
+    known = {SETPOINT_MODEL, PLATFORM_MODEL, ACTUATOR_MODEL, RATE_MODEL, FORCE_MODEL, ENVIRONMENT_MODEL,
+             WRENCH_SETPOINT_MODEL}
     unknown = sorted(c for c, m in models.items() if m not in known)
     if unknown:
         raise WiringError(
@@ -161,6 +170,7 @@ def identify(
         )
     actuators = tuple(by_limb[k] for k in range(1, N_LIMBS + 1))
     required, optional = standard_connections(scheme, setpoint, controller, platform, actuators)
+    required |= extra_connections(by_model, label, platform, controller)
     actual = set(connections)
     missing = required - actual
     extra = actual - required - optional
@@ -172,6 +182,22 @@ def identify(
             parts.append(f"unexpected {len(extra)}: {_show(extra)}")
         raise WiringError("; ".join(parts))
     return scheme, setpoint, controller, platform, actuators
+
+
+def extra_connections(
+    by_model: dict[str, list[str]], label: str, platform: str, controller: str
+) -> set[Conn]:
+    """The required connections of an Environment (pose and twist in, wrench out to the platform) and
+    of a WrenchSetpoint (the controller's desired wrench), when the system has them (at most one each)."""
+    required: set[Conn] = set()
+    if by_model.get(ENVIRONMENT_MODEL):
+        env = _one(by_model, ENVIRONMENT_MODEL, label)
+        required |= {(platform, s, env, s) for s in POSE + TWIST}
+        required |= {(env, out, platform, inp) for out, inp in ENVIRONMENT_WRENCH}
+    if by_model.get(WRENCH_SETPOINT_MODEL):
+        command = _one(by_model, WRENCH_SETPOINT_MODEL, label)
+        required |= {(command, s, controller, s) for s in COMMANDED_WRENCH}
+    return required
 
 
 def read_system(path: Path | str, sets: Sequence[str] = ()) -> SystemSpec:
@@ -200,6 +226,7 @@ def read_system(path: Path | str, sets: Sequence[str] = ()) -> SystemSpec:
             values[comp.name] = vals
         conns = [(c.src, c.src_var, c.dst, c.dst_var) for c in prep.connections]
         scheme, setpoint, controller, platform, actuators = identify(str(path), models, conns)
+        role = {m: c for c, m in models.items() if m in (ENVIRONMENT_MODEL, WRENCH_SETPOINT_MODEL)}
         linked = set(conns)
         f_init = tuple(
             (platform, _limb("F_hold", k), a, "F_init") in linked for k, a in enumerate(actuators, start=1)
@@ -216,4 +243,6 @@ def read_system(path: Path | str, sets: Sequence[str] = ()) -> SystemSpec:
             prep.start,
             prep.stop,
             prep.step,
+            role.get(ENVIRONMENT_MODEL),
+            role.get(WRENCH_SETPOINT_MODEL),
         )

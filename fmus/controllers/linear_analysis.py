@@ -531,3 +531,50 @@ def force_loop_damping(model: LinearModel | None = None, kf: float | None = None
     kf = DEFAULT_FORCE_GAINS.kf if kf is None else kf
     c_f = flow_feedforward_gain(model) / kf
     return c_f * model.H @ model.H.T
+
+
+# --------------------------------------------------------------------------- sampled contact
+def sampled_contact_multipliers(
+    model: LinearModel,
+    gains: ForceGains,
+    contact: ContactLinearisation,
+    h: float,
+    force_mode: np.ndarray | None = None,
+) -> np.ndarray:
+    """Eigenvalues (multipliers) of the force scheme in contact as a co-simulation samples it: the
+    controller's spool commands and the environment's wrench are computed from the state at t_k and
+    held over [t_k, t_k + h) (zero-order hold, as the master exchanges them); the platform, cylinders
+    and valves in between are continuous (their own exchange is left continuous here).
+
+    x_{k+1} = (Phi + Gamma K) x_k with Phi = exp(A h), Gamma = int_0^h exp(A s) ds B, A the plant
+    without control and contact, B the spool-command and wrench inputs, K their laws. The six
+    conserved pressure levels (multiplier 1) are projected out; |multiplier| > 1 is unstable.
+    """
+    from scipy.linalg import expm
+
+    if not (math.isfinite(h) and h > 0):
+        raise ModelError(f"linear analysis: the communication step must be positive, got {h}")
+    open_gains = ForceGains((0.0,) * 6, (0.0,) * 6, 0.0, gains.xs_max, 0.0)
+    A = force_scheme_state_matrix(model, open_gains)
+    closed = force_scheme_state_matrix(model, gains, force_mode)
+    n = A.shape[0]
+    B = np.zeros((n, 12))
+    K = np.zeros((12, n))
+    Minv = np.linalg.inv(model.M6)
+    for k, act in enumerate(model.actuators):
+        B[_X + k, k] = 1.0 / act.prop_tau
+        K[k] = (closed[_X + k] - A[_X + k]) * act.prop_tau  # xs_cmd = K x (the law, sampled)
+    B[_V, 6:] = Minv  # the environment's wrench on the top member
+    K[6:, _Q] = -contact.stiffness
+    K[6:, _V] = -contact.damping
+    aug = np.zeros((n + 12, n + 12))
+    aug[:n, :n], aug[:n, n:] = A, B
+    E = expm(aug * h)
+    step_map = E[:n, :n] + E[:n, n:] @ K
+    return restricted_poles(step_map, conserved_pressure_levels(model, n))
+
+
+def contact_spectral_radius(model: LinearModel, gains: ForceGains, contact: ContactLinearisation, h: float,
+                            force_mode: np.ndarray | None = None) -> float:
+    """max |multiplier| of `sampled_contact_multipliers` (> 1: the co-simulation diverges)."""
+    return float(np.max(np.abs(sampled_contact_multipliers(model, gains, contact, h, force_mode))))
