@@ -203,7 +203,8 @@ _FF_AT_START = {"gravity_ff": True, "t_ff_start": 0.0, "t_ff_end": 0.0}
 #: keeps the force loop from damping the motion (its linear-model optimum, stiffness / force-rate gain)
 _FREE = {"force_mode_x": True, "force_mode_y": True, "force_mode_z": True,
          "Kv_x": 0.0, "Kv_y": 0.0, "Kv_z": 0.0,
-         "kv_flow": round(flow_feedforward_gain(), 6)}
+         "kv_flow": round(flow_feedforward_gain(), 6),
+         "kv_flow_retract": round(flow_feedforward_gain(retract=True), 6)}
 
 
 def force_parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:

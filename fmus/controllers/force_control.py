@@ -67,7 +67,8 @@ class ForceGains:
     Kv: tuple[float, ...]  # N.s/m, N.m.s/rad
     kf: float  # m/N: spool opening per newton of force error (eq. 11)
     xs_max: float = REFERENCE.valve.max_opening  # m: spool saturation (same as the rate scheme)
-    kv_flow: float = 0.0  # s: flow feed-forward, spool opening per m/s of limb rate (0 = eq. 11 alone)
+    kv_flow: float = 0.0  # s: flow feed-forward, spool opening per m/s of extending limb (0 = eq. 11 alone)
+    kv_flow_retract: float = 0.0  # s: the same for a retracting limb (other lands, other pressure drops)
 
     def __post_init__(self) -> None:
         for name in ("Kp", "Kv"):
@@ -76,8 +77,10 @@ class ForceGains:
                 raise ModelError(f"force controller: {name} must be >= 0 on every axis, got {arr.tolist()}")
         if not (math.isfinite(self.kf) and self.kf >= 0):
             raise ModelError(f"force controller: kf must be finite and >= 0, got {self.kf}")
-        if not (math.isfinite(self.kv_flow) and self.kv_flow >= 0):
-            raise ModelError(f"force controller: kv_flow must be finite and >= 0, got {self.kv_flow}")
+        for name in ("kv_flow", "kv_flow_retract"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ModelError(f"force controller: {name} must be finite and >= 0, got {value}")
         if not (math.isfinite(self.xs_max) and self.xs_max > 0):
             raise ModelError(f"force controller: xs_max must be positive, got {self.xs_max}")
 
@@ -149,14 +152,16 @@ def limb_forces(H: np.ndarray, wrench: np.ndarray, limits: ConditionLimits) -> t
 
 def spool_commands(gains: ForceGains, F_des: np.ndarray, F_meas: np.ndarray,
                    Ldot: np.ndarray | None = None) -> np.ndarray:
-    """Eq. (11): xs = sat(kf (F_des - F_meas) + kv_flow Ldot, +-xs_max) (m).
+    """Eq. (11): xs = sat(kf (F_des - F_meas) + kv Ldot, +-xs_max) (m), kv = kv_flow for Ldot > 0,
+    kv_flow_retract for Ldot < 0.
 
     The flow feed-forward kv_flow Ldot (measured limb rates) opens the spool for the flow the moving
     limb needs, which eq. 11 alone can only get from a force error: without it the force loop acts on
     the motion like a damper of about A / (K_q kf) per limb (fmus/controllers/linear_analysis.py)."""
     xs = gains.kf * (np.asarray(F_des, dtype=float) - np.asarray(F_meas, dtype=float))
-    if gains.kv_flow != 0.0:
-        xs = xs + gains.kv_flow * _vec6("Ldot", Ldot)
+    if gains.kv_flow != 0.0 or gains.kv_flow_retract != 0.0:
+        rate = _vec6("Ldot", Ldot)
+        xs = xs + np.where(rate > 0.0, gains.kv_flow, gains.kv_flow_retract) * rate
     return np.clip(xs, -gains.xs_max, gains.xs_max)
 
 

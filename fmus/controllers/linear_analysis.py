@@ -299,7 +299,7 @@ def force_scheme_state_matrix(model: LinearModel, gains: ForceGains, force_mode:
     for k, act in enumerate(model.actuators):
         xs = _X + k
         A[xs, :24] = gains.kf * (F_des[k] - C_F[k]) / act.prop_tau
-        A[xs, _V] += gains.kv_flow * model.H[:, k] / act.prop_tau
+        A[xs, _V] += gains.kv_flow * model.H[:, k] / act.prop_tau  # linear: the extending gain
         A[xs, xs] = -1.0 / act.prop_tau
         _spool_to_pressure(model, A, xs, k)
     return A
@@ -502,7 +502,7 @@ def rate_gain_margin(model: LinearModel | None = None) -> float:
 
 
 def flow_feedforward_gain(model: LinearModel | None = None, params: PlatformParameters = REFERENCE,
-                          F_hold: float = 0.0) -> float:
+                          F_hold: float = 0.0, retract: bool = False) -> float:
     """The kv_flow (s) that cancels the force change a limb's motion causes in the linear cylinder:
     dF/dt = beta K_q (A2/V2 + A1/V1) xs - beta (A2^2/V2 + A1^2/V1) Ldot, so xs = kv_flow Ldot with
     kv_flow = stiffness / force_rate_gain (mean limb length of the nominal pose by default).
@@ -510,12 +510,14 @@ def flow_feedforward_gain(model: LinearModel | None = None, params: PlatformPara
     Unlike the rest of this module, K_q is taken at the pressure drop the metering lands see at rest
     (equal drops, ps - p2 = p1 - pr, holding F_hold: the actuators' equilibrium start), not at mid
     pressure: with A1 < A2 that drop is 12.4 MPa, not 10.35 MPa, and the flow gain 9 % higher, which
-    matters here because any error leaves a damper (or an anti-damper) of (1 - ratio) c_f."""
+    matters here because any error leaves a damper (or an anti-damper) of (1 - ratio) c_f. A
+    retracting limb (`retract`) meters through the other lands, p2 - pr and ps - p1 (8.3 MPa)."""
     act = (model or linear_model()).actuator
     cyl = params.cylinder
     p2 = (F_hold + (cyl.supply_pressure + cyl.return_pressure) * cyl.area_rod_side) / (
         cyl.area_rod_side + cyl.area_cap)
-    K_q_rest = params.valve.flow_gain * math.sqrt(cyl.supply_pressure - p2)
+    drop = p2 - cyl.return_pressure if retract else cyl.supply_pressure - p2
+    K_q_rest = params.valve.flow_gain * math.sqrt(drop)
     return act.stiffness / act.force_rate_gain * act.K_q / K_q_rest
 
 

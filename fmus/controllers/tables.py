@@ -171,7 +171,11 @@ def _force_table() -> tuple[Variable, ...]:
         ),
         Variable(
             "kv_flow", "parameter", g.kv_flow, "s",
-            "flow feed-forward: spool opening per m/s of measured limb rate, added to eq. 11 (0 = off)"
+            "flow feed-forward: spool opening per m/s of an extending limb, added to eq. 11 (0 = off)"
+        ),
+        Variable(
+            "kv_flow_retract", "parameter", g.kv_flow_retract, "s",
+            "flow feed-forward: spool opening per m/s of a retracting limb (0 = off)"
         ),
         Variable(
             "gravity_ff",
@@ -251,7 +255,7 @@ def _force_table() -> tuple[Variable, ...]:
             "output",
             0.0,
             "m",
-            "spool command of limb {i}: sat(kf (F_des - F_meas) + kv_flow Ldot)",
+            "spool command of limb {i}: sat(kf (F_des - F_meas) + kv_flow(+-) Ldot)",
             depends_on=(*law_inputs, "F_meas[{i}]"),
         )
         + vector(
@@ -311,6 +315,7 @@ def force_settings(values: Mapping[str, object]) -> tuple[ForceGains, ConditionL
         float(v["kf"]),
         float(v["xs_max"]),
         float(v["kv_flow"]),
+        float(v["kv_flow_retract"]),
     )
     limits = ConditionLimits(float(v["cond_H_warn"]), float(v["cond_H_max"]))
     options = ForceControlOptions(

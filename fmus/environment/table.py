@@ -9,14 +9,14 @@ import numpy as np
 from fmus.common.errors import ModelError
 from fmus.common.parameters import REFERENCE
 from fmus.common.variables import Variable
+from fmus.controllers.tables import AXES, POSE_UNITS, TWIST, TWIST_UNITS, WRENCH, WRENCH_UNITS
 from fmus.environment.contact import PlaneContact, Push, pulse_timing, trapezoid
 
-POSE_INPUTS = ("x", "y", "z", "alpha", "beta", "gamma")
-TWIST_INPUTS = ("vx", "vy", "vz", "wx", "wy", "wz")
+#: the top member's pose and twist (the names of PlatformDynamics' outputs)
+POSE_INPUTS = AXES
+TWIST_INPUTS = TWIST
 WRENCH_OUTPUTS = ("f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
-_POSE_UNITS = ("m", "m", "m", "rad", "rad", "rad")
-_TWIST_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
-_WRENCH_UNITS = ("N", "N", "N", "N.m", "N.m", "N.m")
+_POSE_UNITS, _TWIST_UNITS, _WRENCH_UNITS = POSE_UNITS, TWIST_UNITS, WRENCH_UNITS
 _NOMINAL = tuple(float(v) for v in REFERENCE.nominal_pose)
 _STATE = POSE_INPUTS + TWIST_INPUTS
 
@@ -92,8 +92,8 @@ def push_schedule(values: Mapping[str, float]) -> Push:
 
 # --------------------------------------------------------------------------- WrenchSetpoint
 #: the ForceController's desired-wrench inputs, fed by the WrenchSetpoint outputs of the same names
-COMMAND_OUTPUTS = ("f_d_x", "f_d_y", "f_d_z", "m_d_alpha", "m_d_beta", "m_d_gamma")
-_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
+COMMAND_OUTPUTS = WRENCH
+_AXES = AXES
 
 WRENCH_SETPOINT_VARIABLES: tuple[Variable, ...] = (
     *(Variable(f"{n}_hold", "parameter", 0.0, _WRENCH_UNITS[k], f"commanded wrench on {_AXES[k]} while held")
