@@ -9,13 +9,19 @@ apart. The right-hand side calls the pure models directly:
 * platform: `RigidBodyModel.ode_rhs([pose; twist], F)` and `limb_lengths_and_rates`;
 * actuator k: `actuator.derivatives(state, inputs)`, `force(...)` -> F[k], `measured_force` -> F_meas[k];
 * setpoint: `setpoint(params, t)`;
+* environment (force-control scenarios): `environment_wrench(contact, push, t, pose, twist)` as the
+  platform's external wrench; force command: `commanded_wrench(hold, timing, t)` as the controller's
+  desired wrench (the co-simulation holds both over a step; the contact's edges are not breakpoints,
+  the push's and the command's are);
 * controller, a static law evaluated at t (continuous time; the co-simulation's zero-order hold
   converges to it as h -> 0): `rate_control(...)` -> i, or `force_control(...)` -> xs_cmd.
 
 State y = [pose (6); twist (6); (p1, p2, xs, vs) x 6 limbs; (force scheme with gravity_ff) the
 integral of the measured wrench H F_meas over [t_ff_start, t_ff_end] (6)]. The feed-forward wrench
 is w_ff = integral / (t_ff_end - t_ff_start) after the window and 0 before and during it: the
-continuous-time equivalent of the controller's sample average.
+continuous-time equivalent of the controller's sample average. A window that is the start time alone
+(t_ff_start = t_ff_end = t0) is the one sample of the initial state, applied from t0 on (the
+co-simulation applies it from the second step).
 
 Integration: piecewise between the discontinuities (setpoint step / move edges, feed-forward window
 edges), each piece with Radau (rtol 1e-9 by default, an absolute tolerance scaled per state), dense
@@ -47,6 +53,8 @@ from fmus.controllers.force_control import force_control, pose_twist_from_limbs
 from fmus.controllers.rate_control import desired_limbs, valve_currents
 from fmus.controllers.setpoint import SINE, SMOOTH, STEP, setpoint
 from fmus.controllers.tables import force_settings, rate_gains, setpoint_parameters
+from fmus.environment.contact import environment_wrench
+from fmus.environment.table import command_profile, commanded_wrench, plane_contact, push_schedule
 from fmus.hydraulics.actuator import (
     INIT_EQUILIBRIUM_INPUT,
     ActuatorInputs,
@@ -93,11 +101,6 @@ class MonolithicModel:
     """The whole system of one scenario as an ODE `rhs(t, y, piece)`."""
 
     def __init__(self, spec: SystemSpec) -> None:
-        if spec.environment is not None or spec.force_command is not None:
-            raise ValueError(
-                f"monolithic model: {spec.name} has an Environment or a WrenchSetpoint, which the monolithic "
-                "reference does not model (yet)"
-            )
         self.spec = spec
         self.scheme = spec.scheme
         pv = spec.values[spec.platform]
@@ -117,11 +120,24 @@ class MonolithicModel:
             self.gravity_ff = self.options.gravity_ff
             self.force_mode = np.asarray(self.options.force_mode, dtype=bool)
             self.wrench_d = np.array([float(cv[n]) for n in WRENCH_INPUTS])
-            if self.gravity_ff and not self.options.t_ff_end > self.options.t_ff_start:
+            point = self.options.t_ff_end == self.options.t_ff_start == spec.start_time
+            if self.gravity_ff and not (self.options.t_ff_end > self.options.t_ff_start or point):
                 raise ValueError(
-                    "monolithic model: the feed-forward window must have a positive length "
-                    f"(t_ff_start {self.options.t_ff_start}, t_ff_end {self.options.t_ff_end})"
+                    "monolithic model: the feed-forward window must have a positive length or be the "
+                    f"start time alone (t_ff_start {self.options.t_ff_start}, "
+                    f"t_ff_end {self.options.t_ff_end})"
                 )
+        # environment (contact + push) and force command of the force-control scenarios (issue 15)
+        self.contact = self.push = self.command = None
+        if spec.environment is not None:
+            ev = spec.values[spec.environment]
+            self.contact, self.push = plane_contact(ev), push_schedule(ev)
+        if spec.force_command is not None:
+            if self.scheme != "force":
+                raise ValueError("monolithic model: a WrenchSetpoint needs the ForceController")
+            self.command = command_profile(spec.values[spec.force_command])
+        #: the weight estimate of a window that is the start time alone: one sample of the initial state
+        self.w_ff_point: np.ndarray | None = None
         self.n_states = 12 + 4 * N_LIMBS + (6 if self.gravity_ff else 0)
         self.i_act = 12
         self.i_int = 12 + 4 * N_LIMBS
@@ -168,7 +184,18 @@ class MonolithicModel:
             out += [sp.t_start, sp.t_start + sp.duration]
         if self.gravity_ff:
             out += [self.options.t_ff_start, self.options.t_ff_end]
+        for start, duration, rise in self._pulses():
+            out += [start, start + rise, start + duration - rise, start + duration]
         return sorted(set(out))
+
+    def _pulses(self) -> list[tuple[float, float, float]]:
+        """(start, duration, rise) of the push and of the force command (their edges are breakpoints)."""
+        out = []
+        if self.push is not None and self.push.magnitude != 0.0:
+            out.append((self.push.start, self.push.duration, self.push.rise))
+        if self.command is not None:
+            out.append(self.command[1])
+        return out
 
     def pieces(self, t0: float, t1: float) -> list[Piece]:
         """[t0, t1] split at the breakpoints inside it."""
@@ -184,10 +211,14 @@ class MonolithicModel:
         return out
 
     # ------------------------------------------------------------------ the right-hand side
+    @staticmethod
+    def _inside(t: float, piece: Piece | None) -> float:
+        if piece is not None and piece.t1 - piece.t0 > 2 * _EDGE:
+            return min(max(t, piece.t0), piece.t1 - _EDGE)
+        return t
+
     def _desired(self, t: float, piece: Piece | None) -> tuple[np.ndarray, np.ndarray]:
-        if piece is not None:
-            t = min(max(t, piece.t0), piece.t1 - _EDGE) if piece.t1 - piece.t0 > 2 * _EDGE else t
-        return setpoint(self.setpoint_params, t)
+        return setpoint(self.setpoint_params, self._inside(t, piece))
 
     def _desired_limbs(self, pose_d: np.ndarray, twist_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = (*pose_d.tolist(), *twist_d.tolist())
@@ -229,7 +260,11 @@ class MonolithicModel:
                 if piece is not None and piece.ff_window:
                     ydot[self.i_int :] = H @ F_meas
                 if piece is not None and piece.ff_active:
-                    w_ff = y[self.i_int :] / (self.options.t_ff_end - self.options.t_ff_start)
+                    length = self.options.t_ff_end - self.options.t_ff_start
+                    w_ff = y[self.i_int :] / length if length > 0 else self.w_ff_point
+            wrench_d = self.wrench_d
+            if self.command is not None:
+                wrench_d = commanded_wrench(*self.command, self._inside(t, piece))
             law = force_control(
                 self.controller_geometry,
                 self.force_gains,
@@ -241,7 +276,7 @@ class MonolithicModel:
                 F_meas,
                 w_ff,
                 self.force_mode,
-                self.wrench_d,
+                wrench_d,
                 Ldot,
             )
             cmd_i, cmd_x = np.zeros(N_LIMBS), law.xs
@@ -253,7 +288,12 @@ class MonolithicModel:
             j = self.i_act + 4 * k
             ydot[j : j + 4] = (r.dp1, r.dp2, r.dxs, r.dvs)
             F[k] = force(s, Ll[k], Ldl[k], p)
-        ydot[:12] = self.rigid.ode_rhs(y[:12], F)
+        wrench = None
+        if self.contact is not None:
+            env = environment_wrench(self.contact, self.push, self._inside(t, piece), pose, twist)
+            wrench = env.wrench
+            out.update(f_ext=env.wrench, normal_force=np.array(env.contact.normal_force))
+        ydot[:12] = self.rigid.ode_rhs(y[:12], F, wrench)
         out.update(ydot=ydot, F=F, F_meas=F_meas, states=states)
         return out
 
@@ -277,6 +317,9 @@ class MonolithicModel:
         if t1 is None or not t1 > t0:
             raise ValueError(f"monolithic model: need a stop time after the start time {t0}, got {t1}")
         y = self.initial_state()
+        if self.gravity_ff and self.options.t_ff_end == self.options.t_ff_start:
+            sample = self.evaluate(t0, y)  # the one sample: the measured wrench of the initial state
+            self.w_ff_point = jacobian_H(self.controller_geometry, y[:6]) @ sample["F_meas"]
         atol = self.atol(rtol)
         segments: list[tuple[Piece, object]] = []
         wall0 = _time.perf_counter()
@@ -420,6 +463,10 @@ class MonolithicResult:
         hold = self.model.holding_forces()
         for k in range(N_LIMBS):
             cols[f"{p}.F_hold[{k + 1}]"] = np.full(len(self.time), hold[k])
+        if spec.environment is not None:
+            for j, name in enumerate(("f_x", "f_y", "f_z", "m_x", "m_y", "m_z")):
+                cols[f"{spec.environment}.{name}"] = s["f_ext"][:, j]
+            cols[f"{spec.environment}.normal_force"] = s["normal_force"]
         return cols
 
     def write_csv(self, path: Path | str) -> Path:
