@@ -4,6 +4,7 @@ error against the ideal free-floating payload, and the README figures.
     python -m studies.force_control figures               # docs/figures/force_control.png (~30 s)
     python -m studies.force_control contact-map OUT        # OUT: a `harness sweep` folder of
     python -m studies.force_control reduced-gravity OUT    #   ssp/studies/contact_stability.toml, ...
+    python -m studies.force_control reference              # reduced_gravity: co-simulation vs monolithic
 
 The sweep folders must hold traces (`--save-traces`); the two commands write `contact_map.csv` /
 `reduced_gravity.csv` and a figure into OUT (the contact map also to docs/figures/).
@@ -237,13 +238,32 @@ def figures(path: Path = FIGURES / "force_control.png") -> Path:
     return path
 
 
+def reference_comparison() -> dict[str, dict[str, float]]:
+    """The reduced_gravity scenario's emulation error co-simulated and in the monolithic reference
+    (whose weight estimate is the exact initial load)."""
+    from studies.monolithic import monolithic
+
+    archive = scenario_path("reduced_gravity")
+    system = read_system(archive)
+    push = push_schedule(system.values["environment"])
+    mass = float(system.values["platform"]["top_mass"])
+    with tempfile.TemporaryDirectory() as tmp:
+        cosim = _run("reduced_gravity", Path(tmp), ["platform.x", "platform.z"])
+    reference = monolithic(archive, rtol=1e-7, interval=5e-4).columns()
+    return {"cosim": emulation_error(cosim, push, mass), "monolithic": emulation_error(reference, push, mass)}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("command", choices=("figures", "contact-map", "reduced-gravity"))
+    parser.add_argument("command", choices=("figures", "contact-map", "reduced-gravity", "reference"))
     parser.add_argument("out", nargs="?", type=Path, help="the sweep folder (contact-map, reduced-gravity)")
     args = parser.parse_args(argv)
     if args.command == "figures":
         print(f"wrote {figures()}")
+        return 0
+    if args.command == "reference":
+        for name, err in reference_comparison().items():
+            print(name, " ".join(f"{k} {v:.4g}" for k, v in err.items()))
         return 0
     if args.out is None or not (args.out / "results.csv").exists():
         parser.error(f"{args.command} needs a sweep folder with results.csv and traces/")
