@@ -277,7 +277,8 @@ class ForceControlLaw:
         """One sampling instant: measured pose, weight estimate update, eqs. (10)-(11)."""
         pose_m, twist_m = self.measured_pose_twist(pose, twist, L, Ldot)
         F_meas = _vec6("F_meas", F_meas)
-        if self.estimator is not None:
+        if self.estimator is not None and math.isfinite(t):
+            # t = -inf (initialisation, feed-through re-evaluation): no sample, the estimate stands
             H = jacobian_at(self.geometry, pose_m)
             self.w_ff = self.estimator.update(t, H @ F_meas)
         return force_control(

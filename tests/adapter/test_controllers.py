@@ -108,6 +108,21 @@ def test_force_controller_refuses_a_bad_pose_and_warns_once():
     assert any("cond_H_max" in m.msg for m in fc.log_queue)
 
 
+def test_feed_through_keeps_the_feed_forward_after_its_window():
+    """Reading F_des after a new input (direct feed-through) re-evaluates the law with the estimate
+    it has: the weight feed-forward must not drop out of that evaluation."""
+    fc = start(ForceController, gravity_ff=True, t_ff_start=0.0, t_ff_end=0.0, **CENTRED)
+    for k in range(1, 7):
+        _set(fc, f"F_meas[{k}]", 500.0)
+    fc.do_step(0.0, 0.001)
+    fc.do_step(0.001, 0.001)
+    stepped = get(fc, "F_des[1]")
+    assert stepped == pytest.approx(500.0)  # the PD law is zero at the nominal pose: F_des = the load
+    _set(fc, "z", 1.4)  # a new (equal) input: the next read re-evaluates
+    assert fc.get_real([_vr(fc, "F_des[1]")])[0] == pytest.approx(stepped)
+    assert get(fc, "ff_z") > 0.0
+
+
 def test_feed_forward_state_is_saved_and_restored():
     fc = start(ForceController, gravity_ff=True, t_ff_start=0.0, t_ff_end=0.0025, **CENTRED)
     for k in range(1, 7):
