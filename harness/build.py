@@ -29,6 +29,8 @@ FMU_SOURCES: tuple[FmuSource, ...] = tuple(
         ("Setpoint", "controllers", "setpoint_fmu.py"),
         ("RateController", "controllers", "rate_controller_fmu.py"),
         ("ForceController", "controllers", "force_controller_fmu.py"),
+        ("Environment", "environment", "environment_fmu.py"),
+        ("WrenchSetpoint", "environment", "wrench_setpoint_fmu.py"),
     )
 )
 
@@ -58,7 +60,8 @@ def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
 
 SSP_SOURCES = REPO_ROOT / "ssp"
 SCENARIOS = ("step_rate", "step_force", "step_force_ff", "paper_step_rate", "paper_step_force",
-             "paper_step_force_ff")
+             "paper_step_force_ff", "contact_force", "contact_rate", "reduced_gravity",
+             "reduced_gravity_rate")
 
 
 def scenario_path(name: str, build_dir: Path = BUILD_DIR) -> Path:
