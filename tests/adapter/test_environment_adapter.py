@@ -4,6 +4,7 @@ the push's timing, errors."""
 import numpy as np
 import pytest
 
+from fmus.common.errors import ModelError
 from fmus.environment.contact import contact_force
 from fmus.environment.environment_fmu import Environment
 from fmus.environment.table import (
@@ -72,10 +73,8 @@ def test_bad_parameter_fails_the_step_with_its_name():
     env = Environment(instance_name="env")
     env.enter_initialization_mode()
     _var(env, "stiffness").setter(-5.0)
-    get(env, "f_z")  # set-up runs, fails and logs; no exception
-    env.exit_initialization_mode()
-    assert any("stiffness" in m.msg for m in env.log_queue)
-    assert not env.do_step(0.0, 1e-3)
+    with pytest.raises(ModelError, match="initialisation failed: .*stiffness"):
+        get(env, "f_z")  # the get that runs the set-up raises: fmi2Error from that call
 
 
 def test_wrench_setpoint_ramps_holds_and_releases():
@@ -85,6 +84,5 @@ def test_wrench_setpoint_ramps_holds_and_releases():
         assert ws.do_step(t0, h)
         assert get(ws, "f_d_z") == pytest.approx(expected)
         assert get(ws, "f_d_x") == 0.0
-    ws = start(WrenchSetpoint, ramp=1.0)
-    assert not ws.do_step(0.0, 1e-3)
-    assert any("ramp" in m.msg for m in ws.log_queue)
+    with pytest.raises(ModelError, match="ramp"):
+        start(WrenchSetpoint, ramp=1.0)
