@@ -1,17 +1,23 @@
 """The `harness` command: a thin argparse layer over library functions.
 
 Errors a user can cause (bad archives, bad options, failing FMUs) are printed as one line
-`harness: error: <file>: <element>: <message>` with a non-zero exit code, never a traceback.
-`harness validate` exits with the number of problems (capped at 125).
+`harness: error: <file>: <element>: <message>` (control characters escaped, length bounded) with a
+non-zero exit code, never a traceback: 1 bad input or option (argparse's usage errors included),
+2 a component failed mid-run, 128 + N a signal N stopped the run (130 SIGINT, 143 SIGTERM, 129
+SIGHUP). `harness validate` exits with the number of problems (capped at 125).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
+
+from harness.errors import say as _say
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -115,8 +121,21 @@ def _cmd_env(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors and exit code 1 (2 is reserved for mid-run failures)."""
+
+    def error(self, message: str) -> NoReturn:
+        from harness.errors import one_line
+
+        raise _UsageError(one_line(f"{self.prog}: {message} (see {self.prog} --help)"))
+
+
+class _UsageError(Exception):
+    pass
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="harness", description="Stewart platform co-simulation harness")
+    parser = _Parser(prog="harness", description="Stewart platform co-simulation harness")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("build", help="build every FMU (and scenario archive) into build/")
     p.add_argument("--only", nargs="*", help="model names to build")
@@ -168,26 +187,54 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _partial_note(err: BaseException) -> str:
+    result = getattr(err, "result", None)
+    if result is None:
+        return ""
+    return f"; {result.rows} rows up to t={result.end_time:g} s in {result.output}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from harness.errors import HarnessError, StepFailedError
+    from harness.signals import RunInterruptedError, deferred_signals
 
-    args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with deferred_signals():
+            try:
+                args = build_parser().parse_args(argv)
+            except _UsageError as err:
+                _say(f"harness: error: {err}")
+                return 1
+            return int(args.func(args) or 0)
+    except RunInterruptedError as err:
+        _say(f"harness: interrupted ({err.signal_name}){_partial_note(err)}")
+        return err.exit_code
+    except KeyboardInterrupt:  # a SIGINT outside the handlers' reach (e.g. during start-up)
+        _say("harness: interrupted (SIGINT)")
+        return 130
     except StepFailedError as err:
-        result = getattr(err, "result", None)
-        if result is not None:
-            print(
-                f"wrote {result.output} ({result.rows} rows up to t={result.end_time:g} s)", file=sys.stderr
-            )
-        print(f"harness: error: {err}", file=sys.stderr)
+        _say(f"harness: error: {err}{_partial_note(err)}")
         return 2
     except HarnessError as err:
-        print(f"harness: error: {err}", file=sys.stderr)
+        _say(f"harness: error: {err}")
         return 1
-    except KeyboardInterrupt:
-        print("harness: interrupted", file=sys.stderr)
-        return 130
+    except OSError as err:  # the output streams or files: full disk, closed stdout, ...
+        where = f"{err.filename}: " if err.filename else ""
+        _say(f"harness: error: {where}{err.strerror or err}")
+        return 1
+    except Exception as err:  # noqa: BLE001 - a bug must still end in one line, never a traceback
+        _say(f"harness: error: internal error {type(err).__name__}: {err}")
+        return 1
+
+
+def _reopen_closed_standard_streams() -> None:
+    """Give closed fds 0-2 /dev/null: otherwise the CSV file would be opened as fd 1 and anything
+    printed (an FMU's C library, a log line) would land in the results."""
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            os.open(os.devnull, os.O_RDWR)
 
 
 def entry() -> None:
@@ -198,9 +245,15 @@ def entry() -> None:
     turn a successful run's exit code into 134. All results are closed and flushed by then, so the
     process ends with os._exit and the exit code of the run.
     """
+    _reopen_closed_standard_streams()
     code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError, AttributeError) as err:  # stdout full or closed
+        _say(f"harness: error: cannot write to standard output: {getattr(err, 'strerror', None) or err}")
+        code = code or 1
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        sys.stderr.flush()
     os._exit(code)
 
 

@@ -2,7 +2,30 @@
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from dataclasses import dataclass
+
+#: Longest error line the harness prints (a huge value or log text is cut in the middle).
+MAX_LINE = 600
+
+
+def one_line(text: object, limit: int = MAX_LINE) -> str:
+    """`text` as one printable line: control characters (newlines too) escaped as `\\xNN`/`\\n`,
+    at most `limit` characters (the middle is replaced by ` ... `)."""
+    line = "".join(
+        ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii") for ch in str(text)
+    )
+    if len(line) > limit:
+        keep = (limit - 5) // 2
+        line = f"{line[:keep]} ... {line[len(line) - keep:]}"
+    return line
+
+
+def say(line: str, limit: int = 2000) -> None:
+    """Print `line` on stderr as one bounded line; a closed or full stderr is ignored."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        print(one_line(line, limit), file=sys.stderr, flush=True)
 
 
 @dataclass(frozen=True)
@@ -15,7 +38,7 @@ class Problem:
 
     def __str__(self) -> str:
         parts = [p for p in (self.file, self.element) if p]
-        return ": ".join([*parts, self.message])
+        return one_line(": ".join([*parts, self.message]))
 
 
 class HarnessError(Exception):

@@ -1,14 +1,23 @@
 """A `Slave` over fmpy's FMU2Slave: cached value references, preallocated ctypes arrays, checked calls.
 
 Every FMI call goes through the raw ctypes function (no per-call allocation, no fmpy wrapper
-overhead) and its status is checked: anything but fmi2OK raises `StepFailedError` naming the
-component, the time and the FMU's last log messages (captured with a logger callback). pythonfmu
-reports a failed `do_step` as fmi2Discard and a Python exception as fmi2Fatal (CONVENTIONS.md).
+overhead) and its status is checked: fmi2Warning is reported as one `harness: warning:` line on
+stderr (at most `MAX_WARNINGS` per component) and the run goes on, as in fmpy; anything worse raises
+`StepFailedError` naming the component, the time and the FMU's last log messages (captured with a
+logger callback, dispatched by instance name). pythonfmu 0.7 reports a failed `do_step` as
+fmi2Discard and a Python exception as fmi2Fatal (CONVENTIONS.md).
+
+The culprit: the error log messages of all instances are numbered in the order they arrive. When a
+call fails, the component named is the one that logged the first error of the run, if that is not
+the failing one (a platform whose bad parameter leaves NaN outputs is named, not the controller
+that then fails on them); the failing call is mentioned after it.
 """
 
 from __future__ import annotations
 
 import ctypes
+import itertools
+import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.errors import HarnessError, StepFailedError
+from harness.errors import HarnessError, StepFailedError, one_line, say
 from harness.master import VarInfo
 from harness.ssp import parse_xml
 
@@ -82,15 +91,23 @@ def read_model(unzipdir: Path, label: str) -> ModelInfo:
 #: messages are dispatched by instance name (component names are unique in a system).
 _LOGS: dict[str, deque[str]] = {}
 _CALLBACKS: list = []
+#: Sequence number of the first error-level log message of each live instance (see the docstring).
+_FIRST_ERROR: dict[str, int] = {}
+_SEQUENCE = itertools.count()
+_LIVE: dict[str, FmuSlave] = {}
+MAX_WARNINGS = 10
+_LOG_TEXT = 400  # characters kept of one log message
 
 
 def _logger(env: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
     try:
         name = instance.decode("utf-8", "replace") if instance else ""
-        text = " ".join(message.decode("utf-8", "replace").split()) if message else ""
+        text = one_line(" ".join(message.decode("utf-8", "replace").split()) if message else "", _LOG_TEXT)
         sink = _LOGS.get(name)
         if sink is not None:
             sink.append(f"[{status_label(status)}] {text}" if status else text)
+            if status >= 3:
+                _FIRST_ERROR.setdefault(name, next(_SEQUENCE))
         else:  # an instance the harness does not own (plain fmpy in the same process): print as fmpy does
             print(f"[{status_label(status)}] {text}", flush=True)
     except Exception:  # pragma: no cover - never raise into C
@@ -163,24 +180,36 @@ class FmuSlave:
         self.time = 0.0
         self.messages: deque[str] = deque(maxlen=log_size)
         self.component = None
-        self.fmu = FMU2Slave(
-            guid=model.guid,
-            unzipDirectory=str(unzipdir),
-            modelIdentifier=model.model_identifier,
-            instanceName=name,
-        )
+        self.warnings = 0
+        self._freed = True
+        try:
+            self.fmu = FMU2Slave(
+                guid=model.guid,
+                unzipDirectory=str(unzipdir),
+                modelIdentifier=model.model_identifier,
+                instanceName=name,
+            )
+        except Exception as err:  # noqa: BLE001 - fmpy raises plain Exceptions (missing or broken binary)
+            raise HarnessError(f"cannot load the binary: {err}", f"component {name}") from None
         callbacks = _shared_callbacks()
         _LOGS[name] = self.messages
+        _FIRST_ERROR.pop(name, None)
         self._callbacks = callbacks  # keep alive
         try:
             self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
-        except Exception as err:
+        except Exception as err:  # noqa: BLE001
             self.fmu.freeLibrary()
             raise StepFailedError(name, 0.0, f"fmi2Instantiate failed ({err})", self.log_text()) from None
+        _LIVE[name] = self
         self.component = self.fmu.component
         self._fns = self.fmu._functions
         self._do_step = self._fns["fmi2DoStep"]
         self._freed = False
+        try:
+            self.check_start_values()
+        except BaseException:
+            self.free()
+            raise
 
     # ---------------------------------------------------------------- logging and errors
     def log_text(self) -> str:
@@ -188,12 +217,58 @@ class FmuSlave:
         return " | ".join(m for m in self.messages if m)
 
     def fail(self, status: int, function: str) -> None:
-        """Raise StepFailedError for a non-OK status of `function`."""
+        """A non-OK status of `function`: report a warning and go on; raise StepFailedError otherwise."""
+        if status == 1:
+            self._warn(function)
+            return
         if status >= 4:
             FmuSlave.fatal_seen = True
-        raise StepFailedError(
-            self.name, self.time, f"{function} returned {status_label(status)}", self.log_text()
+        self.raise_failure(f"{function} returned {status_label(status)}")
+
+    def raise_failure(self, detail: str) -> None:
+        """Raise StepFailedError for this component, or for the one that logged the run's first error."""
+        mine = _FIRST_ERROR.get(self.name, math.inf)
+        first = min(
+            ((seq, n) for n, seq in _FIRST_ERROR.items() if n in _LIVE and n != self.name), default=None
         )
+        if first is not None and first[0] < mine:
+            other = _LIVE[first[1]]
+            raise StepFailedError(
+                other.name, self.time, f"logged an error (then {self.name}: {detail})", other.log_text()
+            )
+        raise StepFailedError(self.name, self.time, detail, self.log_text())
+
+    def _warn(self, function: str) -> None:
+        self.warnings += 1
+        if self.warnings > MAX_WARNINGS:
+            return
+        more = " (further warnings of this component are not shown)" if self.warnings == MAX_WARNINGS else ""
+        line = f"harness: warning: component {self.name}: t={self.time:.9g} s: {function} returned Warning"
+        say(f"{line}: {self.log_text()}{more}" if self.messages else line + more)
+
+    def check_start_values(self) -> None:
+        """Read back every parameter and input with a declared start value: a value reference that
+        names another variable (swapped or shifted references) shows as a different value."""
+        for kind, ctype in (("Real", ctypes.c_double), ("Integer", ctypes.c_int), ("Boolean", ctypes.c_int)):
+            chosen = [
+                v for v in self.variables.values()
+                if v.type == kind and v.start is not None and v.causality in ("parameter", "input")
+            ]
+            if not chosen:
+                continue
+            vrs = (ctypes.c_uint * len(chosen))(*(v.vr for v in chosen))
+            buf = (ctype * len(chosen))()
+            self._check(self._fns[f"fmi2Get{kind}"](self.component, vrs, len(chosen), buf), f"fmi2Get{kind}")
+            for v, got in zip(chosen, buf, strict=True):
+                want = _start_number(v.start, kind)
+                if want is None:
+                    continue
+                if not (got == want or (kind == "Real" and math.isclose(got, want, rel_tol=1e-12))):
+                    raise HarnessError(
+                        f"variable {v.name} (valueReference {v.vr}) reads {got!r} before any set, not its "
+                        f"declared start {v.start!r}: the modelDescription does not match the binary",
+                        f"FMU {self.model.model_name}",
+                    )
 
     def _check(self, status: int, function: str) -> None:
         if status:
@@ -252,8 +327,8 @@ class FmuSlave:
         self._check(self._fns["fmi2ExitInitializationMode"](self.component), "fmi2ExitInitializationMode")
         # An FMU may accept initialisation with an OK status yet log an error (pythonfmu cannot return
         # fmi2Error; ours then fail their first step): stop here, before any output is recorded.
-        if any(m.startswith(("[fmi2Error]", "[fmi2Fatal]")) for m in self.messages):
-            raise StepFailedError(self.name, self.time, "initialisation failed", self.log_text())
+        if self.name in _FIRST_ERROR:
+            self.raise_failure("initialisation failed")
 
     def do_step(self, t: float, h: float) -> None:
         self.time = t
@@ -266,7 +341,21 @@ class FmuSlave:
             self._check(self._fns["fmi2Terminate"](self.component), "fmi2Terminate")
 
     def free(self) -> None:
+        if _LIVE.get(self.name) is self:
+            del _LIVE[self.name]
         if self.component is not None and not self._freed and not FmuSlave.fatal_seen:
             self._freed = True
             self._fns["fmi2FreeInstance"](self.component)
             self.fmu.freeLibrary()
+
+
+def _start_number(start: object, kind: str) -> float | int | None:
+    """A declared start value as the number the FMU returns (None if it is not a number)."""
+    try:
+        if kind == "Real":
+            return float(start)  # type: ignore[arg-type]
+        if kind == "Boolean":
+            return 1 if str(start).strip().lower() in ("true", "1") else 0
+        return int(start)  # type: ignore[call-overload]
+    except (TypeError, ValueError):
+        return None
