@@ -22,6 +22,12 @@ Call order:
   initialization) -> `algorithm.step(k)` -> observers' `sample(k + 1, t_{k+1})`.
 * `Execution.terminate()`: observers' `finish()` -> every component `terminate` and `free`.
 
+Failures: a component's call that fails raises `StepFailedError` naming it. In initialisation the
+component named is the first (in the algorithm's order) whose published Real outputs are not
+finite although its connected inputs are, if there is one: a component that leaves NaN outputs
+is the culprit, not the one downstream that then fails on them. Between base steps the master
+checks for a signal (`harness.signals`) and stops there.
+
 Inside `algorithm.step(k)`, "pull" means: copy the published source outputs into the component's
 connected inputs, then apply the manipulators' overrides (an override wins over a connection), then
 write them to the component; "publish" means: read the component's outputs into its buffers.
@@ -49,7 +55,8 @@ from typing import Protocol
 
 import numpy as np
 
-from harness.errors import HarnessError
+from harness import signals
+from harness.errors import HarnessError, StepFailedError
 
 NUMERIC = ("Real", "Integer", "Boolean")
 _DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
@@ -560,13 +567,42 @@ class Execution:
                 f"{', '.join(sorted(set(changed)))} still change (algebraic loop?)",
                 element="initialization",
             )
-        for s in self.slaves:
-            s.exit_initialization_mode()
+        try:
+            for s in self.slaves:
+                s.exit_initialization_mode()
+        except StepFailedError as err:
+            culprit = self.nonfinite_culprit()
+            if culprit is not None and culprit[0] != err.component:
+                name, variables = culprit
+                raise StepFailedError(
+                    name, self.start_time, f"outputs not finite after initialisation: {', '.join(variables)} "
+                    f"(then {err.component} failed: {err.message})"
+                ) from None
+            raise
         for s in self.slaves:
             self.publish(s.name)
         self.k = 0
         for o in self.observers:
             o.sample(0, self.start_time)
+
+    def nonfinite_culprit(self) -> tuple[str, list[str]] | None:
+        """(component, its non-finite Real outputs) of the first component in the algorithm's order
+        whose published outputs are not finite while its connected inputs are; else of the first with
+        non-finite outputs; None when every published output is finite."""
+        found = []
+        for name in self.algorithm.order or [s.name for s in self.slaves]:
+            w = self.wiring[name]
+            out = w.out_blocks.get("Real")
+            if out is None or np.isfinite(out.values).all():
+                continue
+            bad = [
+                v for v, (kind, i) in w.out_index.items() if kind == "Real" and not np.isfinite(out.values[i])
+            ]
+            inputs = w.in_blocks.get("Real")
+            if inputs is None or np.isfinite(inputs.values).all():
+                return name, bad
+            found.append((name, bad))
+        return found[0] if found else None
 
     def step(self) -> None:
         """One base step from t_k to t_{k+1}."""
@@ -582,10 +618,14 @@ class Execution:
             o.sample(k + 1, t1)
 
     def run(self, n_steps: int) -> None:
-        """`n_steps` base steps."""
+        """`n_steps` base steps; a signal received meanwhile stops the run between two steps."""
         step = self.step
+        pending = signals.pending
+        signals.raise_pending()
         for _ in range(n_steps):
             step()
+            if pending():
+                signals.raise_pending()
 
     def terminate(self, finish_observers: bool = True) -> None:
         """Observers' finish, then terminate and free every component (errors while freeing ignored)."""

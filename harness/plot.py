@@ -2,12 +2,30 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
+from harness.errors import HarnessError
 from harness.metrics import PoseStepMetrics
 from harness.recorder import read_csv
 
 MAX_PANELS = 8
+#: Formats the Agg canvas writes (checked before a run, so a bad --plot fails before simulating).
+FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "raw", "rgba")
+
+
+def check_plot_path(png: Path) -> None:
+    """HarnessError naming --plot if the figure could not be written to `png`."""
+    ext = png.suffix.lower().lstrip(".")
+    if ext not in FORMATS:
+        known = ", .".join(FORMATS)
+        what = png.suffix or "(none)"
+        raise HarnessError(f"unknown figure format {what!r} (one of .{known})", "--plot", str(png))
+    folder = png.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise HarnessError(f"cannot write into {folder}", "--plot", str(png))
 
 
 def plot_csv(csv: Path, png: Path, metrics: PoseStepMetrics | None = None) -> Path:
@@ -38,7 +56,12 @@ def plot_csv(csv: Path, png: Path, metrics: PoseStepMetrics | None = None) -> Pa
         axis.legend(fontsize=7, loc="best", ncol=2)
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
+    try:
+        png.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(png, dpi=110)
+    except (OSError, ValueError) as err:
+        raise HarnessError(f"cannot write the figure: {getattr(err, 'strerror', None) or err}", "--plot",
+                           str(png)) from None
+    finally:
+        plt.close(fig)
     return png

@@ -5,10 +5,18 @@ Format: a header `time,component.variable,...`, then one row per recorded commun
 round-trip representation (`repr`), so the file holds exactly the doubles the FMUs returned.
 Rows are flushed at least every `flush_seconds` of wall time and when the recorder finishes (also
 after a failure or an interruption), so an interrupted run keeps what it computed.
+
+The rows go to a temporary file in the output's folder, `<stem>.partial.<random>.csv`, never to the
+output itself: `commit(True)` renames it to the output (atomically, so two runs writing the same
+file leave one complete run's file, never a mix), `commit(False)` to `<stem>.partial.csv` (the
+rows of a failed or interrupted run; an earlier complete output stays untouched) or removes it
+when it holds no row. A process killed outright leaves the `<stem>.partial.<random>.csv`.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time as _time
 from collections.abc import Sequence
 from pathlib import Path
@@ -44,6 +52,8 @@ class CsvRecorder:
         self._probes = False
         self._pending: list[str] = []
         self._last_flush = 0.0
+        self._tmp: Path | None = None
+        self.written: Path | None = None  # the file the rows are in after `commit`
 
     @property
     def columns(self) -> list[str]:
@@ -57,7 +67,13 @@ class CsvRecorder:
                 self._probes = True
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "w", encoding="utf-8", newline="\n")  # noqa: SIM115
+            prefix = f"{_stem(self.path)}.partial."
+            fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".csv", dir=self.path.parent)
+            self._tmp = Path(tmp)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.fchmod(fd, 0o666 & ~umask)
+            self._file = open(fd, "w", encoding="utf-8", newline="\n")  # noqa: SIM115
         except OSError as err:
             raise HarnessError(f"cannot write the output file: {err.strerror}", str(self.path)) from None
         self._file.write(",".join(self.columns) + "\n")
@@ -101,10 +117,44 @@ class CsvRecorder:
         self._last_flush = _time.monotonic()
 
     def finish(self) -> None:
-        self.flush()
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        try:
+            self.flush()
+        finally:
+            if self._file is not None:
+                self._file.close()
+                self._file = None
+
+    @property
+    def partial_path(self) -> Path:
+        return self.path.with_name(f"{_stem(self.path)}.partial.csv")
+
+    def commit(self, complete: bool) -> Path | None:
+        """Move the rows to their final name (see the module docstring); the path, or None."""
+        self.finish()
+        tmp, self._tmp = self._tmp, None
+        if tmp is None:
+            return self.written
+        try:
+            if not complete and self.rows == 0:
+                tmp.unlink(missing_ok=True)
+                return None
+            target = self.path if complete else self.partial_path
+            os.replace(tmp, target)
+        except OSError as err:
+            raise HarnessError(f"cannot write the output file: {err.strerror}", str(self.path)) from None
+        self.written = target
+        return target
+
+    def discard(self) -> None:
+        """Remove the temporary file (nothing is kept)."""
+        self.finish()
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+            self._tmp = None
+
+
+def _stem(path: Path) -> str:
+    return path.name[:-4] if path.name.lower().endswith(".csv") else path.name
 
 
 def read_csv(path: Path) -> dict[str, list[float]]:

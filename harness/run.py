@@ -10,7 +10,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from harness.errors import HarnessError, Problem, ProblemsError
+from harness import signals
+from harness.errors import HarnessError, Problem, ProblemsError, say
+from harness.guards import PlausibilityGuard, stroke_rules
 from harness.master import (
     ALGORITHMS,
     NUMERIC,
@@ -22,7 +24,7 @@ from harness.master import (
 )
 from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
 from harness.recorder import CsvRecorder
-from harness.ssp import MAX_UNPACKED_BYTES, Scenario, open_archive, read_scenario
+from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
 from harness.validate import (
     LoadedModels,
     _Shape,
@@ -30,11 +32,18 @@ from harness.validate import (
     check_connectors,
     check_experiment,
     check_loops,
+    check_names,
     check_parameters,
     coerce,
     decimations,
     load_models,
+    safe_column_name,
 )
+
+#: `--step` may exceed the archive's base step (the largest step its accuracy was established for,
+#: README "Scenarios") with a warning up to this factor, the largest the accuracy study measured;
+#: beyond it nothing supports the result (Jacobi was already unstable at 2x and 5x).
+MAX_STEP_FACTOR = 10.0
 
 
 @dataclass
@@ -89,6 +98,7 @@ class Prepared:
     step: float | None
     variables: list[tuple[str, str]]
     problems: list[Problem] = field(default_factory=list)
+    warnings: list[Problem] = field(default_factory=list)
 
     def order(self, algorithm: str = "gauss-seidel") -> list[str]:
         names = list(self.scenario.components)
@@ -125,8 +135,9 @@ def _parse_set(spec: str, scenario: Scenario, loaded: LoadedModels) -> tuple[str
         raise HarnessError(f"{comp_name}.{var} is {info.causality}, not a settable parameter", "--set", spec)
     try:
         value = coerce(raw.strip() if info.type in ("Boolean", "Integer", "String") else float(raw), info)
-    except ValueError:
-        raise HarnessError(f"{raw!r} is not a valid {info.type} value", "--set", spec) from None
+    except (ValueError, OverflowError) as err:
+        why = f" ({err})" if "range" in str(err) else ""
+        raise HarnessError(f"{raw!r} is not a valid {info.type} value{why}", "--set", spec) from None
     return comp_name, var, value
 
 
@@ -152,15 +163,28 @@ def _select_variables(
         if not hits:
             problems.append(Problem("--variables", pat, "matches no numeric variable of the system"))
         chosen.extend(h for h in hits if h not in chosen)
+    return _csv_safe(chosen, problems)
+
+
+def _csv_safe(
+    chosen: list[tuple[str, str]], problems: list[Problem]
+) -> tuple[list[tuple[str, str]], list[Problem]]:
+    """Refuse recorded variables whose names would break the CSV header."""
+    for comp, var in chosen:
+        why = safe_column_name(var)
+        if why:
+            problems.append(Problem("--variables", f"{comp}.{var}", f"cannot be a CSV column: {why}"))
     return chosen, problems
 
 
 def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
     """Extract, read and check the archive at `path`; the problems found are in `Prepared.problems`."""
-    root = open_archive(path, workdir, options.max_archive_bytes)
+    budget = ExtractionBudget(options.max_archive_bytes)
+    root = open_archive(path, workdir, budget=budget)
     scenario = read_scenario(root, path.name)
     problems = list(scenario.problems)
-    loaded, found = load_models(scenario, workdir)
+    problems += check_names(scenario)
+    loaded, found = load_models(scenario, workdir, budget)
     problems += found
     problems += check_connectors(scenario, loaded)
     connections, found = check_connections(scenario, loaded)
@@ -179,6 +203,7 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
     step = options.step if options.step is not None else scenario.step_size
     exp_label = "options" if options.stop_time is not None or options.step is not None else scenario.ssd_file
     problems += check_experiment(exp_label, start, stop, step)
+    warnings = _step_advice(options.step, scenario, problems)
     dec, found = decimations(scenario, step)
     problems += found
     if options.algorithm not in ALGORITHMS:
@@ -199,7 +224,30 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
                     f"the output interval must be a positive multiple of the step {step:g} s",
                 )
             )
-    return Prepared(path, scenario, loaded, connections, params, dec, start, stop, step, variables, problems)
+    return Prepared(
+        path, scenario, loaded, connections, params, dec, start, stop, step, variables, problems, warnings
+    )
+
+
+def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]) -> list[Problem]:
+    """`--step` against the archive's base step (see MAX_STEP_FACTOR): a warning or a problem."""
+    base = scenario.step_size
+    if step is None or base is None or not (math.isfinite(step) and math.isfinite(base) and base > 0):
+        return []
+    factor = step / base
+    if factor > MAX_STEP_FACTOR * (1 + 1e-9):
+        problems.append(
+            Problem("--step", f"{step:g}", f"{factor:.3g} x the archive's base step {base:g} s, the "
+                    f"largest step its accuracy was established for; more than {MAX_STEP_FACTOR:g} x is "
+                    "outside every measured case (give --step at most "
+                    f"{MAX_STEP_FACTOR * base:g} s)")
+        )
+        return []
+    if factor > 1 + 1e-9:
+        return [Problem("--step", f"{step:g}", f"{factor:.3g} x the archive's base step {base:g} s, the "
+                        "largest step its accuracy was established for: expect a larger error, and the "
+                        "Jacobi coupling may be unstable")]
+    return []
 
 
 def validate_archive(path: Path | str, options: RunOptions | None = None) -> list[Problem]:
@@ -281,6 +329,19 @@ def simulate_prepared(
     The shared core of `run_scenario` and the sweep's tasks. Raises HarnessError before anything
     runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
     """
+    with signals.simulating():
+        return _simulate(prep, step, stop_time, algorithm, observers, events, overrides)
+
+
+def _simulate(
+    prep: Prepared,
+    step: float,
+    stop_time: float,
+    algorithm: str,
+    observers: Sequence[object],
+    events: Sequence[InputOverride],
+    overrides: Sequence[tuple[str, str, object]],
+) -> Outcome:
     from harness.fmu import FmuSlave
 
     problems = check_experiment(prep.scenario.label, prep.start, stop_time, step)
@@ -305,6 +366,8 @@ def simulate_prepared(
         raise
     master = ALGORITHMS[algorithm]()
     ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
+    variables = {s.name: s.variables for s in slaves}
+    ex.add_observer(PlausibilityGuard(stroke_rules(variables, parameters, prep.connections)))
     for observer in observers:
         ex.add_observer(observer)
     for event in events:
@@ -321,19 +384,44 @@ def simulate_prepared(
     return Outcome(ex, error, _time.perf_counter() - wall0, list(master.order))
 
 
+def check_outputs(path: Path, output: Path, plot: Path | None) -> None:
+    """Refuse an output or plot that is an input of the run (the archive, or a file inside a folder
+    archive), a folder, or a plot format matplotlib cannot write."""
+    archive = path.resolve()
+    for option, target in (("--output", output), ("--plot", plot)):
+        if target is None:
+            continue
+        where = target.resolve()
+        if where == archive or (archive.is_dir() and where.is_relative_to(archive)):
+            raise HarnessError(f"{target} is an input of the run ({path}); choose another file", option)
+        if where.is_dir():
+            raise HarnessError(f"{target} is a folder, not a file", option)
+    if plot is not None:
+        if output.resolve() == plot.resolve():
+            raise HarnessError("the plot would overwrite the CSV output", "--plot", str(plot))
+        from harness.plot import check_plot_path
+
+        check_plot_path(plot)
+
+
 def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResult:
     """Check, initialise and run an SSP archive; record to CSV as it goes; return the summary.
 
     Raises HarnessError (ProblemsError) before anything runs if the archive has problems, and
-    StepFailedError (with `.result`, the partial RunResult) if a component fails mid-run.
+    StepFailedError (with `.result`, the partial RunResult; its `output` is `<stem>.partial.csv`)
+    if a component fails mid-run, RunInterruptedError likewise on a signal. The CSV appears under
+    its name only when the run completed (see harness.recorder).
     """
     options = options or RunOptions()
     path = Path(path)
     output = Path(options.output) if options.output is not None else default_output(path)
+    check_outputs(path, output, Path(options.plot) if options.plot is not None else None)
     with tempfile.TemporaryDirectory(prefix="harness_") as tmp:
         prep = prepare(path, Path(tmp), options)
         if prep.problems:
             raise ProblemsError(prep.problems)
+        for warning in prep.warnings:
+            say(f"harness: warning: {warning}")
         assert prep.step is not None and prep.stop is not None
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
         every = 1 if options.interval is None else round(options.interval / prep.step)
@@ -343,13 +431,18 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
             from harness.progress import ProgressBar
 
             observers.append(ProgressBar(n_steps))
-        outcome = simulate_prepared(
-            prep, prep.step, prep.stop, options.algorithm, observers, options.events
-        )
+        try:
+            outcome = simulate_prepared(
+                prep, prep.step, prep.stop, options.algorithm, observers, options.events
+            )
+        except BaseException:
+            recorder.discard()
+            raise
+        written = recorder.commit(outcome.error is None)
     steps_done = outcome.execution.k
     end_time = outcome.execution.time(steps_done)
     result = RunResult(
-        output,
+        written or recorder.partial_path,
         recorder.columns,
         recorder.rows,
         n_steps,
@@ -362,12 +455,12 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         outcome.wall_time,
         outcome.wall_time / (end_time - prep.start) if end_time > prep.start else math.inf,
     )
-    if recorder.rows >= 2:
-        result.metrics = _metrics_from_csv(output, recorder.columns)
-    if options.plot is not None and recorder.rows >= 1:
+    if written is not None and recorder.rows >= 2:
+        result.metrics = _metrics_from_csv(written, recorder.columns)
+    if options.plot is not None and written is not None and recorder.rows >= 1:
         from harness.plot import plot_csv
 
-        result.plot = plot_csv(output, Path(options.plot), result.metrics)
+        result.plot = plot_csv(written, Path(options.plot), result.metrics)
     if outcome.error is not None:
         outcome.error.result = result  # type: ignore[attr-defined]
         raise outcome.error

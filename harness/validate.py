@@ -1,13 +1,15 @@
 """Composition checks of a parsed archive against its FMUs; each returns a list of `Problem`s.
 
 Checked before anything runs: every component's FMU exists and is a valid FMI 2.0 co-simulation
-FMU; every declared connector exists in the FMU with the same kind, type and unit, and its unit is
-defined in `ssd:Units`; every connection names declared connectors of existing components and
-goes from an output to an input of the same type and unit; no input is fed twice; every bound
-parameter exists in the FMU as a settable variable of the same type; a component has at most one
-ParameterBinding (libcosim reads only the first); step-size hints are multiples of the base step;
-the experiment has a positive step and a stop time after the start; and (Gauss-Seidel) there is no
-algebraic loop.
+FMU whose binary is safe to load (`harness.binary_check`); every declared connector exists in the
+FMU with the same kind, type and unit, and its unit is defined in `ssd:Units`; every connection
+names declared connectors of existing components and goes from an output to an input of the same
+type and unit; no input is fed twice; every bound parameter exists in the FMU as a settable
+variable of the same type (Integers within 32 bits); a component has at most one ParameterBinding
+(libcosim reads only the first); step-size hints are finite multiples of the base step; the
+experiment has a positive step, a stop time after the start and a duration of at least one and at
+most `MAX_STEPS` steps; component names are usable as CSV columns and in `--set`; and
+(Gauss-Seidel) there is no algebraic loop.
 """
 
 from __future__ import annotations
@@ -16,10 +18,22 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from harness.binary_check import check_binary
 from harness.errors import HarnessError, Problem
 from harness.fmu import ModelInfo, read_model
 from harness.master import NUMERIC, Connection, VarInfo, describe_loop, find_algebraic_loops
-from harness.ssp import ComponentDecl, Scenario, _resolve_source, binding_parameters, safe_extract
+from harness.ssp import (
+    ComponentDecl,
+    ExtractionBudget,
+    Scenario,
+    _resolve_source,
+    binding_parameters,
+    safe_extract,
+)
+
+#: The longest run accepted (base steps): beyond this the step arithmetic or the run time is absurd.
+MAX_STEPS = 10**9
+_INT32 = (-(2**31), 2**31 - 1)
 
 _KIND_CAUSALITY = {
     "input": "input",
@@ -41,11 +55,16 @@ def _where(comp: ComponentDecl) -> str:
     return f"Component {comp.name} (line {comp.line})"
 
 
-def load_models(scenario: Scenario, workdir: Path) -> tuple[LoadedModels, list[Problem]]:
-    """Extract and read each distinct FMU once; a missing or broken FMU is a problem."""
+def load_models(
+    scenario: Scenario, workdir: Path, budget: ExtractionBudget | None = None
+) -> tuple[LoadedModels, list[Problem]]:
+    """Extract and read each distinct FMU once (one file named by several spellings of its path is
+    extracted once); a missing or broken FMU is a problem. `budget` limits all extraction together."""
     problems: list[Problem] = []
     loaded = LoadedModels({}, {})
     failed: set[str] = set()
+    by_file: dict[Path, str] = {}
+    budget = budget or ExtractionBudget()
     for i, comp in enumerate(scenario.components.values()):
         src = comp.source
         if src in loaded.models or src in failed:
@@ -61,10 +80,20 @@ def load_models(scenario: Scenario, workdir: Path) -> tuple[LoadedModels, list[P
             problems.append(Problem(scenario.ssd_file, _where(comp), f"missing FMU {src}"))
             failed.add(src)
             continue
+        same = by_file.get(path.resolve())
+        if same is not None:
+            if same in loaded.models:
+                loaded.models[src], loaded.unzipdirs[src] = loaded.models[same], loaded.unzipdirs[same]
+            else:
+                failed.add(src)
+            continue
+        by_file[path.resolve()] = src
         label = scenario.file_label(src)
         try:
-            unzip = safe_extract(path, workdir / "fmus" / f"{i}_{path.stem}", label)
-            loaded.models[src] = read_model(unzip, label)
+            unzip = safe_extract(path, workdir / "fmus" / f"{i}", label, budget=budget)
+            model = read_model(unzip, label)
+            check_binary(unzip, model.model_identifier, label)
+            loaded.models[src] = model
             loaded.unzipdirs[src] = unzip
         except HarnessError as err:
             problems.append(err.problem)
@@ -182,9 +211,10 @@ def coerce(value: object, info: VarInfo) -> float | int | bool | str:
     if info.type in ("Integer", "Enumeration"):
         if isinstance(value, float) and not value.is_integer():
             raise ValueError(f"{value} is not an integer")
-        if isinstance(value, str):
-            return int(value.strip())
-        return int(value)  # type: ignore[arg-type]
+        number = int(value.strip()) if isinstance(value, str) else int(value)  # type: ignore[arg-type]
+        if not _INT32[0] <= number <= _INT32[1]:
+            raise ValueError(f"{number} is outside the 32-bit range of an FMI Integer")
+        return number
     if info.type == "Boolean":
         if isinstance(value, str):
             v = value.strip().lower()
@@ -263,6 +293,21 @@ def check_experiment(label: str, start: float, stop: float | None, step: float |
         problems.append(
             Problem(label, "stopTime", f"the stop time {stop:g} is not after the start time {start:g}")
         )
+    elif step is not None and math.isfinite(step) and step > 0 and math.isfinite(start):
+        n = (stop - start) / step
+        if step > (stop - start) * (1 + 1e-9):
+            problems.append(
+                Problem(label, "step", f"the step {step:g} s is longer than the run ({stop - start:g} s)")
+            )
+        elif not n <= MAX_STEPS:
+            problems.append(
+                Problem(label, "step", f"{n:.3g} steps of {step:g} s from {start:g} to {stop:g} s: more than "
+                        f"the limit of {MAX_STEPS:g} steps")
+            )
+        elif not (stop + step > stop and start + step > start):
+            problems.append(
+                Problem(label, "step", f"the step {step:g} s is below the resolution of the times {stop:g} s")
+            )
     return problems
 
 
@@ -272,9 +317,16 @@ def decimations(scenario: Scenario, step: float | None) -> tuple[dict[str, int],
     out: dict[str, int] = {}
     for comp in scenario.components.values():
         hint = comp.step_size_hint
-        if hint is None or step is None or not step > 0:
+        if hint is None or step is None or not step > 0 or not math.isfinite(step):
             continue
-        n = round(hint / step)
+        ratio = hint / step
+        if not (math.isfinite(ratio) and ratio <= MAX_STEPS):
+            problems.append(
+                Problem(scenario.ssd_file, _where(comp),
+                        f"osp:StepSizeHint {hint:g} s is not a usable multiple of the step {step:g} s")
+            )
+            continue
+        n = round(ratio)
         if n < 1 or abs(n * step - hint) > 1e-9 * max(hint, step):
             problems.append(
                 Problem(
@@ -307,3 +359,24 @@ def check_loops(scenario: Scenario, loaded: LoadedModels, connections: list[Conn
         Problem(scenario.ssd_file, "Connections", describe_loop(loop))
         for loop in find_algebraic_loops(shapes, connections)
     ]  # type: ignore[arg-type]
+
+
+def safe_column_name(name: str) -> str | None:
+    """Why `name` cannot be (part of) a CSV column name, or None."""
+    if not name or name != name.strip():
+        return "empty or with leading/trailing blanks"
+    bad = sorted({ch for ch in name if ch in ',"' or not ch.isprintable()})
+    return f"contains {', '.join(repr(c) for c in bad)}" if bad else None
+
+
+def check_names(scenario: Scenario) -> list[Problem]:
+    """Component names usable as `component.variable` CSV columns and in `--set component.param=`."""
+    problems = []
+    for comp in scenario.components.values():
+        why = safe_column_name(comp.name) or ("contains '.'" if "." in comp.name else None)
+        if why:
+            problems.append(
+                Problem(scenario.ssd_file, _where(comp), f"component name {comp.name!r} {why}: it names "
+                        "CSV columns (component.variable) and --set targets")
+            )
+    return problems
