@@ -7,7 +7,8 @@ missing module dies with SIGSEGV inside its C library. Both are checked here wit
 * the binary `binaries/<platform>/<modelIdentifier><ext>` exists and is a regular, non-empty file;
 * on Linux it is an ELF shared object of this machine's class, byte order and architecture, and
   the file is long enough for its program headers, every loadable segment and its section headers;
-* a pythonfmu FMU (`resources/slavemodule.txt`) names a module that exists in `resources/`.
+* a pythonfmu FMU (`resources/slavemodule.txt`) names a module that exists in `resources/`, is
+  valid Python and defines a class (pythonfmu's library crashes on a module without its class).
 
 `harness validate` also loads every binary in a child process (`harness.load_check`), which catches
 what a static check cannot.
@@ -15,6 +16,7 @@ what a static check cannot.
 
 from __future__ import annotations
 
+import ast
 import platform
 import struct
 import sys
@@ -99,7 +101,16 @@ def _check_python_slave(unzipdir: Path, label: str) -> None:
     if not module.isidentifier():
         raise HarnessError(f"resources/slavemodule.txt names {module!r}, not a Python module name", label)
     resources = unzipdir / "resources"
-    if not ((resources / f"{module}.py").is_file() or (resources / module / "__init__.py").is_file()):
+    source = next(
+        (p for p in (resources / f"{module}.py", resources / module / "__init__.py") if p.is_file()), None
+    )
+    if source is None:
         raise HarnessError(
             f"resources/slavemodule.txt names the module {module!r}, which is not in resources/", label
         )
+    try:
+        tree = ast.parse(source.read_bytes(), str(source))
+    except (SyntaxError, ValueError) as err:
+        raise HarnessError(f"the slave module {module!r} is not valid Python: {err}", label) from None
+    if not any(isinstance(node, ast.ClassDef) for node in tree.body):
+        raise HarnessError(f"the slave module {module!r} defines no slave class", label)

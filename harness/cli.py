@@ -191,7 +191,9 @@ def _partial_note(err: BaseException) -> str:
     result = getattr(err, "result", None)
     if result is None:
         return ""
-    return f"; {result.rows} rows up to t={result.end_time:g} s in {result.output}"
+    if not result.rows:
+        return "; no rows written"
+    return f"; {result.rows} rows up to t={result.end_time:g} s kept in {result.output}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

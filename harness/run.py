@@ -251,15 +251,23 @@ def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]
 
 
 def validate_archive(path: Path | str, options: RunOptions | None = None) -> list[Problem]:
-    """Every check of `harness run`, without running: the list of problems (empty = valid)."""
+    """Every check of `harness run`, without running, and every binary loaded (instantiated and
+    freed) in a child process (`harness.load_check`): the list of problems (empty = valid)."""
+    from harness.load_check import check_loading
+
     options = options or RunOptions()
     with tempfile.TemporaryDirectory(prefix="harness_") as tmp:
         try:
-            return prepare(Path(path), Path(tmp), options).problems
+            prep = prepare(Path(path), Path(tmp), options)
         except ProblemsError as err:
             return err.problems
         except HarnessError as err:
             return [err.problem]
+        seen: dict[Path, str] = {}
+        for src, unzipdir in prep.loaded.unzipdirs.items():
+            seen.setdefault(unzipdir, prep.scenario.file_label(src))
+        items = [(label, unzipdir, prep.loaded.models) for unzipdir, label in seen.items()]
+        return prep.problems + check_loading(items)
 
 
 def describe_archive(path: Path | str) -> str:

@@ -63,7 +63,7 @@ class PlatformDynamics(TableSlave):
             raise ModelError(f"communication step size must be positive, got {h}")
         v = self.values
         forces = np.array([v[n] for n in FORCE_INPUTS], dtype=float)
-        n = substeps(h, self.h_internal)
+        n = substeps(h, self.h_internal, "h_internal")
         # n RK4 sub-steps + L, Ldot at the end (numba kernel, numpy fallback); raises ModelError
         # (state non-finite, singular pose) before anything is committed
         out = self.model.advance(self.y, forces, h / n, n)

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
 
+from fmus.common.errors import ModelError
 from fmus.common.geometry_table import GEOMETRY_VARIABLES
 from fmus.common.parameters import REFERENCE
 from fmus.common.variables import Variable, names, vector
@@ -82,8 +84,15 @@ HOLD_OUTPUTS = names("F_hold", 6)
 
 
 def rigid_body_parameters(values: Mapping[str, float]) -> RigidBodyParameters:
-    """Masses, inertias and gravity from FMU parameter values (validated by RigidBodyParameters)."""
+    """Masses, inertias and gravity from FMU parameter values (validated by RigidBodyParameters;
+    the top member's mass and inertia first, under their FMU names)."""
     v = values
+    for name in ("top_mass", "top_Jxx", "top_Jyy", "top_Jzz", "top_Jxy", "top_Jxz", "top_Jyz"):
+        if not math.isfinite(v[name]):
+            raise ModelError(f"parameter {name} must be a finite number, got {v[name]!r}")
+    for name in ("top_mass", "top_Jxx", "top_Jyy", "top_Jzz"):
+        if not v[name] > 0.0:
+            raise ModelError(f"parameter {name} must be positive, got {v[name]!r}")
     return RigidBodyParameters(
         mass=v["top_mass"],
         J_top=np.array(
