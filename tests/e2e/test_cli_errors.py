@@ -171,16 +171,18 @@ def test_step_failure_mid_run_keeps_the_results(chain_ssp, tmp_path):
     assert_one_line_error(
         proc, "component src", "t=0.5 s", "fmi2Discard", "toy failure requested at t_fail=0.5"
     )
-    cols = read_csv(out)
+    assert not out.exists()  # the output name is kept for complete runs
+    cols = read_csv(tmp_path / "f.partial.csv")
     # the step from 0.5 failed: the rows up to 0.5 are kept
     assert cols["time"][-1] == pytest.approx(0.5) and len(cols["time"]) == 51
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".csv") == ["f.partial.csv"]
 
 
 def test_python_exception_in_an_fmu_is_a_fatal_failure(chain_ssp, tmp_path):
     out = tmp_path / "c.csv"
     proc = run_cli("run", chain_ssp, "--set", "src.t_crash=0.2", "--output", out, "--quiet")
     assert_one_line_error(proc, "component src", "t=0.2 s", "fmi2Fatal", "toy crash requested")
-    assert read_csv(out)["time"][-1] == pytest.approx(0.2)
+    assert read_csv(tmp_path / "c.partial.csv")["time"][-1] == pytest.approx(0.2)
 
 
 def test_a_bug_in_a_model_is_a_logged_error_not_fatal(chain_ssp, tmp_path):
@@ -188,7 +190,7 @@ def test_a_bug_in_a_model_is_a_logged_error_not_fatal(chain_ssp, tmp_path):
     proc = run_cli("run", chain_ssp, "--set", "src.t_bug=0.2", "--output", out, "--quiet")
     assert_one_line_error(proc, "component src", "t=0.2 s", "fmi2Discard", "internal error RuntimeError",
                           "toy bug requested")
-    assert read_csv(out)["time"][-1] == pytest.approx(0.2)
+    assert read_csv(tmp_path / "b.partial.csv")["time"][-1] == pytest.approx(0.2)
 
 
 def test_initialisation_failure_names_the_component(chain_ssp, tmp_path):

@@ -35,10 +35,10 @@ def test_safe_extract_refuses_unsafe_names_before_writing(tmp_path, name):
 
 def test_safe_extract_refuses_oversized_archives(tmp_path):
     z = _zip(tmp_path / "a.zip", {"big.bin": b"\0" * 100_000})
-    with pytest.raises(HarnessError, match="bytes unpacked > limit 1000"):
+    with pytest.raises(HarnessError, match="100000 bytes unpacked exceed .* limit of 1000 bytes"):
         safe_extract(z, tmp_path / "out", max_bytes=1000)
     z = _zip(tmp_path / "b.zip", {f"f{i}": b"" for i in range(20)})
-    with pytest.raises(HarnessError, match="entries > limit 10"):
+    with pytest.raises(HarnessError, match="20 entries exceed .* limit of 10 entries"):
         safe_extract(z, tmp_path / "out2", max_entries=10)
 
 
