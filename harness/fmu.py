@@ -243,7 +243,8 @@ class FmuSlave:
         if self.warnings > MAX_WARNINGS:
             return
         more = " (further warnings of this component are not shown)" if self.warnings == MAX_WARNINGS else ""
-        line = f"harness: warning: component {self.name}: t={self.time:.9g} s: {function} returned Warning"
+        line = (f"harness: warning: component {self.name}: t={self.time:.9g} s: {function} returned "
+                f"{status_label(1)}")
         say(f"{line}: {self.log_text()}{more}" if self.messages else line + more)
 
     def check_start_values(self) -> None:
