@@ -432,9 +432,17 @@ def read_ssv(path: Path, label: str, problems: list[Problem]) -> ParameterSet | 
     return _read_parameter_set(tree.getroot(), label, problems)
 
 
+def is_file(path: Path) -> bool:
+    """`path.is_file()`, False when the path cannot even be examined (too long, a loop, ...)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _resolve_source(root: Path, source: str) -> Path | None:
     """The file a relative URI inside the archive names, or None if it points outside."""
-    if "://" in source or source.startswith("/") or "\\" in source:
+    if "://" in source or source.startswith("/") or "\\" in source or "\0" in source:
         return None
     parts = PurePosixPath(source).parts
     if any(p == ".." for p in parts) or (parts and ":" in parts[0]):
@@ -599,7 +607,7 @@ def _read_bindings(scenario: Scenario) -> None:
                     Problem(scenario.ssd_file, where, f"source {b.source!r} points outside the archive")
                 )
                 continue
-            if not path.is_file():
+            if not is_file(path):
                 scenario.problems.append(Problem(scenario.ssd_file, where, f"missing file {b.source}"))
                 continue
             try:

@@ -28,6 +28,7 @@ from harness.ssp import (
     Scenario,
     _resolve_source,
     binding_parameters,
+    is_file,
     safe_extract,
 )
 
@@ -76,7 +77,7 @@ def load_models(
             )
             failed.add(src)
             continue
-        if not path.is_file():
+        if not is_file(path):
             problems.append(Problem(scenario.ssd_file, _where(comp), f"missing FMU {src}"))
             failed.add(src)
             continue
