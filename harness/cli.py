@@ -221,8 +221,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(f"harness: error: {err}")
         return 1
     except OSError as err:  # the output streams or files: full disk, closed stdout, ...
-        where = f"{err.filename}: " if err.filename else ""
-        _say(f"harness: error: {where}{err.strerror or err}")
+        where = f"{err.filename}" if err.filename else "cannot write to standard output"
+        _say(f"harness: error: {where}: {err.strerror or err}")
         return 1
     except Exception as err:  # noqa: BLE001 - a bug must still end in one line, never a traceback
         _say(f"harness: error: internal error {type(err).__name__}: {err}")

@@ -22,9 +22,11 @@ def check_plot_path(png: Path) -> None:
         what = png.suffix or "(none)"
         raise HarnessError(f"unknown figure format {what!r} (one of .{known})", "--plot", str(png))
     folder = png.parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise HarnessError(f"cannot create the folder {folder}: {err.strerror}", "--plot", str(png)) from None
+    if not os.access(folder, os.W_OK | os.X_OK):
         raise HarnessError(f"cannot write into {folder}", "--plot", str(png))
 
 
