@@ -100,7 +100,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from harness.run import RunOptions, validate_archive
 
-    problems = validate_archive(args.archive, RunOptions(algorithm=args.algorithm))
+    warnings: list = []
+    problems = validate_archive(args.archive, RunOptions(algorithm=args.algorithm), warnings)
+    for w in warnings:
+        print(f"warning: {w}")
     for p in problems:
         print(p)
     print(f"{args.archive}: {'valid' if not problems else f'{len(problems)} problem(s)'}")

@@ -34,6 +34,7 @@ from harness.validate import (
     check_loops,
     check_names,
     check_parameters,
+    check_shared_geometry,
     coerce,
     decimations,
     load_models,
@@ -204,6 +205,7 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
     exp_label = "options" if options.stop_time is not None or options.step is not None else scenario.ssd_file
     problems += check_experiment(exp_label, start, stop, step)
     warnings = _step_advice(options.step, scenario, problems)
+    warnings += check_shared_geometry(scenario, loaded, params)
     dec, found = decimations(scenario, step)
     problems += found
     if options.algorithm not in ALGORITHMS:
@@ -250,7 +252,9 @@ def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]
     return []
 
 
-def validate_archive(path: Path | str, options: RunOptions | None = None) -> list[Problem]:
+def validate_archive(
+    path: Path | str, options: RunOptions | None = None, warnings: list[Problem] | None = None
+) -> list[Problem]:
     """Every check of `harness run`, without running, and every binary loaded (instantiated and
     freed) in a child process (`harness.load_check`): the list of problems (empty = valid)."""
     from harness.load_check import check_loading
@@ -267,6 +271,8 @@ def validate_archive(path: Path | str, options: RunOptions | None = None) -> lis
         for src, unzipdir in prep.loaded.unzipdirs.items():
             seen.setdefault(unzipdir, prep.scenario.file_label(src))
         items = [(label, unzipdir, prep.loaded.models) for unzipdir, label in seen.items()]
+        if warnings is not None:
+            warnings.extend(prep.warnings)
         return prep.problems + check_loading(items)
 
 

@@ -390,3 +390,16 @@ def test_a_bad_actuator_parameter_in_an_ssv_names_the_actuator(tmp_path):
                 tmp=tmp_path / "t")
     assert proc.returncode == 2
     assert_one_line_error(proc, "component actuator1", "A1 must be > 0")
+
+
+@needs_build
+@pytest.mark.fmu
+def test_a_controller_geometry_that_differs_from_the_platform_is_warned_about(tmp_path):
+    proc = _cli("validate", BUILD, "--algorithm", "jacobi", tmp=tmp_path / "t")
+    assert proc.returncode == 0 and "warning" not in proc.stdout
+    proc = _cli("run", BUILD, "--set", "controller.top_radius=0.45", "--stop-time", "0.0005", "--output",
+                tmp_path / "g.csv", "--quiet", tmp=tmp_path / "t")
+    assert proc.returncode == 0
+    warnings = [ln for ln in proc.stderr.splitlines() if ln.startswith("harness: warning:")]
+    assert len(warnings) == 1, proc.stderr
+    assert "Component platform" in warnings[0] and "top_radius 0.5 vs 0.45" in warnings[0]
