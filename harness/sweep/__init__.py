@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.errors import HarnessError
+from harness.signals import RunInterruptedError
 from harness.sweep.plan import ArchiveInfo, PlannedVariant, inspect_archive, plan_variants
 from harness.sweep.runner import METRIC_COLUMNS, run_task
 from harness.sweep.spec import EXPERIMENT_KEYS, SweepSpec, load_spec
@@ -165,7 +166,7 @@ def run_sweep(
                                       len(planned), n_skipped, workers, scheduler,
                                       scheduler is not None if ship_archive is None else ship_archive,
                                       restart_after_fatal, connect_timeout, log)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, RunInterruptedError):
         store.close()
         stored = len(store.done())
         log(f"interrupted: {stored} of {len(planned)} variants stored in {store.path}; "

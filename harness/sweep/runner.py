@@ -247,6 +247,7 @@ def one_line(err: BaseException) -> str:
 def run_task(ref: ArchiveRef, data: bytes | None, task: VariantTask) -> dict[str, Any]:
     """The Dask task: run one variant and return its results row (never raises for the variant's faults)."""
     from harness.fmu import FmuSlave
+    from harness.signals import RunInterruptedError
 
     t0 = time.perf_counter()
     out: dict[str, Any] = {"key": task.key, "worker": _worker_name(), "status": "ok", "error": "",
@@ -263,6 +264,8 @@ def run_task(ref: ArchiveRef, data: bytes | None, task: VariantTask) -> dict[str
         row, trace = execute(entry.prepared, task)
         out.update(row)
         out["trace"] = trace
+    except RunInterruptedError:  # a signal stops the sweep, it is not the variant's fault
+        raise
     except Exception as err:  # every fault of the variant becomes its row
         t1 = locals().get("t1", t0)
         out["status"] = "error"
