@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.errors import StepFailedError
+from harness.errors import HarnessError, StepFailedError
 from harness.master import Connection, Execution, VarInfo
 
 #: The end stop may be penetrated until it pushes back with this multiple of the largest cylinder force.
@@ -66,14 +66,17 @@ def stroke_rules(
 
 
 class PlausibilityGuard:
-    """Observer (attach it first): raises StepFailedError at the first implausible point."""
+    """Observer (attach it first): raises StepFailedError at the first implausible point.
+
+    Per point: one concatenation of every published Real output, its sum (finite or not) and a range
+    test of each limb length (a few microseconds, `python -m harness.overhead --guard`)."""
 
     def __init__(self, rules: Sequence[StrokeRule] = ()) -> None:
         self.rules = list(rules)
         self._ex: Execution | None = None
         self._resolved = False
         self._reals: list[np.ndarray] = []
-        self._limbs: list[tuple[StrokeRule, np.ndarray, int]] = []
+        self._plan: list[tuple[int, float, float]] = []
 
     def attach(self, execution: Execution) -> None:
         self._ex = execution
@@ -81,22 +84,34 @@ class PlausibilityGuard:
 
     def _resolve(self) -> None:
         ex = self._ex
-        self._reals = [w.out_blocks["Real"].values for w in ex.wiring.values() if "Real" in w.out_blocks]
-        self._limbs = []
+        names = [n for n, w in ex.wiring.items() if "Real" in w.out_blocks]
+        self._reals = [ex.wiring[n].out_blocks["Real"].values for n in names]
+        offsets = dict(zip(names, np.cumsum([0, *(len(a) for a in self._reals)]).tolist(), strict=False))
+        index = []
         for rule in self.rules:
             w = ex.wiring[rule.source]
             kind, idx = w.out_index[rule.source_var]
-            self._limbs.append((rule, w.out_blocks[kind].values, idx))
+            if kind != "Real":
+                raise HarnessError(f"limb length {rule.source}.{rule.source_var} is not a Real",
+                                   element=rule.component)
+            index.append(offsets[rule.source] + idx)
+        self._plan = [(i, r.low, r.high) for i, r in zip(index, self.rules, strict=True)]
         self._resolved = True
 
     def sample(self, k: int, t: float) -> None:
         if not self._resolved:
             self._resolve()
-        for values in self._reals:
-            if not math.isfinite(values.sum()):
-                self._nonfinite(t)
-        for rule, values, idx in self._limbs:
-            L = values[idx]
+        if not self._reals:
+            return
+        flat = np.concatenate(self._reals).tolist()  # Python floats: cheaper than numpy for ~100
+        if not math.isfinite(sum(flat)):
+            self._nonfinite(t)
+        for i, low, high in self._plan:
+            if not low <= flat[i] <= high:
+                self._beyond(t, [flat[j] for j, _, _ in self._plan])
+
+    def _beyond(self, t: float, limbs: list[float]) -> None:
+        for rule, L in zip(self.rules, limbs, strict=True):
             if not rule.low <= L <= rule.high:
                 raise StepFailedError(
                     rule.component, t,

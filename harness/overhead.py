@@ -1,10 +1,12 @@
 """Measure the master's own cost per base step with zero-cost components shaped like the platform.
 
-    python -m harness.overhead [--steps N] [--algorithm gauss-seidel|jacobi] [--record]
+    python -m harness.overhead [--steps N] [--algorithm gauss-seidel|jacobi] [--record] [--guard]
 
 Nine null components (setpoint, controller, six actuators, platform) with the connections of the
 rate-control scheme; their blocks and do_step cost nothing, so the time per step is the master's
-(value transfer, scheduling, observers). Printed: microseconds per base step and per component.
+(value transfer, scheduling, observers; `--guard` adds the plausibility guard that `harness run`
+always attaches, with the six limb-stroke rules). Printed: microseconds per base step and per
+component.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.guards import PlausibilityGuard, StrokeRule
 from harness.master import ALGORITHMS, Connection, Execution, VarInfo
 from harness.recorder import CsvRecorder
 
@@ -97,10 +100,14 @@ def platform_like() -> tuple[list[NullSlave], list[Connection]]:
     return slaves, conns
 
 
-def measure(n_steps: int, algorithm: str, record: bool) -> float:
+def measure(n_steps: int, algorithm: str, record: bool, guard: bool = False) -> float:
     """Seconds per base step of the master with null components."""
     slaves, conns = platform_like()
     ex = Execution(slaves, conns, 1e-4, 0.0, ALGORITHMS[algorithm]())
+    if guard:
+        limits = (-1.0, 1.0)
+        rules = [StrokeRule(f"actuator{i}", "platform", f"L[{i}]", *limits, limits) for i in range(1, 7)]
+        ex.add_observer(PlausibilityGuard(rules))
     with tempfile.TemporaryDirectory() as tmp:
         if record:
             outputs = [(s.name, v) for s in slaves for v, i in s.variables.items() if i.causality == "output"]
@@ -118,11 +125,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel")
     parser.add_argument("--record", action="store_true", help="also record every output every step")
+    parser.add_argument("--guard", action="store_true", help="also run the plausibility guard")
     args = parser.parse_args(argv)
-    per_step = min(measure(args.steps, args.algorithm, args.record) for _ in range(3))
+    per_step = min(measure(args.steps, args.algorithm, args.record, args.guard) for _ in range(3))
     n = len(platform_like()[0])
+    extras = (" + recorder" if args.record else "") + (" + guard" if args.guard else "")
     print(
-        f"{args.algorithm}{' + recorder' if args.record else ''}: {per_step * 1e6:.1f} us per base step, "
+        f"{args.algorithm}{extras}: {per_step * 1e6:.1f} us per base step, "
         f"{per_step * 1e6 / n:.2f} us per component per step ({n} components)"
     )
     return 0
