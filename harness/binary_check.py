@@ -4,8 +4,9 @@
 with SIGBUS when they are touched; a pythonfmu FMU whose `resources/slavemodule.txt` names a
 missing module dies with SIGSEGV inside its C library. Both are checked here without loading:
 
-* the binary `binaries/<platform>/<modelIdentifier><ext>` exists and is a regular, non-empty file;
-* on Linux it is an ELF shared object of this machine's class, byte order and architecture, and
+* the binary `binaries/<platform>/<modelIdentifier><ext>` exists and, like every other library in
+  that folder, is a regular, non-empty file;
+* on Linux each is an ELF shared object of this machine's class, byte order and architecture, and
   the file is long enough for its program headers, every loadable segment and its section headers;
 * a pythonfmu FMU (`resources/slavemodule.txt`) names a module that exists in `resources/`, is
   valid Python and defines a class (pythonfmu's library crashes on a module without its class).
@@ -48,11 +49,13 @@ def check_binary(unzipdir: Path, model_identifier: str, label: str) -> None:
         raise HarnessError(
             f"no binary for this platform: {where} is missing (modelIdentifier {model_identifier!r})", label
         )
-    data = binary.read_bytes()
-    if not data:
-        raise HarnessError(f"the binary {where} is empty", label)
-    if ext == ".so":
-        problem = elf_problem(data)
+    # the binary and every other library beside it (an FMU may ship helpers it loads)
+    for lib in [binary, *sorted(p for p in binary.parent.iterdir() if p.suffix == ext and p != binary)]:
+        where = f"binaries/{folder}/{lib.name}"
+        data = lib.read_bytes() if lib.is_file() else b""
+        if not data:
+            raise HarnessError(f"the binary {where} is empty", label)
+        problem = elf_problem(data) if ext == ".so" else None
         if problem:
             raise HarnessError(f"the binary {where} {problem}", label)
     _check_python_slave(unzipdir, label)
