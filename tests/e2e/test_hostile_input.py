@@ -206,8 +206,17 @@ def test_validate_loads_every_binary_in_a_child_process(chain_folder, tmp_path):
     folder = chain_folder()
     future = b"from __future__ import annotations\n"
     crash = future + b"import os, signal\nos.kill(os.getpid(), signal.SIGSEGV)\n"
-    _rewrite_zip(folder / "resources" / "ToyGain.fmu",
-                 lambda n, d: d.replace(future, crash) if n == "resources/toy_gain_fmu.py" else d)
+    edited = []
+
+    def edit(name: str, data: bytes) -> bytes:
+        # the slave module (an exporter may rename it toy_gain_fmu_<digest>.py)
+        if name.startswith("resources/toy_gain_fmu") and name.endswith(".py"):
+            edited.append(name)
+            return data.replace(future, crash)
+        return data
+
+    _rewrite_zip(folder / "resources" / "ToyGain.fmu", edit)
+    assert edited
     proc = _cli("validate", folder, tmp=tmp_path / "t")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert re.search(r"ToyGain.fmu: loading the binary: .*crashed the process \(SIGSEGV\)", proc.stdout)
