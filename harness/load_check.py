@@ -46,10 +46,9 @@ def check_loading(items: list[tuple[str, Path, object]]) -> list[Problem]:
 
 def _child(spec: str, n: int) -> tuple[list[tuple[int, str]], str]:
     """Run the child on `spec`; (reported results, why it stopped early)."""
-    env = dict(os.environ)
     proc = subprocess.Popen(
         [sys.executable, "-m", "harness.load_check", spec],
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL, text=True, env=env,
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL, text=True,
     )
     try:
         out, _ = proc.communicate(timeout=LOAD_TIMEOUT * n)
@@ -57,6 +56,10 @@ def _child(spec: str, n: int) -> tuple[list[tuple[int, str]], str]:
         proc.kill()
         out, _ = proc.communicate()
         return _parse(out), f"loading did not finish within {LOAD_TIMEOUT:g} s (hangs?)"
+    finally:
+        if proc.poll() is None:  # interrupted while waiting: the child must not outlive us
+            proc.kill()
+            proc.wait()
     code = proc.returncode
     if code < 0:
         why = f"loading the binary crashed the process ({signal.Signals(-code).name})"
