@@ -249,7 +249,11 @@ class FmuSlave:
 
     def check_start_values(self) -> None:
         """Read back every parameter and input with a declared start value: a value reference that
-        names another variable (swapped or shifted references) shows as a different value."""
+        names another variable (swapped or shifted references) shows as a different value.
+
+        Done right after instantiation, before anything is set. FMI 2.0 does not require an FMU to
+        answer fmi2Get in that state: an FMU that refuses (non-OK status) is not checked, and its
+        refusal is forgotten (log and first-error mark), so it cannot be blamed for anything later."""
         for kind, ctype in (("Real", ctypes.c_double), ("Integer", ctypes.c_int), ("Boolean", ctypes.c_int)):
             chosen = [
                 v for v in self.variables.values()
@@ -259,7 +263,10 @@ class FmuSlave:
                 continue
             vrs = (ctypes.c_uint * len(chosen))(*(v.vr for v in chosen))
             buf = (ctype * len(chosen))()
-            self._check(self._fns[f"fmi2Get{kind}"](self.component, vrs, len(chosen), buf), f"fmi2Get{kind}")
+            if self._fns[f"fmi2Get{kind}"](self.component, vrs, len(chosen), buf) != 0:
+                self.messages.clear()
+                _FIRST_ERROR.pop(self.name, None)
+                return
             for v, got in zip(chosen, buf, strict=True):
                 want = _start_number(v.start, kind)
                 if want is None:

@@ -10,7 +10,7 @@ import pytest
 from master_mocks import MockSlave, Probe, gain
 
 from harness import signals
-from harness.errors import StepFailedError
+from harness.errors import HarnessError, StepFailedError
 from harness.guards import PlausibilityGuard, stroke_rules
 from harness.master import Connection, Execution, GaussSeidel, Jacobi, VarInfo
 
@@ -181,3 +181,32 @@ def test_the_first_component_that_logged_an_error_is_named():
 def test_varinfo_of_the_guard_needs_all_stroke_parameters():
     v = {"a": {"L": VarInfo("L", 0, "Real", "input", "m", 1.0), "b1": VarInfo("b1", 1, "Real", "parameter")}}
     assert stroke_rules(v, {}, [Connection("p", "L[1]", "a", "L")]) == []
+
+
+def test_start_value_read_back_skips_an_fmu_that_refuses_get_before_initialisation():
+    """FMI 2.0 does not require fmi2Get in the instantiated state: a refusal is not a problem, and
+    its error log cannot make the instance the culprit later."""
+    from collections import deque
+
+    from harness import fmu
+
+    slave = object.__new__(fmu.FmuSlave)
+    slave.name, slave.time, slave.warnings, slave.component = "strict", 0.0, 0, None
+    slave.variables = {"k": VarInfo("k", 0, "Real", "parameter", "1", "2.0", "fixed")}
+    slave.messages = deque(["[fmi2Error] fmi2GetReal: illegal call sequence"], maxlen=5)
+    fmu._FIRST_ERROR["strict"] = -1
+
+    def refuse(component, vrs, n, buf) -> int:
+        return 3
+
+    def wrong(component, vrs, n, buf) -> int:
+        buf[0] = 5.0
+        return 0
+
+    slave._fns = {"fmi2GetReal": refuse}
+    slave.check_start_values()
+    assert "strict" not in fmu._FIRST_ERROR and not slave.messages
+    slave._fns = {"fmi2GetReal": wrong}
+    slave.model = type("M", (), {"model_name": "Strict"})()
+    with pytest.raises(HarnessError, match="reads 5.0 before any set, not its declared start '2.0'"):
+        slave.check_start_values()
