@@ -406,8 +406,10 @@ def check_outputs(path: Path, output: Path, plot: Path | None) -> None:
         if target is None:
             continue
         where = target.resolve()
-        if where == archive or (archive.is_dir() and where.is_relative_to(archive)):
-            raise HarnessError(f"{target} is an input of the run ({path}); choose another file", option)
+        if where == archive:
+            raise HarnessError(f"{target} is the archive itself, an input of the run", option)
+        if archive.is_dir() and where.is_relative_to(archive):
+            raise HarnessError(f"{target} is inside the archive folder {path}, an input of the run", option)
         if where.is_dir():
             raise HarnessError(f"{target} is a folder, not a file", option)
     if plot is not None:

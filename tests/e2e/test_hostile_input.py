@@ -276,12 +276,13 @@ def test_nonfinite_outputs_name_the_source_not_the_component_downstream(chain_ss
 def test_output_that_is_an_input_is_refused(chain_ssp, chain_folder, tmp_path):
     before = chain_ssp.read_bytes()
     assert_one_line_error(_cli("run", chain_ssp, "--output", chain_ssp, tmp=tmp_path / "t"),
-                          "--output", "is an input of the run")
+                          "--output", "is the archive itself, an input of the run")
     assert chain_ssp.read_bytes() == before
     folder = chain_folder()
     ssd = (folder / SSD).read_bytes()
     for target in (folder / SSD, folder / "new.csv", folder):
-        assert_one_line_error(_cli("run", folder, "--output", target, tmp=tmp_path / "t"), "--output")
+        assert_one_line_error(_cli("run", folder, "--output", target, tmp=tmp_path / "t"), "--output",
+                              "is inside the archive folder" if target != folder else "is the archive")
     assert (folder / SSD).read_bytes() == ssd and not (folder / "new.csv").exists()
 
 
