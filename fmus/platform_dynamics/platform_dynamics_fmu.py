@@ -66,7 +66,7 @@ class PlatformDynamics(TableSlave):
         v = self.values
         forces = np.array([v[n] for n in FORCE_INPUTS], dtype=float)
         wrench = np.array([v[n] for n in WRENCH_INPUTS], dtype=float)
-        n = substeps(h, self.h_internal)
+        n = substeps(h, self.h_internal, "h_internal")
         # n RK4 sub-steps + L, Ldot at the end (numba kernel, numpy fallback); raises ModelError
         # (state non-finite, singular pose) before anything is committed
         out = self.model.advance(self.y, forces, h / n, n, wrench)

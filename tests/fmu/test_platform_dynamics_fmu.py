@@ -103,4 +103,4 @@ def test_bad_parameter_is_reported_by_the_fmu(platform_fmu, capfd):
 
     with pytest.raises(FMICallException, match=r"fmi2ExitInitializationMode failed with status 3 \(error\)"):
         simulate_fmu(platform_fmu, stop_time=0.01, step_size=1e-3, start_values={"top_mass": -1.0})
-    assert "parameter mass (top member) must be positive" in capfd.readouterr().out
+    assert "parameter top_mass must be positive" in capfd.readouterr().out
