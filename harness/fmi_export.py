@@ -6,8 +6,8 @@
   replaced by ours, compiled here from `fmus/export/*.c` against this interpreter's headers:
   `binaries/linux64/<modelIdentifier>.so` (fmi2_loader.c, no libpython dependency) and
   `binaries/linux64/fmi2_python.so` (fmi2_python.c). Only linux64 is built.
-* `resources/fmi2_python.cfg`: the interpreter the FMU starts in a host that has none (version,
-  libpython, executable, module search path), read at fmi2Instantiate:
+* `resources/fmi2_python.cfg`: the FMU's GUID as built, and the interpreter it starts in a host
+  that has none (version, libpython, executable, module search path), read at fmi2Instantiate:
   no environment to set.
 * `resources/fmi2_boot.py`: the slave-class loader, run by the bridge.
 * The bundled Python code gets FMU-unique names: `fmus` -> `fmus_<digest>`, `pythonfmu` ->
@@ -30,6 +30,7 @@ import tempfile
 import zipfile
 from collections.abc import Iterable
 from pathlib import Path, PurePosixPath
+from xml.etree import ElementTree
 
 from harness.errors import HarnessError
 
@@ -129,11 +130,12 @@ def _search_path(exclude: Iterable[Path]) -> list[str]:
     return kept
 
 
-def runtime_config(project_root: Path) -> str:
-    """The text of resources/fmi2_python.cfg for this interpreter."""
+def runtime_config(project_root: Path, guid: str) -> str:
+    """The text of resources/fmi2_python.cfg for this interpreter and an FMU of `guid`."""
     libpython = libpython_path()
     lines = [
         "# The Python this FMU starts in a host that runs none (written by harness build).",
+        f"guid={guid}",
         f"version={sys.version_info.major}.{sys.version_info.minor}",
         f"libpython={libpython or ''}",
         f"executable={sys.executable}",
@@ -229,7 +231,8 @@ def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE, project_root: Pa
     if f"{slave_module}.py" not in resources:
         raise HarnessError(f"resources/slavemodule.txt names {slave_module!r}, not bundled", str(fmu_path))
     renamed, _ = _renamed_resources(resources, slave_module)
-    renamed[CONFIG_NAME] = runtime_config(project_root).encode()
+    guid = ElementTree.fromstring(contents["modelDescription.xml"]).get("guid", "")
+    renamed[CONFIG_NAME] = runtime_config(project_root, guid).encode()
     renamed[BOOT_NAME] = BOOT_SOURCE.read_bytes()
     others = {n: d for n, d in contents.items() if not n.startswith(("resources/", "binaries/"))}
     members = {

@@ -4,7 +4,7 @@
 once per FMU binary (it is never imported, so two builds' copies cannot shadow each other) and calls:
 
 * `load_slave_class(resources, guid)`: the FMU's slave class, after checking the GUID the host
-  passed against the FMU's modelDescription.xml. The bundled packages carry FMU-unique names
+  passed against the one the FMU was built with. The bundled packages carry FMU-unique names
   (`harness build` renames them, see harness/fmi_export.py), so every FMU, and every build of it,
   imports its own code in a process that loads several.
 * `describe_exception(exc)`: one bounded line for the host's log: type, message, where.
@@ -21,22 +21,30 @@ from xml.etree import ElementTree
 MAX_MESSAGE = 2000
 
 
-def _model_guid(resources: Path) -> str | None:
-    description = resources.parent / "modelDescription.xml"
+def _recorded(resources: Path, key: str) -> list[str]:
+    """The values of `key=` lines of resources/fmi2_python.cfg (written by harness build)."""
     try:
-        return ElementTree.parse(description).getroot().get("guid")
+        lines = (resources / "fmi2_python.cfg").read_text(encoding="utf-8").splitlines()
+    except OSError:
+        return []
+    return [line.partition("=")[2] for line in lines if line.startswith(f"{key}=")]
+
+
+def _built_guid(resources: Path) -> str | None:
+    """The GUID the FMU was built with (recorded beside the binaries, so a modelDescription.xml
+    swapped in from another FMU is caught too); the modelDescription's if none was recorded."""
+    recorded = _recorded(resources, "guid")
+    if recorded:
+        return recorded[0]
+    try:
+        return ElementTree.parse(resources.parent / "modelDescription.xml").getroot().get("guid")
     except (OSError, ElementTree.ParseError):
         return None
 
 
 def _missing_recorded_paths(resources: Path) -> list[str]:
     """The interpreter paths recorded at build time that no longer exist (a moved venv)."""
-    try:
-        lines = (resources / "fmi2_python.cfg").read_text(encoding="utf-8").splitlines()
-    except OSError:
-        return []
-    paths = [line.partition("=")[2] for line in lines if line.startswith("path=")]
-    return [p for p in paths if not Path(p).exists()]
+    return [p for p in _recorded(resources, "path") if not Path(p).exists()]
 
 
 def _is_slave_class(obj: object) -> bool:
@@ -47,9 +55,9 @@ def load_slave_class(resources: str, guid: str) -> type:
     """Import the FMU's slave module (named in resources/slavemodule.txt) and return the most
     derived Fmi2Slave subclass it defines."""
     folder = Path(resources)
-    expected = _model_guid(folder)
+    expected = _built_guid(folder)
     if guid and expected is not None and guid != expected:
-        raise ValueError(f"GUID {guid!r} does not match this FMU's modelDescription.xml ({expected!r})")
+        raise ValueError(f"GUID {guid!r} is not this FMU's: it was built as {expected!r}")
     try:
         module_name = (folder / "slavemodule.txt").read_text(encoding="utf-8").strip()
     except OSError as err:

@@ -219,8 +219,19 @@ def test_python_variables_of_the_host_environment_do_not_matter(host_exe: Path, 
 # ------------------------------------------------------------------ errors as FMI 2.0 says
 def test_wrong_guid_is_refused(host_exe: Path, toy_fmu: BuiltFmu) -> None:
     result = run_host(host_exe, toy_fmu, n_steps=2, guid="not-the-guid")
-    assert_clean_failure(result, 5, "GUID 'not-the-guid' does not match", toy_fmu.guid,
+    assert_clean_failure(result, 5, "GUID 'not-the-guid' is not this FMU's", toy_fmu.guid,
                          "fmi2_host: fmi2Instantiate returned NULL")
+
+
+def test_model_description_of_another_build_is_refused(host_exe: Path, toy_fmu: BuiltFmu,
+                                                       tmp_path: Path) -> None:
+    """A host reads the GUID from modelDescription.xml: one swapped in from another build of the
+    FMU (another GUID) no longer matches what the binaries and resources were built with."""
+    fmu = broken_copy(toy_fmu, tmp_path)
+    md = fmu.unzipped / "modelDescription.xml"
+    md.write_text(md.read_text().replace(toy_fmu.guid, "0000-another-build"))
+    result = run_host(host_exe, fmu, n_steps=2, guid="0000-another-build")
+    assert_clean_failure(result, 5, "is not this FMU's", toy_fmu.guid)
 
 
 @pytest.mark.parametrize("content", [None, "no_such_module"])
