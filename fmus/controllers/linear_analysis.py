@@ -36,7 +36,7 @@ matrix, which has those six zero eigenvalues in addition.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import eigvals, null_space
@@ -177,9 +177,16 @@ def linear_model(
     geometry: Geometry | None = None,
     params: PlatformParameters = REFERENCE,
     mass_matrix: np.ndarray | None = None,
+    top_mass: float | None = None,
 ) -> LinearModel:
-    """Assemble M6 (default: `limb_inclusive_mass_matrix`), H and the actuator linearisations."""
+    """Assemble M6 (default: `limb_inclusive_mass_matrix`), H and the actuator linearisations at
+    `pose` (default: the nominal pose) with the top member's mass (payload included) `top_mass`
+    (kg, default: params.top.mass; its inertia stays params.top's, as `platform.top_mass` does)."""
     geometry = Geometry.reference() if geometry is None else geometry
+    if top_mass is not None:
+        if not (math.isfinite(top_mass) and top_mass > 0):
+            raise ModelError(f"linear analysis: top_mass must be positive, got {top_mass}")
+        params = replace(params, top=replace(params.top, mass=float(top_mass)))
     pose = np.asarray(params.nominal_pose if pose is None else pose, dtype=float)
     kin = inverse_kinematics(geometry, pose)
     M6 = (
@@ -307,6 +314,49 @@ def closed_loop_poles(model: LinearModel, scheme: str, gains: RateGains | ForceG
     """Closed-loop poles (rad/s) of the full linear model of a scheme (rigid body, cylinders, valves)."""
     A = full_state_matrix(model, scheme, gains)
     return restricted_poles(A, conserved_pressure_levels(model, A.shape[0]))
+
+
+def setpoint_input_matrix(model: LinearModel, scheme: str, gains: RateGains | ForceGains) -> np.ndarray:
+    """B (n x 6) with x' = A x + B q_d for a pose command q_d (the error fed back is q - q_d).
+
+    The command enters where q does in the position feedback (rate: the servovalve current,
+    force: F_des), so B is minus the q columns of that feedback."""
+    A = full_state_matrix(model, scheme, gains)
+    B = np.zeros((A.shape[0], 6))
+    rows = [_X + 2 * k + 1 for k in range(6)] if scheme == "rate" else [_X + k for k in range(6)]
+    B[rows, :] = -A[rows, _Q]  # the measured force (C_F) has no q columns: these are the feedback's
+    return B
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    """Linear response to a pose-command step at t = 0 from rest."""
+
+    t: np.ndarray  # (nt,) s
+    q: np.ndarray  # (nt, 6) pose deviation [dp; dtheta] (m, rad)
+    spool: np.ndarray  # (nt, 6) spool openings (m)
+
+
+def step_response(
+    model: LinearModel, scheme: str, gains: RateGains | ForceGains, step: np.ndarray, t: np.ndarray
+) -> StepResponse:
+    """The linear closed loop's response to the command step `step` (6,) at times `t` (s >= 0).
+
+    Solved in modal form on the invariant subspace of the conserved pressure levels (the command
+    does not change them): z(t) = V diag((e^{lambda t} - 1) / lambda) V^-1 Br step, x = N z. The
+    restricted matrix is invertible (no pole at the origin once the pressure levels are removed)."""
+    A = full_state_matrix(model, scheme, gains)
+    B = setpoint_input_matrix(model, scheme, gains)
+    N = null_space(conserved_pressure_levels(model, A.shape[0]))
+    lam, V = np.linalg.eig(N.T @ A @ N)
+    if np.min(np.abs(lam)) < 1e-9:
+        raise ModelError(f"linear analysis ({scheme} scheme): a closed-loop pole at the origin")
+    c = np.linalg.solve(V, N.T @ B @ np.asarray(step, dtype=float)) / lam
+    t = np.asarray(t, dtype=float)
+    spool_cols = [_X + (2 * k if scheme == "rate" else k) for k in range(6)]
+    out = (V.T * c[:, None]) @ N.T[:, [*range(6), *spool_cols]]  # modes -> q, spool
+    x = np.real((np.exp(np.outer(t, lam)) - 1.0) @ out)
+    return StepResponse(t, x[:, :6], x[:, 6:])
 
 
 # --------------------------------------------------------------------------- pole measures
