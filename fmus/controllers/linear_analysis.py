@@ -474,36 +474,60 @@ def propose_rate_gains(
     return _best(candidates, zeta, zeta_min, "rate")
 
 
+def scaled_gains(gains: RateGains | ForceGains, factor: float) -> RateGains | ForceGains:
+    """All loop gains times `factor` (rate: kp, kv; force: Kp, Kv, kf)."""
+    if isinstance(gains, RateGains):
+        return RateGains(gains.kp * factor, gains.kv * factor, gains.rated_current)
+    return ForceGains(tuple(factor * k for k in gains.Kp), tuple(factor * k for k in gains.Kv),
+                      gains.kf * factor, gains.xs_max)
+
+
+def gain_pencil(
+    model: LinearModel, scheme: str, gains: RateGains | ForceGains
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(R0, R1, R2) with the restricted state matrix at gains x f equal to R0 + f R1 + f^2 R2, exactly:
+    the rate law is linear in kp, kv; the force law has kf x (F_des - F) with F_des linear in Kp, Kv,
+    so terms in f and f^2. Found from the matrices at f = 0, 1, 2."""
+    N = null_space(conserved_pressure_levels(model, full_state_matrix(model, scheme, gains).shape[0]))
+    A0, A1, A2 = (N.T @ full_state_matrix(model, scheme, scaled_gains(gains, f)) @ N for f in (0.0, 1.0, 2.0))
+    R2 = 0.5 * (A2 - 2.0 * A1 + A0)
+    return A0, A1 - A0 - R2, R2
+
+
 def gain_margin(
     model: LinearModel,
     scheme: str,
     gains: RateGains | ForceGains,
     factor_max: float = 1e3,
     rel_tol: float = 1e-3,
+    allow_unstable: bool = False,
 ) -> float:
     """The factor by which all loop gains can be multiplied before the linear closed loop loses
     stability (the largest real part of its poles crosses zero); bisection on a log scale.
 
     Rate scheme: kp and kv scaled; force scheme: Kp, Kv and kf scaled. Returns inf if the loop is
-    still stable at `factor_max`; ModelError if it is unstable at factor 1.
+    still stable at `factor_max`. If it is unstable at factor 1: ModelError, or with
+    `allow_unstable` the factor (< 1) below which it is stable again (0 if none above 1/factor_max).
     """
-
-    def scaled(f: float) -> RateGains | ForceGains:
-        if isinstance(gains, RateGains):
-            return RateGains(gains.kp * f, gains.kv * f, gains.rated_current)
-        return ForceGains(tuple(f * k for k in gains.Kp), tuple(f * k for k in gains.Kv), gains.kf * f,
-                          gains.xs_max)
+    R0, R1, R2 = gain_pencil(model, scheme, gains)
 
     def stable(f: float) -> bool:
-        return bool(np.max(closed_loop_poles(model, scheme, scaled(f)).real) < 0.0)
+        return bool(np.max(np.linalg.eigvals(R0 + f * R1 + f * f * R2).real) < 0.0)
 
-    if not stable(1.0):
+    if stable(1.0):
+        lo, hi = 1.0, 2.0
+        while stable(hi):
+            lo, hi = hi, 2.0 * hi
+            if hi > factor_max:
+                return math.inf
+    elif allow_unstable:
+        lo, hi = 0.5, 1.0
+        while not stable(lo):
+            lo, hi = 0.5 * lo, lo
+            if lo < 1.0 / factor_max:
+                return 0.0
+    else:
         raise ModelError(f"{scheme} scheme: the closed loop is unstable at the given gains")
-    lo, hi = 1.0, 2.0
-    while stable(hi):
-        lo, hi = hi, 2.0 * hi
-        if hi > factor_max:
-            return math.inf
     while hi / lo > 1.0 + rel_tol:
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)

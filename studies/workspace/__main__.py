@@ -20,13 +20,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     g.add_argument("--scheduler", help="an existing Dask cluster, tcp://HOST:PORT")
     p.add_argument("--stop-time", type=float, help="co-simulation stop time (default: each archive's own)")
     p.add_argument("--volume-samples", type=int, default=400_000, help="Monte-Carlo samples per volume")
+    p.add_argument("--chunk-poses", type=int, default=200, help="poses per linear-map task")
     args = p.parse_args(argv)
     from harness.errors import HarnessError
     from studies.workspace.study import Options, run
 
     try:
         rec = run(Options(args.poses, args.cosim, args.out, args.workers, args.scheduler, args.stop_time,
-                          args.volume_samples))
+                          args.volume_samples, args.chunk_poses))
     except HarnessError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

@@ -101,9 +101,9 @@ def predictions(p: dict) -> dict[str, dict[str, float]]:
     for scheme, gains in SCHEMES.items():
         poles = closed_loop_poles(model, scheme, gains)
         decay = -float(poles.real.max())
-        row = {"lin_decay_rate": decay, "final_in_stroke": bool(final.stroke_ok[0])}
+        row = {"lin_decay_rate": decay, "final_in_stroke": bool(final.stroke_ok[0]),
+               "lin_gain_margin": gain_margin(model, scheme, gains, rel_tol=1e-2, allow_unstable=True)}
         if decay > 0:
-            row["lin_gain_margin"] = gain_margin(model, scheme, gains, rel_tol=1e-2)
             lr = linear_response(model, scheme, move, decay)
             row |= {f"lin_{c}": v for c, v in lr.items() if c != "axis"}
         if scheme == "force":

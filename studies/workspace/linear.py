@@ -91,7 +91,7 @@ def pose_rows(pose: np.ndarray, payload: float, geometry: Geometry | None = None
             decay = -float(slow.real)
             row |= {"decay_rate": decay, "slowest_freq": abs(float(slow.imag)),
                     "min_damping": float(damping_ratios(poles).min())}
-            row["gain_margin"] = gain_margin(model, scheme, gains, rel_tol=1e-2) if decay > 0 else 0.0
+            row["gain_margin"] = gain_margin(model, scheme, gains, rel_tol=1e-2, allow_unstable=True)
             if decay > 0:
                 lr = linear_response(model, scheme, PAPER_MOVE, decay)
                 row |= {k: lr[k] for k in ("settling_time", "rise_time", "overshoot", "peak_dev_x",

@@ -37,6 +37,7 @@ class Options:
     scheduler: str | None = None
     stop_time: float | None = None
     volume_samples: int = 400_000
+    chunk: int = CHUNK
 
 
 def pose_set(n: int) -> tuple[np.ndarray, list[str]]:
@@ -91,35 +92,29 @@ def read_csv_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def linear_map(poses: np.ndarray, out: Path, opts: Options, log: Callable[[str], None]) -> dict:
+def linear_map(client, poses: np.ndarray, out: Path, chunk: int, log: Callable[[str], None]) -> dict:
     """Run the missing chunks as Dask tasks; each chunk's rows land in out/linear_chunks/<key>.csv."""
-    from harness.sweep.cluster import dask_client
+    from distributed import as_completed
 
     folder = out / "linear_chunks"
     folder.mkdir(parents=True, exist_ok=True)
-    chunks = [poses[i:i + CHUNK] for i in range(0, len(poses), CHUNK)]
+    chunks = [poses[i:i + chunk] for i in range(0, len(poses), chunk)]
     keys = [_key(c, PAYLOADS) for c in chunks]
     todo = [i for i, k in enumerate(keys) if not (folder / f"{k}.csv").is_file()]
     if len(todo) < len(chunks):
         log(f"resuming: {len(chunks) - len(todo)} of {len(chunks)} linear-map chunks stored in {folder}")
     t0 = time.perf_counter()
     task_time = 0.0
-    n_workers = 0
-    if todo:
-        from distributed import as_completed
-
-        with dask_client(opts.scheduler, opts.workers) as client:
-            n_workers = len(client.scheduler_info(n_workers=-1)["workers"])
-            futures = {client.submit(_timed_chunk, chunks[i], PAYLOADS, pure=False): i for i in todo}
-            for done in as_completed(list(futures), loop=client.loop):
-                rows, dt = done.result()
-                i = futures[done]
-                task_time += dt
-                _write_csv(folder / f"{keys[i]}.csv", rows, list(COLUMNS))
-                log(f"linear map: chunk {i + 1}/{len(chunks)} ({len(chunks[i])} poses, {dt:.1f} s)")
+    futures = {client.submit(_timed_chunk, chunks[i], PAYLOADS, pure=False): i for i in todo}
+    for done in as_completed(list(futures), loop=client.loop):
+        rows, dt = done.result()
+        i = futures[done]
+        task_time += dt
+        _write_csv(folder / f"{keys[i]}.csv", rows, list(COLUMNS))
+        log(f"linear map: chunk {i + 1}/{len(chunks)} ({len(chunks[i])} poses, {dt:.1f} s)")
     wall = time.perf_counter() - t0
     return {"chunks": len(chunks), "chunks_run": len(todo), "wall_s": wall, "task_s": task_time,
-            "workers": n_workers, "keys": keys}
+            "poses_per_chunk": chunk, "keys": keys}
 
 
 def _timed_chunk(poses: np.ndarray, payloads: tuple[float, ...]) -> tuple[list[dict], float]:
@@ -164,39 +159,17 @@ def run(opts: Options, log: Callable[[str], None] | None = None) -> dict:
     t = time.perf_counter()
     poses, sets = pose_set(opts.poses)
     record["pose_set_s"] = time.perf_counter() - t
-    lm = linear_map(poses, out, opts, log)
-    rows: list[dict] = []
-    for i, k in enumerate(lm.pop("keys")):
-        chunk_sets = sets[i * CHUNK:(i + 1) * CHUNK]
-        chunk = read_csv_rows(out / "linear_chunks" / f"{k}.csv")
-        for j, r in enumerate(chunk):
-            r["set"] = chunk_sets[j // (2 * len(PAYLOADS))]
-        rows += chunk
-    _write_csv(out / "linear_map.csv", rows, [*COLUMNS, "set"])
-    record["linear_map"] = lm | {"rows": len(rows)}
-    log(f"linear map: {len(rows)} rows in {out / 'linear_map.csv'} ({lm['wall_s']:.1f} s)")
-    table = _table(rows)
-    cosim_rows: list[dict] = []
-    if opts.cosim:
-        n_planned = math.ceil(opts.cosim / len(SCENARIOS))
-        planned = plan(table, n_planned, np.random.default_rng(SEED))
-        _write_csv(out / "cosim_plan.csv", planned, list(planned[0]))
-        spec = out / "cosim_spec.toml"
-        write_spec(planned, spec, opts.stop_time)
-        from harness.sweep import run_sweep
+    from harness.sweep.cluster import dask_client
 
-        t = time.perf_counter()
-        result = run_sweep(archives, spec, out / "sweep", workers=opts.workers, scheduler=opts.scheduler,
-                           progress=False, log=log)
-        record["cosim"] = {"planned_variants": len(planned), "rows": result.n_variants,
-                           "run": result.n_run, "skipped": result.n_skipped, "ok": result.n_ok,
-                           "failed": result.n_failed, "wall_s": time.perf_counter() - t,
-                           "run_s": result.run_time, "workers": result.workers,
-                           "task_s": sum(float(r.get("wall_time_s") or 0) for r in result.rows)}
-        cosim_rows = merge(planned, result.rows)
-        if cosim_rows:
-            _write_csv(out / "cosim.csv", cosim_rows, list(cosim_rows[0]))
-        log(f"co-simulation: {len(cosim_rows)} rows in {out / 'cosim.csv'}")
+    with dask_client(opts.scheduler, opts.workers) as client:
+        record["workers_connected"] = len(client.scheduler_info(n_workers=-1)["workers"])
+        lm = linear_map(client, poses, out, opts.chunk, log)
+        rows = _collect(out, lm.pop("keys"), sets, opts.chunk)
+        _write_csv(out / "linear_map.csv", rows, [*COLUMNS, "set"])
+        record["linear_map"] = lm | {"rows": len(rows)}
+        log(f"linear map: {len(rows)} rows in {out / 'linear_map.csv'} ({lm['wall_s']:.1f} s)")
+        table = _table(rows)
+        cosim_rows = _cosim(client, table, archives, out, opts, record, log) if opts.cosim else []
     from studies.workspace import figures
 
     t = time.perf_counter()
@@ -205,3 +178,39 @@ def run(opts: Options, log: Callable[[str], None] | None = None) -> dict:
     record["wall_s"] = time.perf_counter() - t_start
     (out / "study.json").write_text(json.dumps(record, indent=1, default=float) + "\n", encoding="utf-8")
     return record
+
+
+def _collect(out: Path, keys: list[str], sets: list[str], chunk: int) -> list[dict]:
+    rows: list[dict] = []
+    for i, k in enumerate(keys):
+        chunk_sets = sets[i * chunk:(i + 1) * chunk]
+        stored = read_csv_rows(out / "linear_chunks" / f"{k}.csv")
+        for j, r in enumerate(stored):
+            r["set"] = chunk_sets[j // (2 * len(PAYLOADS))]
+        rows += stored
+    return rows
+
+
+def _cosim(client, table: dict, archives: list[Path], out: Path, opts: Options, record: dict,
+           log: Callable[[str], None]) -> list[dict]:
+    """Plan the sample, run it with `harness sweep` on the same cluster, write cosim.csv."""
+    from harness.sweep import run_sweep
+
+    n_planned = math.ceil(opts.cosim / len(SCENARIOS))
+    planned = plan(table, n_planned, np.random.default_rng(SEED))
+    _write_csv(out / "cosim_plan.csv", planned, list(planned[0]))
+    spec = out / "cosim_spec.toml"
+    write_spec(planned, spec, opts.stop_time)
+    t = time.perf_counter()
+    result = run_sweep(archives, spec, out / "sweep", scheduler=client.scheduler.address,
+                       ship_archive=opts.scheduler is not None, progress=False, log=log)
+    record["cosim"] = {"planned_variants": len(planned), "rows": result.n_variants,
+                       "run": result.n_run, "skipped": result.n_skipped, "ok": result.n_ok,
+                       "failed": result.n_failed, "wall_s": time.perf_counter() - t,
+                       "run_s": result.run_time, "workers": result.workers,
+                       "task_s": sum(float(r.get("wall_time_s") or 0) for r in result.rows)}
+    rows = merge(planned, result.rows)
+    if rows:
+        _write_csv(out / "cosim.csv", rows, list(rows[0]))
+    log(f"co-simulation: {len(rows)} rows in {out / 'cosim.csv'}")
+    return rows
