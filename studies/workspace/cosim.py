@@ -10,6 +10,7 @@ each payload comes first. Moves: the paper's +2 mm in z, and 1 mm in x, 1 mm in 
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -164,4 +165,55 @@ def merge(planned: Sequence[dict], sweep_rows: Sequence[dict]) -> list[dict]:
         row["settling_rel_diff"] = (s - ls) / ls if math.isfinite(s) and ls > 0 else math.nan
         row["failure"] = classify(row, scenario)
         out.append(row)
+    return out
+
+
+def variant_sets(p: dict) -> list[str]:
+    """`--set` overrides of a planned variant for `harness run` (the same values the SPEC holds)."""
+    k, size = MOVES[p["move_axis"]]
+    sets = ["setpoint.profile=0", "setpoint.t_start=0.1", f"platform.top_mass={float(p['payload'])!r}"]
+    for j, n in enumerate(POSE_NAMES):
+        v = float(p[n])
+        sets += [f"platform.{n}0={v!r}", f"setpoint.{n}_0={v!r}",
+                 f"setpoint.{n}_1={v + (size if j == k else 0.0)!r}"]
+    return sets
+
+
+def worst_rows(rows: Sequence[dict]) -> list[dict]:
+    """Per scenario, the nominal 250 kg paper's move and the z move that settles slowest (or not)."""
+    picked = []
+    for sc in SCENARIOS:
+        sub = [r for r in rows if r["scenario"] == sc and r["move_axis"] == "z"]
+        nominal = [r for r in sub if r["chosen_as"] == "nominal" and float(r["payload"]) == 250.0]
+        others = [r for r in sub if r not in nominal]
+        if not others:
+            continue
+
+        def badness(r: dict) -> float:
+            s = _f(r["settling_time"])
+            return math.inf if r["status"] != "ok" or not math.isfinite(s) else s
+
+        worst = max(others, key=badness)
+        picked += [*nominal[:1], worst]
+    return picked
+
+
+def rerun(rows: Sequence[dict], folder: Path, stop_time: float | None) -> list[tuple[dict, Path]]:
+    """Run the given variants again with `harness run`, recording the pose; (row, trace CSV) pairs.
+    A run that fails part-way keeps the rows up to the failure."""
+    from harness.build import scenario_path
+    from harness.errors import HarnessError
+    from harness.run import RunOptions, run_scenario
+
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    for r in rows:
+        path = folder / f"{r['scenario']}_{r['variant']}.csv"
+        if not path.is_file():
+            opts = RunOptions(stop_time=stop_time, output=path, progress=False, interval=1e-3,
+                              variables=["platform.x", "platform.y", "platform.z"], sets=variant_sets(r))
+            with contextlib.suppress(HarnessError):  # a failed run's partial trace is the finding
+                run_scenario(scenario_path(r["scenario"]), opts)
+        if path.is_file():
+            out.append((r, path))
     return out

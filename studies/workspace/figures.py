@@ -136,9 +136,40 @@ def cosim_vs_linear(path: Path, rows: list[dict]) -> Path | None:
     return path
 
 
-def draw_all(out: Path, table: dict, cosim_rows: list[dict]) -> list[Path]:
+def worst_trajectories(path: Path, traces: list[tuple[dict, Path]]) -> Path | None:
+    """z and the x/y deviations over time of the re-run variants (nominal and worst per scenario)."""
+    if not traces:
+        return None
+    from harness.recorder import read_csv
+
+    plt = _plt()
+    scenarios = list(dict.fromkeys(r["scenario"] for r, _ in traces))
+    fig, axes = plt.subplots(2, len(scenarios), figsize=(5.5 * len(scenarios), 7), constrained_layout=True,
+                             squeeze=False)
+    for col, sc in enumerate(scenarios):
+        for r, p in ((r, p) for r, p in traces if r["scenario"] == sc):
+            c = read_csv(p)
+            t = np.asarray(c["time"])
+            lab = (f"{r['chosen_as']}: ({float(r['x']):.2f}, {float(r['y']):.2f}, {float(r['z']):.2f}) m, "
+                   f"{float(r['payload']):.0f} kg")
+            axes[0, col].plot(t, 1e3 * (np.asarray(c["platform.z"]) - float(r["z"])), label=lab)
+            for ax_name, ls in (("x", "-"), ("y", "--")):
+                axes[1, col].plot(t, 1e6 * (np.asarray(c[f"platform.{ax_name}"]) - float(r[ax_name])), ls,
+                                  label=f"{ax_name}, {r['chosen_as']}")
+        axes[0, col].set(title=f"{sc}: z - z0 (mm), paper's move", xlabel="t (s)")
+        axes[1, col].set(title=f"{sc}: x, y deviation (um)", xlabel="t (s)")
+        for ax in axes[:, col]:
+            ax.legend(fontsize=7)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def draw_all(out: Path, table: dict, cosim_rows: list[dict],
+             traces: list[tuple[dict, Path]] | None = None) -> list[Path]:
     paths = [workspace_slices(out / "workspace_slices.png"),
              linear_slices(out / "linear_slices.png", table),
              degradation(out / "degradation.png", table),
-             cosim_vs_linear(out / "cosim_vs_linear.png", cosim_rows)]
+             cosim_vs_linear(out / "cosim_vs_linear.png", cosim_rows),
+             worst_trajectories(out / "worst_trajectories.png", traces or [])]
     return [p for p in paths if p is not None]

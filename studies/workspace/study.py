@@ -47,7 +47,7 @@ def pose_set(n: int) -> tuple[np.ndarray, list[str]]:
     poses, sets = [], []
     if n >= MIN_GRID:
         side = int(min(25, max(5, math.sqrt(n / 8))))
-        xy = np.linspace(-0.6, 0.6, side)
+        xy = np.linspace(-0.65, 0.65, side)
         X, Y = np.meshgrid(xy, xy, indexing="ij")
         for z in SLICE_HEIGHTS:
             g = np.zeros((side * side, 6))
@@ -55,7 +55,7 @@ def pose_set(n: int) -> tuple[np.ndarray, list[str]]:
             g = g[ws.inside(g)]
             poses.append(g)
             sets += [f"xy_z{z:.2f}"] * len(g)
-        ab = np.linspace(-0.5, 0.5, side)
+        ab = np.linspace(-0.35, 0.35, side)
         A, B = np.meshgrid(ab, ab, indexing="ij")
         g = np.zeros((side * side, 6))
         g[:, 2], g[:, 3], g[:, 4] = 1.4, A.ravel(), B.ravel()
@@ -171,9 +171,13 @@ def run(opts: Options, log: Callable[[str], None] | None = None) -> dict:
         table = _table(rows)
         cosim_rows = _cosim(client, table, archives, out, opts, record, log) if opts.cosim else []
     from studies.workspace import figures
+    from studies.workspace.cosim import rerun, worst_rows
 
     t = time.perf_counter()
-    record["figures"] = [str(p) for p in figures.draw_all(out, table, cosim_rows)]
+    traces = rerun(worst_rows(cosim_rows), out / "traces", opts.stop_time) if cosim_rows else []
+    record["traces_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    record["figures"] = [str(p) for p in figures.draw_all(out, table, cosim_rows, traces)]
     record["figures_s"] = time.perf_counter() - t
     record["wall_s"] = time.perf_counter() - t_start
     (out / "study.json").write_text(json.dumps(record, indent=1, default=float) + "\n", encoding="utf-8")
