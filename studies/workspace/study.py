@@ -181,6 +181,9 @@ def run(opts: Options, log: Callable[[str], None] | None = None) -> dict:
     record["figures_s"] = time.perf_counter() - t
     record["wall_s"] = time.perf_counter() - t_start
     (out / "study.json").write_text(json.dumps(record, indent=1, default=float) + "\n", encoding="utf-8")
+    from studies.workspace.summary import write
+
+    log(f"summary: {write(out)}")
     return record
 
 

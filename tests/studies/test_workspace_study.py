@@ -66,7 +66,8 @@ def test_study_runs_end_to_end_resumes_and_agrees_with_the_linear_map(tmp_path):
     assert len(lin) == 12 * 3 * 2 and {r["scheme"] for r in lin} == {"rate", "force"}
     cos = _rows(out / "cosim.csv")
     assert len(cos) == 6 and all(r["status"] == "ok" for r in cos)
-    for name in ("workspace_slices.png", "degradation.png", "cosim_vs_linear.png", "study.json"):
+    for name in ("workspace_slices.png", "degradation.png", "cosim_vs_linear.png", "worst_trajectories.png",
+                 "study.json", "summary.md"):
         assert (out / name).is_file()
     # the linear prediction against the co-simulation (force schemes settle well inside 0.2 s)
     for r in cos:
