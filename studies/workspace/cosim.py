@@ -58,15 +58,31 @@ def plan(table: dict[str, np.ndarray], n_planned: int, rng: np.random.Generator)
         for j in order[:per]:
             pk = (tuple(table[n][j] for n in POSE_NAMES), table["payload"][j])
             add(int(key["force"][pk]), f"worst {sch} {col}")
+    extra = []  # further random candidates, in the same order, for topping up
     for i in rng.permutation(pairs):
-        add(int(i), "random")
+        if len(chosen) < n_planned:
+            add(int(i), "random")
+        elif int(i) not in seen:
+            extra.append(int(i))
     axes = list(MOVES)
-    out = []
-    for k, (i, why) in enumerate(chosen):
+
+    def variant(k: int, i: int, why: str) -> dict:
         axis = "z" if why != "random" else axes[k % len(axes)]
-        out.append({"variant": f"v{k:05d}", **{n: float(table[n][i]) for n in POSE_NAMES},
-                    "payload": float(table["payload"][i]), "move_axis": axis,
-                    "move_size": MOVES[axis][1], "chosen_as": why})
+        return {"variant": f"v{k:05d}", **{n: float(table[n][i]) for n in POSE_NAMES},
+                "payload": float(table["payload"][i]), "move_axis": axis,
+                "move_size": MOVES[axis][1], "chosen_as": why}
+
+    # a pose can be in the map twice (the nominal pose is also a grid point): drop repeated variants
+    # (same pose, payload and move) and top up with further random ones, so n_planned are distinct
+    out, keys = [], set()
+    candidates = [(k, i, why) for k, (i, why) in enumerate(chosen)]
+    candidates += [(len(chosen) + j, i, "random") for j, i in enumerate(extra)]
+    for k, i, why in candidates:
+        v = variant(k, i, why)
+        vk = (tuple(v[n] for n in POSE_NAMES), v["payload"], v["move_axis"])
+        if vk not in keys and len(out) < n_planned:
+            keys.add(vk)
+            out.append(v)
     return out
 
 
