@@ -73,11 +73,15 @@ def linear_slices(path: Path, table: dict, payload: float = 250.0) -> Path | Non
               ("xy_z1.40", "x", "y", "settling_time", "linear settling (s), z = 1.40 m"),
               ("xy_z1.40", "x", "y", "peak_dev_x", "peak x deviation (m), z = 1.40 m"),
               ("tilt_centre", "alpha", "beta", "gain_margin", "gain margin, tilt at the centre"))
+    shared = {"gain_margin", "peak_dev_x"}  # one colour scale for both schemes: compare at a glance
     for row, scheme in enumerate(("rate", "force")):
         for ax, (s, a, b, col, title) in zip(axes[row], panels, strict=True):
             mask = (sets == s) & (table["scheme"] == scheme) & (table["payload"] == payload)
             xa, xb, Z = _grid(table, mask, a, b, col)
-            m = ax.pcolormesh(xa, xb, Z.T, shading="nearest", cmap="viridis")
+            both = (sets == s) & (table["payload"] == payload)
+            vals = table[col][both]
+            lim = (np.nanmin(vals), np.nanmax(vals)) if col in shared else (None, None)
+            m = ax.pcolormesh(xa, xb, Z.T, shading="nearest", cmap="viridis", vmin=lim[0], vmax=lim[1])
             fig.colorbar(m, ax=ax)
             ax.set(title=f"{scheme}: {title}", xlabel=a, ylabel=b, aspect="equal")
     fig.suptitle(f"linear map, top member + payload {payload:.0f} kg, tuned gains")

@@ -28,6 +28,10 @@ def _pose(t: dict, i: int) -> str:
     return "(" + ", ".join(f"{t[n][i]:.2f}" for n in POSE_NAMES) + f") {t['payload'][i]:.0f} kg"
 
 
+def _median(v: np.ndarray, mask: np.ndarray, scale: float) -> str:
+    return f"{scale * np.median(v[mask]):.4g}" if mask.any() else "-"
+
+
 def linear_tables(t: dict) -> list[str]:
     d = np.sqrt(sum(((t[n] - NOMINAL[k]) / HALF_RANGE[k]) ** 2 for k, n in enumerate(POSE_NAMES)))
     nominal = np.all([t[n] == NOMINAL[k] for k, n in enumerate(POSE_NAMES)], axis=0)
@@ -49,14 +53,10 @@ def linear_tables(t: dict) -> list[str]:
                 idx = np.flatnonzero(ok)
                 worst = idx[np.argmax(sign * v[idx])]
                 nom = np.flatnonzero(sel & nominal)
-                c, e = ok & (d < 0.25), ok & (d > 0.75)
-
-                def med(mask):
-                    return f"{scale * np.median(v[mask]):.4g}" if mask.any() else "-"
-
-                out.append(f"| {scheme} | {m:.0f} | {name} | "
-                           f"{scale * v[nom[0]]:.4g} | " if len(nom) else f"| {scheme} | {m:.0f} | {name} | - | ")
-                out[-1] += (f"{med(ok)} | {med(c)} | {med(e)} | {scale * v[worst]:.4g} | {_pose(t, worst)} |")
+                cells = [f"{scale * v[nom[0]]:.4g}" if len(nom) else "-"]
+                cells += [_median(v, mask, scale) for mask in (ok, ok & (d < 0.25), ok & (d > 0.75))]
+                out.append(f"| {scheme} | {m:.0f} | {name} | {' | '.join(cells)} | {scale * v[worst]:.4g} | "
+                           f"{_pose(t, worst)} |")
     return out
 
 
