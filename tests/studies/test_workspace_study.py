@@ -4,6 +4,7 @@ resumed; and the linear map's prediction against the co-simulation at a few pose
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import signal
@@ -81,3 +82,21 @@ def test_study_runs_end_to_end_resumes_and_agrees_with_the_linear_map(tmp_path):
             assert abs(float(r["steady_state_error"])) < 0.02 * float(r["move_size"])
     assert any(math.isfinite(float(r["lin_settling_time"])) for r in cos if r["scheme"] == "rate")
     assert np.isfinite([float(r["lin_gain_margin"]) for r in cos]).all()
+
+
+def test_study_runs_on_an_existing_cluster_given_by_scheduler(tmp_path):
+    for name in ("step_rate", "step_force", "step_force_ff"):
+        archive_path(name)
+    from distributed import LocalCluster
+
+    out = tmp_path / "remote"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        cmd = [sys.executable, "-m", "studies.workspace", "--poses", "4", "--cosim", "3", "--out", str(out),
+               "--scheduler", cluster.scheduler_address, "--stop-time", "0.1", "--volume-samples", "5000",
+               "--chunk-poses", "2"]
+        res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=240)
+    assert res.returncode == 0, res.stderr[-2000:]
+    record = json.loads((out / "study.json").read_text())
+    assert record["workers_connected"] == 2 and record["scheduler"] == cluster.scheduler_address
+    assert len(_rows(out / "linear_map.csv")) == 4 * 3 * 2
+    assert [r["status"] for r in _rows(out / "cosim.csv")] == ["ok"] * 3
