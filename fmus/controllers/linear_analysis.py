@@ -36,7 +36,7 @@ matrix, which has those six zero eigenvalues in addition.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import eigvals, null_space
@@ -178,10 +178,17 @@ def linear_model(
     geometry: Geometry | None = None,
     params: PlatformParameters = REFERENCE,
     mass_matrix: np.ndarray | None = None,
+    top_mass: float | None = None,
 ) -> LinearModel:
     """Assemble M6 (default: `limb_inclusive_mass_matrix`), H and the actuator linearisations of the
-    parameter set `params` (any `PlatformParameters`, e.g. a candidate of a calibration)."""
+    parameter set `params` (any `PlatformParameters`, e.g. a candidate of a calibration) at `pose`
+    (default: the nominal pose) with the top member's mass (payload included) `top_mass` (kg,
+    default: params.top.mass; its inertia stays params.top's, as `platform.top_mass` does)."""
     geometry = Geometry.from_layout(params.joints) if geometry is None else geometry
+    if top_mass is not None:
+        if not (math.isfinite(top_mass) and top_mass > 0):
+            raise ModelError(f"linear analysis: top_mass must be positive, got {top_mass}")
+        params = replace(params, top=replace(params.top, mass=float(top_mass)))
     pose = np.asarray(params.nominal_pose if pose is None else pose, dtype=float)
     kin = inverse_kinematics(geometry, pose)
     M6 = (
@@ -346,6 +353,49 @@ def closed_loop_poles(model: LinearModel, scheme: str, gains: RateGains | ForceG
     return restricted_poles(A, conserved_pressure_levels(model, A.shape[0]))
 
 
+def setpoint_input_matrix(model: LinearModel, scheme: str, gains: RateGains | ForceGains) -> np.ndarray:
+    """B (n x 6) with x' = A x + B q_d for a pose command q_d (the error fed back is q - q_d).
+
+    The command enters where q does in the position feedback (rate: the servovalve current,
+    force: F_des), so B is minus the q columns of that feedback."""
+    A = full_state_matrix(model, scheme, gains)
+    B = np.zeros((A.shape[0], 6))
+    rows = [_X + 2 * k + 1 for k in range(6)] if scheme == "rate" else [_X + k for k in range(6)]
+    B[rows, :] = -A[rows, _Q]  # the measured force (C_F) has no q columns: these are the feedback's
+    return B
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    """Linear response to a pose-command step at t = 0 from rest."""
+
+    t: np.ndarray  # (nt,) s
+    q: np.ndarray  # (nt, 6) pose deviation [dp; dtheta] (m, rad)
+    spool: np.ndarray  # (nt, 6) spool openings (m)
+
+
+def step_response(
+    model: LinearModel, scheme: str, gains: RateGains | ForceGains, step: np.ndarray, t: np.ndarray
+) -> StepResponse:
+    """The linear closed loop's response to the command step `step` (6,) at times `t` (s >= 0).
+
+    Solved in modal form on the invariant subspace of the conserved pressure levels (the command
+    does not change them): z(t) = V diag((e^{lambda t} - 1) / lambda) V^-1 Br step, x = N z. The
+    restricted matrix is invertible (no pole at the origin once the pressure levels are removed)."""
+    A = full_state_matrix(model, scheme, gains)
+    B = setpoint_input_matrix(model, scheme, gains)
+    N = null_space(conserved_pressure_levels(model, A.shape[0]))
+    lam, V = np.linalg.eig(N.T @ A @ N)
+    if np.min(np.abs(lam)) < 1e-9:
+        raise ModelError(f"linear analysis ({scheme} scheme): a closed-loop pole at the origin")
+    c = np.linalg.solve(V, N.T @ B @ np.asarray(step, dtype=float)) / lam
+    t = np.asarray(t, dtype=float)
+    spool_cols = [_X + (2 * k if scheme == "rate" else k) for k in range(6)]
+    out = (V.T * c[:, None]) @ N.T[:, [*range(6), *spool_cols]]  # modes -> q, spool
+    x = np.real((np.exp(np.outer(t, lam)) - 1.0) @ out)
+    return StepResponse(t, x[:, :6], x[:, 6:])
+
+
 # --------------------------------------------------------------------------- pole measures
 def _sorted(poles: np.ndarray) -> np.ndarray:
     return poles[np.lexsort((poles.imag, -poles.real))]
@@ -466,11 +516,25 @@ def propose_rate_gains(
 
 
 def scaled_gains(gains: RateGains | ForceGains, factor: float) -> RateGains | ForceGains:
-    """Every loop gain times `factor` (rate: kp, kv; force: Kp, Kv, kf); saturations unchanged."""
+    """Every loop gain times `factor` (rate: kp, kv; force: Kp, Kv, kf); saturations and the flow
+    feed-forward unchanged."""
     if isinstance(gains, RateGains):
-        return RateGains(gains.kp * factor, gains.kv * factor, gains.rated_current)
-    return ForceGains(tuple(factor * k for k in gains.Kp), tuple(factor * k for k in gains.Kv),
-                      gains.kf * factor, gains.xs_max, gains.kv_flow)
+        return replace(gains, kp=gains.kp * factor, kv=gains.kv * factor)
+    return replace(gains, Kp=tuple(factor * k for k in gains.Kp), Kv=tuple(factor * k for k in gains.Kv),
+                   kf=gains.kf * factor)
+
+
+def gain_pencil(
+    model: LinearModel, scheme: str, gains: RateGains | ForceGains
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(R0, R1, R2) with the restricted state matrix at gains x f equal to R0 + f R1 + f^2 R2, exactly:
+    the rate law is linear in kp, kv; the force law has kf x (F_des - F) with F_des linear in Kp, Kv
+    (the flow feed-forward, not scaled, is a constant term), so terms in f and f^2. Found from the
+    matrices at f = 0, 1, 2."""
+    N = null_space(conserved_pressure_levels(model, full_state_matrix(model, scheme, gains).shape[0]))
+    A0, A1, A2 = (N.T @ full_state_matrix(model, scheme, scaled_gains(gains, f)) @ N for f in (0.0, 1.0, 2.0))
+    R2 = 0.5 * (A2 - 2.0 * A1 + A0)
+    return A0, A1 - A0 - R2, R2
 
 
 def gain_margin(
@@ -479,24 +543,34 @@ def gain_margin(
     gains: RateGains | ForceGains,
     factor_max: float = 1e3,
     rel_tol: float = 1e-3,
+    allow_unstable: bool = False,
 ) -> float:
     """The factor by which all loop gains can be multiplied before the linear closed loop loses
     stability (the largest real part of its poles crosses zero); bisection on a log scale.
 
     Rate scheme: kp and kv scaled; force scheme: Kp, Kv and kf scaled. Returns inf if the loop is
-    still stable at `factor_max`; ModelError if it is unstable at factor 1.
+    still stable at `factor_max`. If it is unstable at factor 1: ModelError, or with
+    `allow_unstable` the factor (< 1) below which it is stable again (0 if none above 1/factor_max).
     """
+    R0, R1, R2 = gain_pencil(model, scheme, gains)
 
     def stable(f: float) -> bool:
-        return bool(np.max(closed_loop_poles(model, scheme, scaled_gains(gains, f)).real) < 0.0)
+        return bool(np.max(np.linalg.eigvals(R0 + f * R1 + f * f * R2).real) < 0.0)
 
-    if not stable(1.0):
+    if stable(1.0):
+        lo, hi = 1.0, 2.0
+        while stable(hi):
+            lo, hi = hi, 2.0 * hi
+            if hi > factor_max:
+                return math.inf
+    elif allow_unstable:
+        lo, hi = 0.5, 1.0
+        while not stable(lo):
+            lo, hi = 0.5 * lo, lo
+            if lo < 1.0 / factor_max:
+                return 0.0
+    else:
         raise ModelError(f"{scheme} scheme: the closed loop is unstable at the given gains")
-    lo, hi = 1.0, 2.0
-    while stable(hi):
-        lo, hi = hi, 2.0 * hi
-        if hi > factor_max:
-            return math.inf
     while hi / lo > 1.0 + rel_tol:
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)
