@@ -89,9 +89,10 @@ def linear_rule(p: PlatformParameters, scheme: str, t_end: float = 1.5) -> Linea
         prop = propose_force_gains(model, zeta=FORCE_ZETA, zeta_min=FORCE_ZETA_MIN).gains
     margin = gain_margin(model, scheme, prop)
     rung = edge_rung(margin)
-    t, q = step_response(model, scheme, scaled_gains(prop, LADDER**rung), (0, 0, STEP, 0, 0, 0), t_end, 3001)
+    response = step_response(model, scheme, scaled_gains(prop, LADDER**rung), np.array([0, 0, STEP, 0, 0, 0]),
+                             np.linspace(0.0, t_end, 3001))
     z0 = p.nominal_pose[2]
-    return LinearRule(prop, margin, rung, step_metrics(t, z0 + q[:, 2], 0.0, z0, z0 + STEP))
+    return LinearRule(prop, margin, rung, step_metrics(response.t, z0 + response.q[:, 2], 0.0, z0, z0 + STEP))
 
 
 # --------------------------------------------------------------------------- stage 1: the map

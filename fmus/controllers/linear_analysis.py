@@ -584,38 +584,6 @@ def rate_gain_margin(model: LinearModel | None = None) -> float:
     return gain_margin(model or linear_model(), "rate", DEFAULT_RATE_GAINS)
 
 
-# --------------------------------------------------------------------------- step response
-def step_response(
-    model: LinearModel,
-    scheme: str,
-    gains: RateGains | ForceGains,
-    step: np.ndarray | tuple[float, ...] = (0.0, 0.0, 2e-3, 0.0, 0.0, 0.0),
-    t_end: float = 1.0,
-    n: int = 2001,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(t, q) of the linear closed loop (no saturation) after a step of the desired pose by `step`
-    (m, rad; base-frame position and rotation vector) at t = 0 from rest; q is (n, 6), the pose error
-    from the initial pose. The desired pose enters only the controller rows, as -A[:, q] dq_d (the
-    laws use q - q_d), so the response is exp(A t) integrated against that column (augmented-matrix
-    exponential, exact for the zero-order-hold-free linear model)."""
-    from scipy.linalg import expm
-
-    A = full_state_matrix(model, scheme, gains)
-    b = -A[:, _Q] @ np.asarray(step, dtype=float)
-    N = A.shape[0]
-    aug = np.zeros((N + 1, N + 1))
-    aug[:N, :N], aug[:N, N] = A, b
-    t = np.linspace(0.0, t_end, n)
-    phi = expm(aug * (t[1] - t[0]))
-    x = np.zeros(N + 1)
-    x[N] = 1.0
-    q = np.empty((n, 6))
-    for k in range(n):
-        q[k] = x[_Q]
-        x = phi @ x
-    return t, q
-
-
 def flow_feedforward_gain(model: LinearModel | None = None, params: PlatformParameters = REFERENCE,
                           F_hold: float = 0.0, retract: bool = False) -> float:
     """The kv_flow (s) that cancels the force change a limb's motion causes in the linear cylinder:

@@ -18,6 +18,7 @@ from fmus.controllers.linear_analysis import (
     gain_margin,
     linear_model,
     scaled_gains,
+    setpoint_input_matrix,
     step_response,
 )
 from fmus.hydraulics.table import PARAMETER_NAMES as ACTUATOR_PARAMETERS
@@ -66,14 +67,15 @@ def test_fmu_sets_name_existing_parameters_and_reference_needs_none():
 def test_step_response_matches_an_ode_integration_and_reaches_the_step(scheme, gains):
     model = linear_model()
     step = np.array([0.0, 0.0, 2e-3, 0.0, 0.0, 0.0])
-    t, q = step_response(model, scheme, gains, step, t_end=0.3 if scheme == "rate" else 0.1, n=301)
+    t = np.linspace(0.0, 0.3 if scheme == "rate" else 0.1, 301)
+    q = step_response(model, scheme, gains, step, t).q
     A = full_state_matrix(model, scheme, gains)
-    b = -A[:, _Q] @ step
+    b = setpoint_input_matrix(model, scheme, gains) @ step
     sol = solve_ivp(lambda _t, x: A @ x + b, (0.0, t[-1]), np.zeros(A.shape[0]), method="Radau",
                     t_eval=t, rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(q, sol.y[_Q].T, atol=2e-9)
     # long run: the loops have an integrator (the flow), so z ends at the step
-    t, q = step_response(model, scheme, gains, step, t_end=3.0, n=301)
+    q = step_response(model, scheme, gains, step, np.linspace(0.0, 3.0, 301)).q
     assert q[-1, 2] == pytest.approx(2e-3, rel=1e-3)
 
 
