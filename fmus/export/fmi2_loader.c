@@ -217,25 +217,17 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, f
     return bridge.SetupExperiment(c, tolDefined, tol, start, stopDefined, stop);
 }
 
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    READY_OR(fmi2Error);
-    return bridge.EnterInitializationMode(c);
-}
-
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    READY_OR(fmi2Error);
-    return bridge.ExitInitializationMode(c);
-}
-
-EXPORT fmi2Status fmi2Terminate(fmi2Component c) {
-    READY_OR(fmi2Error);
-    return bridge.Terminate(c);
-}
-
-EXPORT fmi2Status fmi2Reset(fmi2Component c) {
-    READY_OR(fmi2Error);
-    return bridge.Reset(c);
-}
+/* The calls that take the instance alone. */
+#define INSTANCE_CALL(name)                         \
+    EXPORT fmi2Status fmi2##name(fmi2Component c) { \
+        READY_OR(fmi2Error);                        \
+        return bridge.name(c);                      \
+    }
+INSTANCE_CALL(EnterInitializationMode)
+INSTANCE_CALL(ExitInitializationMode)
+INSTANCE_CALL(Terminate)
+INSTANCE_CALL(Reset)
+INSTANCE_CALL(CancelStep)
 
 #define VALUE_ACCESS(Kind, ctype)                                                                        \
     EXPORT fmi2Status fmi2Get##Kind(fmi2Component c, const fmi2ValueReference vr[], size_t n, ctype v[]) {  \
@@ -304,11 +296,6 @@ EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueR
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     READY_OR(fmi2Error);
     return bridge.DoStep(c, t, h, noSetPrior);
-}
-
-EXPORT fmi2Status fmi2CancelStep(fmi2Component c) {
-    READY_OR(fmi2Error);
-    return bridge.CancelStep(c);
 }
 
 #define STATUS_ACCESS(Kind, ctype)                                                                       \
