@@ -152,19 +152,39 @@ def _digest(members: dict[str, bytes]) -> str:
     return h.hexdigest()[:12]
 
 
+_IMPORTING_CALLS = frozenset({"import_module", "__import__", "files", "find_spec", "import_from_path"})
+
+
 def rewrite_imports(source: str, names: dict[str, str], label: str) -> str:
     """`from fmus.x import y` -> `from fmus_<d>.x import y` (likewise `import a.b as c`); refuses
-    a plain `import fmus...` (it would bind another name) and any import the rewrite missed."""
+    what the rewrite cannot carry: a plain `import fmus...` (it would bind another name), an import
+    statement it missed (after a `;`, say), and a module named in a string (`importlib`)."""
     rewritten = _IMPORT_RE.sub(lambda m: m.group(1) + names[m.group(2)], source)
+    original = {new: old for old, new in names.items()}
+
+    def refuse(node: ast.AST, why: str) -> None:
+        raise HarnessError(f"line {node.lineno}: {why}", label)
+
     for node in ast.walk(ast.parse(rewritten, filename=label)):
         if isinstance(node, ast.Import):
             for alias in node.names:
-                top = alias.name.split(".")[0]
-                if top in names or (top in names.values() and alias.asname is None):
-                    raise HarnessError(f"line {node.lineno}: use `from {alias.name} import ...`", label)
+                top, _, rest = alias.name.partition(".")
+                if top in names:
+                    refuse(node, f"import of {alias.name} not rewritten (one import per line)")
+                if top in original and alias.asname is None:
+                    spelled = ".".join(filter(None, (original[top], rest)))
+                    refuse(node, f"use `from {spelled} import ...`: the bundled package is renamed")
         elif (isinstance(node, ast.ImportFrom) and node.level == 0 and node.module
               and node.module.split(".")[0] in names):
-            raise HarnessError(f"line {node.lineno}: import of {node.module} not rewritten", label)
+            refuse(node, f"import of {node.module} not rewritten (one import per line)")
+        elif isinstance(node, ast.Call):
+            func = node.func
+            called = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+            first = node.args[0] if node.args else None
+            named = first.value if isinstance(first, ast.Constant) and isinstance(first.value, str) else ""
+            if called in _IMPORTING_CALLS and named.split(".")[0] in names:
+                refuse(node, f"{called}({named!r}) names a bundled module by a string: "
+                             "the build renames it; import it with a `from` statement")
     return rewritten
 
 

@@ -165,14 +165,14 @@ class TableSlave(Fmi2Slave):
 
     def _refresh_feedthrough(self) -> None:
         """Recompute the feed-through outputs; a ModelError leaves them NaN and is raised to the
-        get that asked (fmi2Error)."""
-        self._stale = False
+        get that asked (fmi2Error), and by every later get until the inputs are valid."""
         try:
             self.feedthrough()
         except ModelError as err:
             for vr in self._feedthrough_vrs:
                 self.values[self._names[vr]] = math.nan
             raise ModelError(f"feed-through outputs at the new inputs: {err}") from None
+        self._stale = False
 
     def _fmi_variable(self, var: Variable):
         causality = Fmi2Causality[var.causality]

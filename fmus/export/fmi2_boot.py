@@ -51,6 +51,19 @@ def _is_slave_class(obj: object) -> bool:
     return isinstance(obj, type) and any(base.__name__ == "Fmi2Slave" for base in obj.__mro__[1:])
 
 
+def _serve_from(folder: Path, digest: str) -> None:
+    """This FMU's packages, imported already from an earlier extraction (which a host may have
+    deleted since, as fmpy does after each simulate_fmu), also look in `folder` for submodules
+    not imported yet."""
+    for name, module in list(sys.modules.items()):
+        path = getattr(module, "__path__", None)
+        if not name.partition(".")[0].endswith(f"_{digest}") or not isinstance(path, list):
+            continue
+        package_dir = folder.joinpath(*name.split("."))
+        if package_dir.is_dir() and str(package_dir) not in path:
+            path.append(str(package_dir))
+
+
 def load_slave_class(resources: str, guid: str) -> type:
     """Import the FMU's slave module (named in resources/slavemodule.txt) and return the most
     derived Fmi2Slave subclass it defines."""
@@ -66,6 +79,8 @@ def load_slave_class(resources: str, guid: str) -> type:
         raise FileNotFoundError(f"{folder}/slavemodule.txt names {module_name!r}: no such module there")
     if resources not in sys.path:
         sys.path.insert(0, resources)
+    if module_name in sys.modules:  # the same code from another extraction of this FMU
+        _serve_from(folder, module_name.rpartition("_")[2])
     try:
         module = importlib.import_module(module_name)
     except ImportError as err:

@@ -9,18 +9,23 @@
  *   2. loads fmi2_python.so from its own folder (the bridge into the slave class) and forwards
  *      every FMI call to it.
  * A missing or unusable runtime is an fmi2Instantiate that returns NULL with a logged message
- * naming the file, never a crash. Neither library registers an exit handler or a destructor, and
+ * naming the file, never a crash. The first load is serialised within the FMU (a mutex) and across
+ * all FMUs of this build (a lock on the recorded libpython), so hosts may instantiate from threads. Neither library registers an exit handler or a destructor, and
  * the bridge is marked RTLD_NODELETE (the interpreter may hold pointers into it), so nothing of
  * ours runs when the host unloads the FMU or exits.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <errno.h>
+#include <fcntl.h>
 #include <limits.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -140,6 +145,20 @@ static int ensure_python(const char *resources, char *err, size_t errlen) {
     return 0;
 }
 
+/* Each FMU carries its own copy of this library, so load_lock serialises the instances of one
+ * FMU only. The interpreter start is serialised across every FMU built with this Python by a lock
+ * on the recorded libpython (one file for all of them); closing the descriptor releases it.
+ * -1: nothing to lock (no libpython recorded: a Python host, whose interpreter already runs). */
+static int start_lock(const char *resources) {
+    char libpython[PATH_MAX];
+    if (config_value(resources, "libpython", libpython, sizeof libpython) != 0 || !libpython[0]) return -1;
+    int fd = open(libpython, O_RDONLY | O_CLOEXEC);
+    if (fd >= 0)
+        while (flock(fd, LOCK_EX) != 0 && errno == EINTR) {
+        }
+    return fd;
+}
+
 static int load_bridge(const char *resources, char *err, size_t errlen) {
     if (bridge_ready) return 0;
     if (ensure_python(resources, err, errlen) != 0) return -1;
@@ -190,7 +209,9 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         return NULL;
     }
     pthread_mutex_lock(&load_lock);
+    int lock = bridge_ready ? -1 : start_lock(resources);
     int rc = load_bridge(resources, err, sizeof err);
+    if (lock >= 0) close(lock);
     pthread_mutex_unlock(&load_lock);
     if (rc != 0) {
         host_log(functions, instanceName, "fmi2Instantiate: %s", err);

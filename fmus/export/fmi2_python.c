@@ -88,10 +88,14 @@ static fmi2Status flush_log(const Instance *c) {
     if (!c->slave) return worst;
     PyObject *queue = PyObject_GetAttrString(c->slave, "log_queue");
     if (!queue) { PyErr_Clear(); return worst; }
-    if (PyList_Check(queue)) {
-        Py_ssize_t n = PyList_GET_SIZE(queue);
+    /* take the messages out first: formatting one runs Python code, which may touch the queue */
+    PyObject *messages = PyList_Check(queue) ? PyList_GetSlice(queue, 0, PyList_GET_SIZE(queue)) : NULL;
+    if (messages) PyList_SetSlice(queue, 0, PyList_GET_SIZE(messages), NULL);
+    if (PyErr_Occurred()) PyErr_Clear();
+    if (messages) {
+        Py_ssize_t n = PyList_GET_SIZE(messages);
         for (Py_ssize_t i = 0; i < n; ++i) {
-            PyObject *msg = PyList_GET_ITEM(queue, i);
+            PyObject *msg = PyList_GET_ITEM(messages, i);
             PyObject *status = PyObject_GetAttrString(msg, "status");
             PyObject *category = PyObject_GetAttrString(msg, "category");
             PyObject *text = PyObject_GetAttrString(msg, "msg");
@@ -108,7 +112,7 @@ static fmi2Status flush_log(const Instance *c) {
             Py_XDECREF(text);
             Py_XDECREF(text_str);
         }
-        PyList_SetSlice(queue, 0, n, NULL);
+        Py_DECREF(messages);
     }
     Py_DECREF(queue);
     return worst;
@@ -196,6 +200,22 @@ static int read_config(const char *cfg_path, PyConfig *config, char *err, size_t
     return 0;
 }
 
+/* 1 if one of the recorded paths holds the standard library (os.py and encodings/): a failed
+ * Py_InitializeFromConfig would leave the runtime unusable for every later FMU in the process. */
+static int has_stdlib(const PyConfig *config) {
+    for (Py_ssize_t i = 0; i < config->module_search_paths.length; ++i) {
+        char os_py[PATH_MAX], encodings[PATH_MAX];
+        snprintf(os_py, sizeof os_py, "%ls/os.py", config->module_search_paths.items[i]);
+        snprintf(encodings, sizeof encodings, "%ls/encodings/__init__.py", config->module_search_paths.items[i]);
+        FILE *a = fopen(os_py, "r"), *b = fopen(encodings, "r");
+        int found = a && b;
+        if (a) fclose(a);
+        if (b) fclose(b);
+        if (found) return 1;
+    }
+    return 0;
+}
+
 /* Start an interpreter unless the host runs one; then load resources/fmi2_boot.py (once per FMU
  * binary). Returns 0, or -1 with a message in `err`. Called with the GIL NOT held. */
 EXPORT int fmi2py_init(const char *resources, char *err, size_t errlen) {
@@ -209,6 +229,12 @@ EXPORT int fmi2py_init(const char *resources, char *err, size_t errlen) {
         config.write_bytecode = 0;            /* never write into the FMU's folder */
         config.use_frozen_modules = 0;        /* stdlib from source: os.__file__ etc. as in python3 */
         if (read_config(cfg_path, &config, err, errlen) != 0) {
+            PyConfig_Clear(&config);
+            return -1;
+        }
+        if (!has_stdlib(&config)) {
+            snprintf(err, errlen, "the embedded Python did not start: the standard library recorded at build "
+                     "time is gone (no os.py and encodings/ in the paths of %s)", cfg_path);
             PyConfig_Clear(&config);
             return -1;
         }
@@ -237,7 +263,7 @@ EXPORT int fmi2py_init(const char *resources, char *err, size_t errlen) {
     fseek(f, 0, SEEK_END);
     long size = ftell(f);
     fseek(f, 0, SEEK_SET);
-    source = malloc((size_t)size + 1);
+    source = size >= 0 ? malloc((size_t)size + 1) : NULL;
     if (!source || fread(source, 1, (size_t)size, f) != (size_t)size) {
         snprintf(err, errlen, "cannot read %s", boot_path);
         fclose(f);
@@ -356,54 +382,43 @@ EXPORT fmi2Status fmi2py_SetDebugLogging(fmi2Component component, fmi2Boolean lo
     return fmi2OK;
 }
 
-/* A method call without arguments (or with a format) whose result is ignored. */
-static fmi2Status call_method(Instance *c, const char *function, const char *method, const char *format, ...) {
+/* A method call without arguments whose result is ignored. */
+static fmi2Status call_method(Instance *c, const char *function, const char *method) {
     if (!c) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
-    PyObject *callable = PyObject_GetAttrString(c->slave, method);
-    PyObject *args = NULL, *result = NULL;
-    if (callable) {
-        va_list va;
-        va_start(va, format);
-        args = format ? Py_VaBuildValue(format, va) : PyTuple_New(0);
-        va_end(va);
-        if (args && !PyTuple_Check(args)) {
-            PyObject *tuple = PyTuple_Pack(1, args);
-            Py_DECREF(args);
-            args = tuple;
-        }
-        if (args) result = PyObject_Call(callable, args, NULL);
-    }
+    PyObject *result = PyObject_CallMethod(c->slave, method, NULL);
     fmi2Status status = finish(c, result, fmi2OK, function);
     Py_XDECREF(result);
-    Py_XDECREF(args);
-    Py_XDECREF(callable);
     PyGILState_Release(gil);
     return status;
 }
 
-EXPORT fmi2Status fmi2py_SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                                         fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+EXPORT fmi2Status fmi2py_SetupExperiment(fmi2Component component, fmi2Boolean toleranceDefined,
+                                         fmi2Real tolerance, fmi2Real startTime, fmi2Boolean stopTimeDefined,
+                                         fmi2Real stopTime) {
+    Instance *c = component;
     if (!c) return fmi2Error;
-    ((Instance *)c)->last_successful_time = startTime;
+    c->last_successful_time = startTime;
     PyGILState_STATE gil = PyGILState_Ensure();
-    PyObject *tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : Py_NewRef(Py_None);
-    PyObject *stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : Py_NewRef(Py_None);
+    PyObject *result = PyObject_CallMethod(c->slave, "setup_experiment", "(dNN)", startTime,
+                                           stopTimeDefined ? PyFloat_FromDouble(stopTime) : Py_NewRef(Py_None),
+                                           toleranceDefined ? PyFloat_FromDouble(tolerance) : Py_NewRef(Py_None));
+    fmi2Status status = finish(c, result, fmi2OK, "fmi2SetupExperiment");
+    Py_XDECREF(result);
     PyGILState_Release(gil);
-    fmi2Status status = call_method(c, "fmi2SetupExperiment", "setup_experiment", "(dNN)", startTime, stop, tol);
     return status;
 }
 
 EXPORT fmi2Status fmi2py_EnterInitializationMode(fmi2Component c) {
-    return call_method(c, "fmi2EnterInitializationMode", "enter_initialization_mode", NULL);
+    return call_method(c, "fmi2EnterInitializationMode", "enter_initialization_mode");
 }
 
 EXPORT fmi2Status fmi2py_ExitInitializationMode(fmi2Component c) {
-    return call_method(c, "fmi2ExitInitializationMode", "exit_initialization_mode", NULL);
+    return call_method(c, "fmi2ExitInitializationMode", "exit_initialization_mode");
 }
 
 EXPORT fmi2Status fmi2py_Terminate(fmi2Component c) {
-    return call_method(c, "fmi2Terminate", "terminate", NULL);
+    return call_method(c, "fmi2Terminate", "terminate");
 }
 
 EXPORT fmi2Status fmi2py_Reset(fmi2Component component) {
@@ -417,6 +432,7 @@ EXPORT fmi2Status fmi2py_Reset(fmi2Component component) {
     fmi2Status status = fmi2OK;
     if (fresh) {
         Py_XSETREF(c->slave, fresh);
+        c->last_successful_time = 0.0;
         status = finish(c, fresh, fmi2OK, "fmi2Reset");
     } else {
         log_exception(c, "fmi2Reset");
@@ -704,8 +720,10 @@ EXPORT fmi2Status fmi2py_GetIntegerStatus(fmi2Component c, const fmi2StatusKind 
 }
 
 EXPORT fmi2Status fmi2py_GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    (void)s; (void)value;
-    return c ? fmi2Discard : fmi2Error;
+    if (!c || !value) return fmi2Error;
+    if (s != fmi2Terminated) return fmi2Discard;
+    *value = fmi2False; /* the slaves never ask the master to stop */
+    return fmi2OK;
 }
 
 EXPORT fmi2Status fmi2py_GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {

@@ -10,12 +10,14 @@ from pathlib import Path
 
 import pytest
 
+from harness.build import FMU_SOURCES
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 TOY_SCRIPT = HERE / "toy_host_fmu.py"
 TOY_README = HERE / "toy_README.md"
-#: The real FMUs the importer must run (when their adapters exist).
-REAL_FMUS = ("PlatformDynamics", "HydraulicActuator", "Setpoint", "RateController", "ForceController")
+#: The real FMUs the importer must run: every FMU the project builds.
+REAL_FMUS = tuple(source.model_name for source in FMU_SOURCES)
 
 
 @dataclass(frozen=True)
@@ -59,21 +61,32 @@ def unzip(fmu: Path, dest: Path, name: str) -> BuiltFmu:
     return BuiltFmu(name, fmu, dest, md.coSimulation.modelIdentifier, md.guid)
 
 
-@pytest.fixture(scope="session")
-def host_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """tests/host/fmi2_host.c compiled with the machine's C compiler (once per session)."""
+def _compile_host(source: str, folder: Path, *libs: str) -> Path:
+    """tests/host/<source> compiled with the machine's C compiler."""
     import fmpy
 
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler on this machine")
     include = Path(fmpy.__file__).parent / "c-code"
-    exe = tmp_path_factory.mktemp("host") / "fmi2_host"
+    exe = folder / Path(source).stem
     cmd = [cc, "-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{include}", "-o", str(exe),
-           str(HERE / "fmi2_host.c"), "-ldl"]
+           str(HERE / source), "-ldl", *libs]
     result = subprocess.run(cmd, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     return exe
+
+
+@pytest.fixture(scope="session")
+def host_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The generic FMI 2.0 host tests/host/fmi2_host.c (compiled once per session)."""
+    return _compile_host("fmi2_host.c", tmp_path_factory.mktemp("host"))
+
+
+@pytest.fixture(scope="session")
+def threads_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/host/fmi2_threads.c: several FMUs instantiated at the same moment from threads."""
+    return _compile_host("fmi2_threads.c", tmp_path_factory.mktemp("threads"), "-lpthread")
 
 
 @pytest.fixture(scope="session")

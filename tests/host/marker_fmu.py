@@ -1,5 +1,6 @@
-"""A one-output FMU for the side-by-side test: `marker` is `BUILD_MARKER` of the bundled
-`fmus.common.errors` (the test bundles two copies of the package that differ only there)."""
+"""A one-output FMU for the Python-host tests: `marker` is `BUILD_MARKER` of the bundled
+`fmus.common.errors` (a test bundles two copies of the package that differ only there); its first
+step imports a module lazily (a test deletes the first extraction before that)."""
 
 from __future__ import annotations
 
@@ -17,4 +18,7 @@ class Marker(TableSlave):
         self.values["marker"] = float(getattr(errors, "BUILD_MARKER", 0.0))
 
     def step(self, t: float, h: float) -> None:
+        from fmus.hydraulics import valves  # imported lazily, on the first step only
+
+        assert valves.__name__.endswith("hydraulics.valves")
         self.setup()

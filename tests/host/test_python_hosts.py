@@ -24,7 +24,7 @@ SIMULATE = """
 import sys
 from fmpy import simulate_fmu
 result = simulate_fmu(sys.argv[1], stop_time=0.02, output_interval=1e-3)
-print("z", result["z"][-1])
+print("z", result["z"][-1], "numba" in sys.modules)
 """
 
 SLAVE = """
@@ -42,7 +42,7 @@ slave.exitInitializationMode()
 for k in range(20):
     slave.doStep(currentCommunicationPoint=k * 1e-3, communicationStepSize=1e-3)
 vr = {v.name: v.valueReference for v in md.modelVariables}
-print("z", slave.getReal([vr["z"]])[0])
+print("z", slave.getReal([vr["z"]])[0], "numba" in sys.modules)
 if free:
     slave.terminate()
     slave.freeInstance()
@@ -57,6 +57,7 @@ def test_fmpy_scripts_exit_zero_with_numba(script: str, mode: str,
         proc = run_script(script, str(fmu.fmu), mode)
         assert proc.returncode == 0, proc.stderr[-3000:]
         assert proc.stdout.startswith("z 1.39"), proc.stdout  # the platform sags from 1.40 m, no forces
+        assert proc.stdout.split()[-1] == "True", "numba was not loaded by the FMU"
 
 
 def test_two_builds_of_one_fmu_each_run_their_own_code(tmp_path: Path) -> None:
@@ -93,3 +94,33 @@ def test_two_builds_of_one_fmu_each_run_their_own_code(tmp_path: Path) -> None:
     proc = run_script(code, *(arg for f in folders for arg in (str(f.unzipped), f.guid)))
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert proc.stdout.split() == ["[1.0,", "2.0]", "False"]
+
+
+def test_a_later_extraction_serves_lazy_imports_after_the_first_is_deleted(tmp_path: Path) -> None:
+    """fmpy extracts an FMU anew for each simulate_fmu and deletes the folder afterwards; the code
+    stays imported. A module first imported in a later run must come from the later folder."""
+    from harness.fmi_export import build_python_fmu
+
+    fmu = build_python_fmu(HERE / "marker_fmu.py", tmp_path / "Marker.fmu")
+    code = """
+    import shutil, sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(sys.argv[1])
+    for run in range(2):
+        folder = extract(sys.argv[1])
+        s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier="Marker", instanceName=f"m{run}")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        if run == 1:  # the first step imports a module the first run never needed
+            s.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.1)
+        s.terminate()
+        s.freeInstance()
+        shutil.rmtree(folder)
+    print("ok")
+    """
+    proc = run_script(code, str(fmu))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip() == "ok"
