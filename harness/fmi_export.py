@@ -238,7 +238,7 @@ def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None
 
 def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE, project_root: Path = REPO_ROOT) -> None:
     """Rewrite the pythonfmu-built archive `fmu_path` in place for our export library."""
-    from harness.fmu_postprocess import model_identifier
+    from harness.fmu_postprocess import model_identifier, replace_archive
 
     fmu_path = Path(fmu_path)
     identifier = model_identifier(fmu_path)
@@ -261,16 +261,12 @@ def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE, project_root: Pa
         f"{BINARY_DIR}/{BRIDGE_NAME}": bridge.read_bytes(),
         **{f"resources/{n}": d for n, d in sorted(renamed.items())},
     }
-    fd, tmp_name = tempfile.mkstemp(prefix=fmu_path.name + ".", suffix=".tmp", dir=fmu_path.parent)
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(tmp_name, "w", zipfile.ZIP_DEFLATED) as zout:
-            for name, data in members.items():
-                info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
-                zout.writestr(info, data)
-        os.replace(tmp_name, fmu_path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+
+    def write(zout: zipfile.ZipFile) -> None:
+        for name, data in members.items():
+            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+            zout.writestr(info, data)
+
+    replace_archive(fmu_path, write)

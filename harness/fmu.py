@@ -4,8 +4,8 @@ Every FMI call goes through the raw ctypes function (no per-call allocation, no 
 overhead) and its status is checked: fmi2Warning is reported as one `harness: warning:` line on
 stderr (at most `MAX_WARNINGS` per component) and the run goes on, as in fmpy; anything worse raises
 `StepFailedError` naming the component, the time and the FMU's last log messages (captured with a
-logger callback, dispatched by instance name). pythonfmu 0.7 reports a failed `do_step` as
-fmi2Discard and a Python exception as fmi2Fatal (CONVENTIONS.md).
+logger callback, dispatched by instance name). Our FMUs report a refused `do_step` as fmi2Discard
+and a failure a call detected as fmi2Error (fmus/export/README.md).
 
 The culprit: the error log messages of all instances are numbered in the order they arrive. When a
 call fails, the component named is the one that logged the first error of the run, if that is not
@@ -165,7 +165,7 @@ class _Block:
 class FmuSlave:
     """One instance of an extracted FMU under fmpy's FMU2Slave (FMI 2.0 co-simulation).
 
-    After fmi2Fatal no FMI function may be called on any instance (and pythonfmu FMUs share one
+    After fmi2Fatal no FMI function may be called on any instance (Python FMUs may share one
     interpreter), so once any instance returned fmi2Fatal, `terminate` and `free` do nothing.
     """
 
@@ -333,8 +333,8 @@ class FmuSlave:
 
     def exit_initialization_mode(self) -> None:
         self._check(self._fns["fmi2ExitInitializationMode"](self.component), "fmi2ExitInitializationMode")
-        # An FMU may accept initialisation with an OK status yet log an error (pythonfmu cannot return
-        # fmi2Error; ours then fail their first step): stop here, before any output is recorded.
+        # An FMU may accept initialisation with an OK status yet log an error (a pythonfmu 0.7 binary
+        # cannot return fmi2Error): stop here, before any output is recorded.
         if self.name in _FIRST_ERROR:
             self.raise_failure("initialisation failed")
 

@@ -33,6 +33,21 @@ def model_identifier(fmu_path: Path) -> str:
     return cs.get("modelIdentifier", "")
 
 
+def replace_archive(fmu_path: Path, write: Callable[[zipfile.ZipFile], None]) -> None:
+    """Write a new archive with `write(zout)` beside `fmu_path`, then move it over `fmu_path`
+    (the old archive may still be read by `write`); on any failure nothing is replaced."""
+    fmu_path = Path(fmu_path)
+    fd, tmp_name = tempfile.mkstemp(prefix=fmu_path.name + ".", suffix=".tmp", dir=fmu_path.parent)
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(tmp_name, "w") as zout:
+            write(zout)
+        os.replace(tmp_name, fmu_path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+
+
 def _rewrite_zip(
     fmu_path: Path,
     replace: Mapping[str, Callable[[bytes], bytes]] = {},  # noqa: B006 - read-only
@@ -43,10 +58,9 @@ def _rewrite_zip(
     missing = set(replace) - set(zipfile.ZipFile(fmu_path).namelist())
     if missing:
         raise FileNotFoundError(f"{fmu_path}: no member(s) {sorted(missing)}")
-    fd, tmp_name = tempfile.mkstemp(prefix=fmu_path.name + ".", suffix=".tmp", dir=fmu_path.parent)
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(fmu_path) as zin, zipfile.ZipFile(tmp_name, "w") as zout:
+
+    def write(zout: zipfile.ZipFile) -> None:
+        with zipfile.ZipFile(fmu_path) as zin:
             for info in zin.infolist():
                 if info.filename in add:
                     continue
@@ -54,13 +68,11 @@ def _rewrite_zip(
                 if info.filename in replace:
                     data = replace[info.filename](data)
                 zout.writestr(info, data)
-            for name, data in add.items():
-                zout.writestr(zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0)), data,
-                              compress_type=zipfile.ZIP_DEFLATED)
-        os.replace(tmp_name, fmu_path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+        for name, data in add.items():
+            zout.writestr(zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0)), data,
+                          compress_type=zipfile.ZIP_DEFLATED)
+
+    replace_archive(fmu_path, write)
 
 
 # --------------------------------------------------------------------------------- markdown

@@ -99,7 +99,7 @@ def main(argv: list[str]) -> int:
         else:
             print(f"ok {index}", flush=True)
     sys.stdout.flush()
-    os._exit(0)  # pythonfmu 0.7's library may abort at exit (harness.cli.entry)
+    os._exit(0)  # an FMU built by pythonfmu 0.7 itself (not ours) may abort at exit
 
 
 if __name__ == "__main__":

@@ -701,10 +701,16 @@ EXPORT fmi2Status fmi2py_CancelStep(fmi2Component c) {
     return unsupported(c, "fmi2CancelStep (doStep is never asynchronous)");
 }
 
-EXPORT fmi2Status fmi2py_GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
-    (void)s; (void)value;
-    return c ? fmi2Discard : fmi2Error;
-}
+/* Status kinds with no value here (no asynchronous doStep): fmi2Discard, as FMI 2.0 says. */
+#define NO_STATUS(Kind, ctype)                                                                     \
+    EXPORT fmi2Status fmi2py_Get##Kind##Status(fmi2Component c, const fmi2StatusKind s, ctype *value) { \
+        (void)s;                                                                                   \
+        (void)value;                                                                               \
+        return c ? fmi2Discard : fmi2Error;                                                        \
+    }
+NO_STATUS(, fmi2Status)
+NO_STATUS(Integer, fmi2Integer)
+NO_STATUS(String, fmi2String)
 
 EXPORT fmi2Status fmi2py_GetRealStatus(fmi2Component component, const fmi2StatusKind s, fmi2Real *value) {
     Instance *c = component;
@@ -714,19 +720,9 @@ EXPORT fmi2Status fmi2py_GetRealStatus(fmi2Component component, const fmi2Status
     return fmi2OK;
 }
 
-EXPORT fmi2Status fmi2py_GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
-    (void)s; (void)value;
-    return c ? fmi2Discard : fmi2Error;
-}
-
 EXPORT fmi2Status fmi2py_GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     if (!c || !value) return fmi2Error;
     if (s != fmi2Terminated) return fmi2Discard;
     *value = fmi2False; /* the slaves never ask the master to stop */
     return fmi2OK;
-}
-
-EXPORT fmi2Status fmi2py_GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
-    (void)s; (void)value;
-    return c ? fmi2Discard : fmi2Error;
 }
