@@ -44,9 +44,13 @@ def law_figures() -> dict[str, float]:
     """In-process cost (us) of the pure laws at the nominal pose with small errors."""
     from fmus.common.kinematics import Geometry
     from fmus.common.parameters import REFERENCE
-    from fmus.controllers.force_control import ConditionLimits, ForceControlLaw, ForceControlOptions
-    from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
-    from fmus.controllers.rate_control import rate_control
+    from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
+    from fmus.controllers.force_controller.force_control import (
+        ConditionLimits,
+        ForceControlLaw,
+        ForceControlOptions,
+    )
+    from fmus.controllers.rate_controller.rate_control import rate_control
 
     geometry = Geometry.reference()
     pose_d = np.array(REFERENCE.nominal_pose, dtype=float)

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from fmus.common.kinematics import Geometry  # noqa: E402
-from fmus.controllers.linear_analysis import closed_loop_poles, gain_margin, linear_model  # noqa: E402
+from fmus.controllers.design.linear_analysis import closed_loop_poles, gain_margin, linear_model  # noqa: E402
 from studies.workspace import reach as ws  # noqa: E402
 from studies.workspace.linear import PAPER_MOVE, SCHEMES, holding_forces, linear_response, pose_rows  # noqa: E402
 

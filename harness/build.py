@@ -7,6 +7,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from fmus.common import vocabulary as vocab
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 FMUS_PACKAGE = REPO_ROOT / "fmus"
 BUILD_DIR = REPO_ROOT / "build"
@@ -20,18 +22,20 @@ class FmuSource:
     script: Path
     readme: Path
 
+    @property
+    def module(self) -> str:
+        """The adapter's dotted module name (e.g. `fmus.hydraulics.hydraulic_actuator_fmu`)."""
+        return ".".join(self.script.relative_to(REPO_ROOT).with_suffix("").parts)
+
+
+#: the README documenting each model (the three controllers share one until each has its own)
+_README = {"Setpoint": "controllers/README.md", "RateController": "controllers/README.md",
+           "ForceController": "controllers/README.md"}
 
 FMU_SOURCES: tuple[FmuSource, ...] = tuple(
-    FmuSource(name, FMUS_PACKAGE / folder / script, FMUS_PACKAGE / folder / "README.md")
-    for name, folder, script in (
-        ("PlatformDynamics", "platform_dynamics", "platform_dynamics_fmu.py"),
-        ("HydraulicActuator", "hydraulics", "hydraulic_actuator_fmu.py"),
-        ("Setpoint", "controllers", "setpoint_fmu.py"),
-        ("RateController", "controllers", "rate_controller_fmu.py"),
-        ("ForceController", "controllers", "force_controller_fmu.py"),
-        ("Environment", "environment", "environment_fmu.py"),
-        ("WrenchSetpoint", "environment", "wrench_setpoint_fmu.py"),
-    )
+    FmuSource(m.name, FMUS_PACKAGE / m.folder / m.adapter,
+              FMUS_PACKAGE / _README.get(m.name, f"{m.folder}/README.md"))
+    for m in vocab.MODELS
 )
 
 

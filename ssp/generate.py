@@ -25,28 +25,25 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from fmus.common import vocabulary as vocab
 from fmus.common.variables import Variable
-from fmus.controllers.linear_analysis import flow_feedforward_gain
+from fmus.controllers.design.linear_analysis import flow_feedforward_gain
 from fmus.controllers.tables import (
     FORCE_CONTROLLER_VARIABLES,
     RATE_CONTROLLER_VARIABLES,
     SETPOINT_VARIABLES,
 )
 from fmus.environment.table import (
-    COMMAND_OUTPUTS,
     ENVIRONMENT_VARIABLES,
     TOOL_HEIGHT,
-    WRENCH_OUTPUTS,
     WRENCH_SETPOINT_VARIABLES,
 )
 from fmus.hydraulics.table import VARIABLES as ACTUATOR_VARIABLES
+from fmus.hydraulics.valves import PROPORTIONAL, SERVO
 from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
-from fmus.platform_dynamics.table import WRENCH_INPUTS as PLATFORM_WRENCH_INPUTS
 from harness.ssp_write import PARAMETER_SET_NAME, SystemWriter, write_ssv
 
 SSP_DIR = Path(__file__).resolve().parent
-N_LIMBS = 6
-SERVO, PROPORTIONAL = 1, 2
 
 #: Scenario defaults: the paper's move (z 1.400 -> 1.402 m at t = 0.1 s).
 STOP_TIME = {"step_rate": 2.5, "step_force": 0.4, "step_force_ff": 0.4}
@@ -62,9 +59,6 @@ STOP_TIME.update({"paper_step_rate": 0.6, "paper_step_force": 0.4, "paper_step_f
 BASE_STEP = {"step_rate": 5e-4, "step_force": 1e-4, "step_force_ff": 1e-4}
 BASE_STEP.update({paper: BASE_STEP[ref] for paper, ref in PAPER.items()})
 
-POSE = ("x", "y", "z", "alpha", "beta", "gamma")
-TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
-DESIRED = tuple(f"{a}_d" for a in POSE + TWIST)
 
 
 @dataclass(frozen=True)
@@ -102,11 +96,11 @@ class Model:
         return rows
 
 
-PLATFORM = Model("PlatformDynamics", PLATFORM_VARIABLES)
-ACTUATOR = Model("HydraulicActuator", ACTUATOR_VARIABLES)
-SETPOINT = Model("Setpoint", SETPOINT_VARIABLES)
-RATE = Model("RateController", RATE_CONTROLLER_VARIABLES)
-FORCE = Model("ForceController", FORCE_CONTROLLER_VARIABLES)
+PLATFORM = Model(vocab.PLATFORM_DYNAMICS.name, PLATFORM_VARIABLES)
+ACTUATOR = Model(vocab.HYDRAULIC_ACTUATOR.name, ACTUATOR_VARIABLES)
+SETPOINT = Model(vocab.SETPOINT_MODEL.name, SETPOINT_VARIABLES)
+RATE = Model(vocab.RATE_CONTROLLER.name, RATE_CONTROLLER_VARIABLES)
+FORCE = Model(vocab.FORCE_CONTROLLER.name, FORCE_CONTROLLER_VARIABLES)
 
 
 def parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
@@ -137,8 +131,8 @@ def paper_parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
     values = component_values(calibrated_parameters())
     hold = {"init_mode": 2, **values["actuator"]}
     g = CALIBRATED_FORCE_GAINS
-    force = {"kf": g.kf, **{f"Kp_{a}": k for a, k in zip(POSE, g.Kp, strict=True)},
-             **{f"Kv_{a}": k for a, k in zip(POSE, g.Kv, strict=True)}}
+    force = {"kf": g.kf, **{f"Kp_{a}": k for a, k in zip(vocab.POSE, g.Kp, strict=True)},
+             **{f"Kv_{a}": k for a, k in zip(vocab.POSE, g.Kv, strict=True)}}
     return {
         "paper_platform.ssv": (PLATFORM, values["platform"]),
         "paper_actuator_servovalve.ssv": (ACTUATOR, {**hold, "valve_type": SERVO}),
@@ -159,9 +153,6 @@ class Variant:
     setpoint_ssv: str
     controller_ssv: str | None  # None: the base scenario's
 
-
-def _limb(name: str, k: int) -> str:
-    return f"{name}[{k}]"
 
 
 def scenario(name: str, variant: Variant | None = None) -> SystemWriter:
@@ -187,32 +178,14 @@ def scenario(name: str, variant: Variant | None = None) -> SystemWriter:
         title, stop, step = variant.name, variant.stop, variant.step
         setpoint_ssv, controller_ssv = variant.setpoint_ssv, variant.controller_ssv or controller_ssv
     system = SystemWriter(title, start=0.0, stop=stop, step=step)
-    system.component("setpoint", SETPOINT.source, SETPOINT.connectors(), parameters=setpoint_ssv)
-    system.component("controller", controller.source, controller.connectors(), parameters=controller_ssv)
-    for k in range(1, N_LIMBS + 1):
-        system.component(f"actuator{k}", ACTUATOR.source, ACTUATOR.connectors(), parameters=actuator_ssv)
-    system.component("platform", PLATFORM.source, PLATFORM.connectors(), parameters=platform_ssv)
+    system.component(vocab.SETPOINT, SETPOINT.source, SETPOINT.connectors(), parameters=setpoint_ssv)
+    system.component(vocab.CONTROLLER, controller.source, controller.connectors(), parameters=controller_ssv)
+    for k in vocab.LIMBS:
+        system.component(vocab.actuator(k), ACTUATOR.source, ACTUATOR.connectors(), parameters=actuator_ssv)
+    system.component(vocab.PLATFORM, PLATFORM.source, PLATFORM.connectors(), parameters=platform_ssv)
 
-    for signal in DESIRED:
-        system.connect("setpoint", signal, "controller", signal)
-    for k in range(1, N_LIMBS + 1):
-        actuator = f"actuator{k}"
-        system.connect("platform", _limb("L", k), actuator, "L")
-        system.connect("platform", _limb("Ldot", k), actuator, "Ldot")
-        system.connect(actuator, "F", "platform", _limb("F", k))
-        system.connect("platform", _limb("F_hold", k), actuator, "F_init")
-        if scheme == "rate":
-            system.connect("platform", _limb("L", k), "controller", _limb("L", k))
-            system.connect("platform", _limb("Ldot", k), "controller", _limb("Ldot", k))
-            system.connect("controller", _limb("i", k), actuator, "i")
-        else:
-            system.connect(actuator, "F_meas", "controller", _limb("F_meas", k))
-            system.connect("platform", _limb("L", k), "controller", _limb("L", k))
-            system.connect("platform", _limb("Ldot", k), "controller", _limb("Ldot", k))
-            system.connect("controller", _limb("xs", k), actuator, "xs_cmd")
-    if scheme == "force":
-        for signal in POSE + TWIST:
-            system.connect("platform", signal, "controller", signal)
+    for connection in vocab.scheme_connections(scheme):
+        system.connect(*connection)
     return system
 
 
@@ -220,8 +193,8 @@ SCENARIOS = ("step_rate", "step_force", "step_force_ff", *PAPER)
 
 
 # --------------------------------------------------------------------------- force control (issue 15)
-ENVIRONMENT = Model("Environment", ENVIRONMENT_VARIABLES)
-WRENCH_SETPOINT = Model("WrenchSetpoint", WRENCH_SETPOINT_VARIABLES)
+ENVIRONMENT = Model(vocab.ENVIRONMENT_MODEL.name, ENVIRONMENT_VARIABLES)
+WRENCH_SETPOINT = Model(vocab.WRENCH_SETPOINT.name, WRENCH_SETPOINT_VARIABLES)
 FORCE_SCENARIOS = ("contact_force", "contact_rate", "reduced_gravity", "reduced_gravity_rate")
 FORCE_STOP_TIME = {"contact_force": 0.7, "contact_rate": 1.5, "reduced_gravity": 0.5,
                    "reduced_gravity_rate": 0.5}
@@ -275,17 +248,15 @@ def force_scenario(name: str) -> SystemWriter:
         "force_controller_contact.ssv" if contact else "force_controller_free.ssv")
     system = scenario(base, Variant(name, FORCE_STOP_TIME[name], FORCE_BASE_STEP[name], setpoint_ssv,
                                     controller_ssv))
-    system.component("environment", ENVIRONMENT.source, ENVIRONMENT.connectors(),
+    system.component(vocab.ENVIRONMENT, ENVIRONMENT.source, ENVIRONMENT.connectors(),
                      parameters="environment_contact.ssv" if contact else "environment_push.ssv")
-    for signal in POSE + TWIST:
-        system.connect("platform", signal, "environment", signal)
-    for out, inp in zip(WRENCH_OUTPUTS, PLATFORM_WRENCH_INPUTS, strict=True):
-        system.connect("environment", out, "platform", inp)
+    for connection in vocab.environment_connections():
+        system.connect(*connection)
     if base == "step_force":
-        system.component("force_command", WRENCH_SETPOINT.source, WRENCH_SETPOINT.connectors(),
+        system.component(vocab.FORCE_COMMAND, WRENCH_SETPOINT.source, WRENCH_SETPOINT.connectors(),
                          parameters="force_command_contact.ssv" if contact else "force_command_gravity.ssv")
-        for signal in COMMAND_OUTPUTS:
-            system.connect("force_command", signal, "controller", signal)
+        for connection in vocab.force_command_connections():
+            system.connect(*connection)
     return system
 
 

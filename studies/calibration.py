@@ -37,8 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from fmus.common.parameters import PlatformParameters
-from fmus.controllers.force_control import ForceGains
-from fmus.controllers.linear_analysis import (
+from fmus.controllers.design.linear_analysis import (
     gain_margin,
     linear_model,
     propose_force_gains,
@@ -46,7 +45,8 @@ from fmus.controllers.linear_analysis import (
     scaled_gains,
     step_response,
 )
-from fmus.controllers.rate_control import RateGains
+from fmus.controllers.force_controller.force_control import ForceGains
+from fmus.controllers.rate_controller.rate_control import RateGains
 from harness.build import scenario_path
 from harness.metrics import StepMetrics, step_metrics
 from studies.paper_set import OPEN, apply, fmu_sets, reference_values
@@ -58,7 +58,7 @@ PAPER_FORCE = 0.058  # s: "The final z-position is reached in 0.058s"
 PAPER_IMPROVEMENT = 0.53
 STEP = 2e-3  # m: the paper's move in z
 RATE_KV_RATIOS = np.array([0.0, 1e-4, 1e-3, 1e-2])  # kv / kp grid of the rate proposal
-FORCE_ZETA, FORCE_ZETA_MIN = 0.7, 0.2  # as the shipped force proposal (fmus/controllers/gains.py)
+FORCE_ZETA, FORCE_ZETA_MIN = 0.7, 0.2  # as the shipped force proposal (fmus/controllers/design/gains.py)
 #: co-simulated runs: stop time (s) and the stability-check window (s) per scheme
 RUNS = {"rate": ("step_rate", 0.7, 0.2), "force": ("step_force", 0.4, 0.1),
         "force_ff": ("step_force_ff", 0.4, 0.1)}

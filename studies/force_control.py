@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fmus.controllers import linear_analysis as la
+from fmus.controllers.design import linear_analysis as la
 from fmus.controllers.tables import force_settings
 from fmus.environment.contact import Push
 from fmus.environment.table import plane_contact, push_schedule

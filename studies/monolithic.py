@@ -49,9 +49,10 @@ from scipy.integrate import solve_ivp
 
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import jacobian_H
-from fmus.controllers.force_control import force_control, pose_twist_from_limbs
-from fmus.controllers.rate_control import desired_limbs, valve_currents
-from fmus.controllers.setpoint import SINE, SMOOTH, STEP, setpoint
+from fmus.common.vocabulary import DESIRED, N_LIMBS, POSE, TWIST
+from fmus.controllers.force_controller.force_control import force_control, pose_twist_from_limbs
+from fmus.controllers.rate_controller.rate_control import desired_limbs, valve_currents
+from fmus.controllers.setpoint.setpoint import SINE, SMOOTH, STEP, setpoint
 from fmus.controllers.tables import force_settings, rate_gains, setpoint_parameters
 from fmus.environment.contact import environment_wrench
 from fmus.environment.table import command_profile, commanded_wrench, plane_contact, push_schedule
@@ -67,7 +68,7 @@ from fmus.hydraulics.actuator import (
 from fmus.hydraulics.table import actuator_parameters, initial_actuator_state
 from fmus.platform_dynamics.rigid_body import RigidBodyModel
 from fmus.platform_dynamics.table import initial_pose, rigid_body_parameters
-from studies.scenario_values import DESIRED, N_LIMBS, POSE, TWIST, SystemSpec, read_system
+from studies.scenario_values import SystemSpec, read_system
 
 WRENCH_INPUTS = ("f_d_x", "f_d_y", "f_d_z", "m_d_alpha", "m_d_beta", "m_d_gamma")
 #: evaluation times inside a piece are kept this far from its end, so a step profile (which counts

@@ -19,8 +19,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
 from fmus.common.parameters import REFERENCE, PlatformParameters
-from fmus.controllers.force_control import ForceGains
-from fmus.controllers.rate_control import RateGains
+from fmus.controllers.force_controller.force_control import ForceGains
+from fmus.controllers.rate_controller.rate_control import RateGains
 
 #: Valve pressure drop at which a servovalve's flow is rated (Moog: 1000 psi = 70 bar across the
 #: valve, 35 bar per metering land).
@@ -187,7 +187,7 @@ def calibrated_parameters() -> PlatformParameters:
 
 
 #: The gains of the paper's rule at CALIBRATED: the linear proposals there (rate: kv/kp grid of
-#: studies.calibration; force: as fmus/controllers/gains.py) times sqrt(2)^rung, rounded to 3 digits
+#: studies.calibration; force: as fmus/controllers/design/gains.py) times sqrt(2)^rung, rounded to 3 digits
 #: (a test checks them against the proposals).
 CALIBRATED_RATE_GAINS = RateGains(kp=1.38, kv=1.38e-3)  # A/m, A.s/m
 CALIBRATED_FORCE_GAINS = ForceGains(

@@ -17,27 +17,20 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from fmus.common import vocabulary as vocab
 from harness.errors import ProblemsError
 from harness.run import RunOptions, prepare
 from harness.validate import coerce
 
-N_LIMBS = 6
-POSE = ("x", "y", "z", "alpha", "beta", "gamma")
-TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
-DESIRED = tuple(f"{a}_d" for a in POSE + TWIST)
-
 #: model name of each role
-SETPOINT_MODEL = "Setpoint"
-PLATFORM_MODEL = "PlatformDynamics"
-ACTUATOR_MODEL = "HydraulicActuator"
-RATE_MODEL = "RateController"
-FORCE_MODEL = "ForceController"
-ENVIRONMENT_MODEL = "Environment"
-WRENCH_SETPOINT_MODEL = "WrenchSetpoint"
-#: Environment wrench outputs -> PlatformDynamics external wrench inputs; WrenchSetpoint -> controller
-ENVIRONMENT_WRENCH = (("f_x", "f_ext_x"), ("f_y", "f_ext_y"), ("f_z", "f_ext_z"),
-                      ("m_x", "m_ext_x"), ("m_y", "m_ext_y"), ("m_z", "m_ext_z"))
-COMMANDED_WRENCH = ("f_d_x", "f_d_y", "f_d_z", "m_d_alpha", "m_d_beta", "m_d_gamma")
+SETPOINT_MODEL = vocab.SETPOINT_MODEL.name
+PLATFORM_MODEL = vocab.PLATFORM_DYNAMICS.name
+ACTUATOR_MODEL = vocab.HYDRAULIC_ACTUATOR.name
+RATE_MODEL = vocab.RATE_CONTROLLER.name
+FORCE_MODEL = vocab.FORCE_CONTROLLER.name
+ENVIRONMENT_MODEL = vocab.ENVIRONMENT_MODEL.name
+WRENCH_SETPOINT_MODEL = vocab.WRENCH_SETPOINT.name
+N_LIMBS = vocab.N_LIMBS
 
 Conn = tuple[str, str, str, str]  # (src, src_var, dst, dst_var)
 
@@ -73,10 +66,6 @@ class SystemSpec:
         return self.values[component]
 
 
-def _limb(name: str, k: int) -> str:
-    return f"{name}[{k}]"
-
-
 def standard_connections(
     scheme: str, setpoint: str, controller: str, platform: str, actuators: Sequence[str]
 ) -> tuple[set[Conn], set[Conn]]:
@@ -84,27 +73,11 @@ def standard_connections(
 
     Optional: `platform.F_hold[k] -> actuator_k.F_init` (the equilibrium start of init_mode 2).
     """
-    if scheme not in ("rate", "force"):
-        raise ValueError(f"unknown scheme {scheme!r}")
-    required: set[Conn] = {(setpoint, s, controller, s) for s in DESIRED}
-    optional: set[Conn] = set()
-    for k, act in enumerate(actuators, start=1):
-        required |= {
-            (platform, _limb("L", k), act, "L"),
-            (platform, _limb("Ldot", k), act, "Ldot"),
-            (act, "F", platform, _limb("F", k)),
-            (platform, _limb("L", k), controller, _limb("L", k)),
-            (platform, _limb("Ldot", k), controller, _limb("Ldot", k)),
-        }
-        if scheme == "rate":
-            required.add((controller, _limb("i", k), act, "i"))
-        else:
-            required.add((act, "F_meas", controller, _limb("F_meas", k)))
-            required.add((controller, _limb("xs", k), act, "xs_cmd"))
-        optional.add((platform, _limb("F_hold", k), act, "F_init"))
-    if scheme == "force":
-        required |= {(platform, s, controller, s) for s in POSE + TWIST}
-    return required, optional
+    actuators = tuple(actuators)
+    required = set(vocab.scheme_connections(scheme, setpoint=setpoint, controller=controller,
+                                            platform=platform, actuators=actuators,
+                                            with_equilibrium_start=False))
+    return required, set(vocab.equilibrium_start(platform, actuators))
 
 
 def _one(by_model: dict[str, list[str]], model: str, label: str) -> str:
@@ -162,13 +135,13 @@ def identify(
                 raise WiringError(f"{label}: actuator {dst} is fed by two limb lengths")
             limb_of[dst] = k
     by_limb = {k: a for a, k in limb_of.items()}
-    missing_limbs = [k for k in range(1, N_LIMBS + 1) if k not in by_limb]
+    missing_limbs = [k for k in vocab.LIMBS if k not in by_limb]
     if missing_limbs or len(by_limb) != N_LIMBS:
         raise WiringError(
             f"{label}: cannot tell which actuator drives limbs {missing_limbs} "
             f"(expected platform.L[k] -> actuator.L for k = 1..6)"
         )
-    actuators = tuple(by_limb[k] for k in range(1, N_LIMBS + 1))
+    actuators = tuple(by_limb[k] for k in vocab.LIMBS)
     required, optional = standard_connections(scheme, setpoint, controller, platform, actuators)
     required |= extra_connections(by_model, label, platform, controller)
     actual = set(connections)
@@ -191,12 +164,10 @@ def extra_connections(
     of a WrenchSetpoint (the controller's desired wrench), when the system has them (at most one each)."""
     required: set[Conn] = set()
     if by_model.get(ENVIRONMENT_MODEL):
-        env = _one(by_model, ENVIRONMENT_MODEL, label)
-        required |= {(platform, s, env, s) for s in POSE + TWIST}
-        required |= {(env, out, platform, inp) for out, inp in ENVIRONMENT_WRENCH}
+        required |= set(vocab.environment_connections(platform, _one(by_model, ENVIRONMENT_MODEL, label)))
     if by_model.get(WRENCH_SETPOINT_MODEL):
         command = _one(by_model, WRENCH_SETPOINT_MODEL, label)
-        required |= {(command, s, controller, s) for s in COMMANDED_WRENCH}
+        required |= set(vocab.force_command_connections(command, controller))
     return required
 
 
@@ -229,7 +200,8 @@ def read_system(path: Path | str, sets: Sequence[str] = ()) -> SystemSpec:
         role = {m: c for c, m in models.items() if m in (ENVIRONMENT_MODEL, WRENCH_SETPOINT_MODEL)}
         linked = set(conns)
         f_init = tuple(
-            (platform, _limb("F_hold", k), a, "F_init") in linked for k, a in enumerate(actuators, start=1)
+            vocab.Connection(platform, vocab.limb("F_hold", k), a, "F_init") in linked
+            for k, a in enumerate(actuators, start=1)
         )
         return SystemSpec(
             scenario.name,

@@ -17,7 +17,7 @@ it); `python -m studies.tuning` below runs the 6 dB variant.
 
 **The 6 dB variant** (today's defaults), procedure:
 
-1. Start from the gains the linearised analysis proposes (fmus/controllers/gains.py, chosen by
+1. Start from the gains the linearised analysis proposes (fmus/controllers/design/gains.py, chosen by
    `propose_rate_gains` / `propose_force_gains`).
 2. Scale the whole gain set (rate: kp, kv; force: Kp, Kv, kf) by s in a sqrt(2) ladder
    0.5 .. 2.
@@ -38,15 +38,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from fmus.controllers.force_control import ForceGains
-from fmus.controllers.gains import (
+from fmus.controllers.design.gains import (
     DEFAULT_FORCE_GAINS,
     DEFAULT_RATE_GAINS,
     FORCE_TUNING_SCALE,
     RATE_TUNING_SCALE,
 )
-from fmus.controllers.linear_analysis import gain_margin, linear_model, scaled_gains
-from fmus.controllers.rate_control import RateGains
+from fmus.controllers.design.linear_analysis import gain_margin, linear_model, scaled_gains
+from fmus.controllers.force_controller.force_control import ForceGains
+from fmus.controllers.rate_controller.rate_control import RateGains
 from fmus.controllers.tables import AXES
 from harness.build import scenario_path
 from harness.run import RunOptions, run_scenario

@@ -10,10 +10,10 @@ from fmus.common.geometry_table import GEOMETRY_VARIABLES
 from fmus.common.kinematics import Geometry, inverse_kinematics
 from fmus.common.parameters import REFERENCE
 from fmus.common.variables import Variable, names, vector
-from fmus.controllers.force_control import ConditionLimits, ForceControlOptions, ForceGains
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
-from fmus.controllers.rate_control import RateGains
-from fmus.controllers.setpoint import SetpointParameters
+from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
+from fmus.controllers.force_controller.force_control import ConditionLimits, ForceControlOptions, ForceGains
+from fmus.controllers.rate_controller.rate_control import RateGains
+from fmus.controllers.setpoint.setpoint import SetpointParameters
 
 AXES = ("x", "y", "z", "alpha", "beta", "gamma")
 TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")

@@ -19,7 +19,7 @@ import numpy as np
 
 from fmus.common.kinematics import Geometry
 from fmus.common.parameters import REFERENCE
-from fmus.controllers.linear_analysis import closed_loop_poles, gain_margin, linear_model
+from fmus.controllers.design.linear_analysis import closed_loop_poles, gain_margin, linear_model
 from harness.metrics import POSE_AXES
 from studies.workspace.linear import SCHEMES, holding_forces, linear_response
 from studies.workspace.reach import POSE_NAMES, reach

@@ -18,8 +18,8 @@ import numpy as np
 
 from fmus.common.kinematics import Geometry
 from fmus.common.parameters import REFERENCE
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
-from fmus.controllers.linear_analysis import (
+from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
+from fmus.controllers.design.linear_analysis import (
     LinearModel,
     closed_loop_poles,
     damping_ratios,

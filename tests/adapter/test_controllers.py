@@ -9,9 +9,9 @@ import pytest
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_H
 from fmus.common.parameters import REFERENCE
-from fmus.controllers.force_controller_fmu import ForceController
-from fmus.controllers.rate_controller_fmu import RateController
-from fmus.controllers.setpoint_fmu import Setpoint
+from fmus.controllers.force_controller.force_controller_fmu import ForceController
+from fmus.controllers.rate_controller.rate_controller_fmu import RateController
+from fmus.controllers.setpoint.setpoint_fmu import Setpoint
 
 GEOM = Geometry.reference()
 #: the three-fold symmetric layout (payload centred): each limb then carries the same share

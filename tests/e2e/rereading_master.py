@@ -25,9 +25,9 @@ import numpy as np
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from fmus.controllers.force_controller_fmu import ForceController
-from fmus.controllers.rate_controller_fmu import RateController
-from fmus.controllers.setpoint_fmu import Setpoint
+from fmus.controllers.force_controller.force_controller_fmu import ForceController
+from fmus.controllers.rate_controller.rate_controller_fmu import RateController
+from fmus.controllers.setpoint.setpoint_fmu import Setpoint
 from fmus.hydraulics.hydraulic_actuator_fmu import HydraulicActuator
 from fmus.platform_dynamics.platform_dynamics_fmu import PlatformDynamics
 from harness.ssp import SSD_NAME, binding_parameters, read_scenario

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from fmus.controllers import linear_analysis as la
+from fmus.controllers.design import linear_analysis as la
 from fmus.controllers.tables import force_settings
 from fmus.environment.table import plane_contact, push_schedule
 from harness.build import scenario_path

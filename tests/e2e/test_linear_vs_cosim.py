@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS
-from fmus.controllers.linear_analysis import closed_loop_poles, linear_model
+from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS
+from fmus.controllers.design.linear_analysis import closed_loop_poles, linear_model
 from harness.build import scenario_path
 from harness.recorder import read_csv
 from harness.run import RunOptions, run_scenario

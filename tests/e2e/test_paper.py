@@ -76,8 +76,8 @@ def test_gravity_feed_forward_removes_the_sag(results):
 def test_rate_scheme_goes_unstable_above_its_gain_margin(tmp_path):
     """The linearised analysis puts the rate loop's stability limit at kp_crit (README); above it the
     co-simulated platform diverges, below it stays bounded."""
-    from fmus.controllers.gains import DEFAULT_RATE_GAINS
-    from fmus.controllers.linear_analysis import rate_gain_margin
+    from fmus.controllers.design.gains import DEFAULT_RATE_GAINS
+    from fmus.controllers.design.linear_analysis import rate_gain_margin
 
     archive = scenario_path("step_rate")
     if not archive.exists():

@@ -95,7 +95,7 @@ def test_start_values_parse_back_to_the_values_the_fmu_starts_with(fmu):
     value the FMU class starts with (pythonfmu's own 16 digits were 1 ulp off for 13 of them)."""
     name, path = fmu
     source = next(s for s in FMU_SOURCES if s.model_name == name)
-    module = importlib.import_module(f"fmus.{source.script.parent.name}.{source.script.stem}")
+    module = importlib.import_module(source.module)
     starts = getattr(module, name)(instance_name="starts").values
     root = ElementTree.fromstring(zipfile.ZipFile(path).read("modelDescription.xml"))
     parse = {"Real": float, "Integer": int, "Boolean": lambda text: text == "true"}

@@ -13,17 +13,15 @@ import numpy as np
 import pytest
 
 from fmus.common.variables import Variable
-from fmus.controllers.force_controller_fmu import ForceController
-from fmus.controllers.rate_controller_fmu import RateController
+from fmus.common.vocabulary import DESIRED, POSE, TWIST
+from fmus.controllers.force_controller.force_controller_fmu import ForceController
+from fmus.controllers.rate_controller.rate_controller_fmu import RateController
 from fmus.hydraulics.hydraulic_actuator_fmu import HydraulicActuator
 from fmus.platform_dynamics.platform_dynamics_fmu import PlatformDynamics
 from fmus.platform_dynamics.rigid_body import RigidBodyModel
 from studies.accuracy import cosim_error
 from studies.monolithic import MonolithicModel
 from studies.scenario_values import (
-    DESIRED,
-    POSE,
-    TWIST,
     WiringError,
     identify,
     read_system,

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from fmus.controllers.gains import DEFAULT_RATE_GAINS, RATE_TUNING_SCALE
+from fmus.controllers.design.gains import DEFAULT_RATE_GAINS, RATE_TUNING_SCALE
 from studies.tuning import MARGIN, Trial, base_margin, choose, proposal, scaled_sets
 
 

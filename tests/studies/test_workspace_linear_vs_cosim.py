@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS
-from fmus.controllers.linear_analysis import linear_model, step_response
+from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS
+from fmus.controllers.design.linear_analysis import linear_model, step_response
 from harness.recorder import read_csv
 from harness.run import RunOptions, run_scenario
 from studies.workspace.reach import POSE_NAMES

@@ -9,8 +9,8 @@ import pytest
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_H, rotation_matrix
 from fmus.common.parameters import REFERENCE
-from fmus.controllers.feedforward import EstimationWindow, GravityEstimator
-from fmus.controllers.force_control import (
+from fmus.controllers.force_controller.feedforward import EstimationWindow, GravityEstimator
+from fmus.controllers.force_controller.force_control import (
     ConditionLimits,
     ForceControlLaw,
     ForceControlOptions,

@@ -5,7 +5,12 @@ import pytest
 
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import Geometry, inverse_kinematics
-from fmus.controllers.rate_control import RateGains, desired_limbs, rate_control, valve_currents
+from fmus.controllers.rate_controller.rate_control import (
+    RateGains,
+    desired_limbs,
+    rate_control,
+    valve_currents,
+)
 
 GEOM = Geometry.reference()
 NOMINAL = np.array([0.0, 0.0, 1.40, 0.0, 0.0, 0.0])

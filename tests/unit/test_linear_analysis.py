@@ -9,9 +9,8 @@ import pytest
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_H, rotation_matrix
 from fmus.common.parameters import REFERENCE
-from fmus.controllers import gains as default_gains
-from fmus.controllers.force_control import ForceGains
-from fmus.controllers.linear_analysis import (
+from fmus.controllers.design import gains as default_gains
+from fmus.controllers.design.linear_analysis import (
     closed_loop_poles,
     conserved_pressure_levels,
     damping_ratios,
@@ -27,7 +26,8 @@ from fmus.controllers.linear_analysis import (
     rigid_body_poles_rate,
     slowest_pole,
 )
-from fmus.controllers.rate_control import RateGains
+from fmus.controllers.force_controller.force_control import ForceGains
+from fmus.controllers.rate_controller.rate_control import RateGains
 
 GEOM = Geometry.reference()
 NOMINAL = np.array(REFERENCE.nominal_pose)

@@ -9,9 +9,9 @@ import pytest
 from scipy.linalg import expm
 
 from fmus.common.errors import ModelError
-from fmus.controllers import linear_analysis as la
-from fmus.controllers.force_control import ForceGains, spool_commands
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS as G
+from fmus.controllers.design import linear_analysis as la
+from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS as G
+from fmus.controllers.force_controller.force_control import ForceGains, spool_commands
 from fmus.environment.contact import PlaneContact, contact_force
 
 MODEL = la.linear_model()

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
-from fmus.controllers.linear_analysis import (
+from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
+from fmus.controllers.design.linear_analysis import (
     closed_loop_poles,
     full_state_matrix,
     gain_margin,

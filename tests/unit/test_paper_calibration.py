@@ -10,8 +10,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from fmus.common.parameters import REFERENCE
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
-from fmus.controllers.linear_analysis import (
+from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
+from fmus.controllers.design.linear_analysis import (
     _Q,
     closed_loop_poles,
     full_state_matrix,

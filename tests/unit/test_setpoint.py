@@ -5,7 +5,7 @@ import pytest
 
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import rotation_matrix
-from fmus.controllers.setpoint import SINE, SMOOTH, STEP, SetpointParameters, quintic, setpoint
+from fmus.controllers.setpoint.setpoint import SINE, SMOOTH, STEP, SetpointParameters, quintic, setpoint
 
 NOMINAL = np.array([0.0, 0.0, 1.40, 0.0, 0.0, 0.0])
 

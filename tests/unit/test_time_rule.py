@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from fmus.common.time_rule import past, reached, tolerance, within
-from fmus.controllers.feedforward import EstimationWindow, GravityEstimator
-from fmus.controllers.setpoint import SINE, SMOOTH, SetpointParameters, pose_and_rates
+from fmus.controllers.force_controller.feedforward import EstimationWindow, GravityEstimator
+from fmus.controllers.setpoint.setpoint import SINE, SMOOTH, SetpointParameters, pose_and_rates
 
 N_STEPS = 10_000
 STEPS = (1e-4, 1e-3, 5e-4)

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import math
 
-from fmus.controllers.force_control import ForceGains
-from fmus.controllers.rate_control import RateGains
+from fmus.controllers.force_controller.force_control import ForceGains
+from fmus.controllers.rate_controller.rate_control import RateGains
 
 RATE_ZETA, RATE_ZETA_MIN = 0.7, 0.0
 FORCE_ZETA, FORCE_ZETA_MIN = 0.7, 0.2

@@ -1,4 +1,4 @@
-"""ForceController FMU: eqs. (10)-(11), feed-forward and force control (fmus.controllers.force_control)."""
+"""ForceController FMU: eqs. (10)-(11), feed-forward and force control (force_control.py beside it)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pythonfmu.enums import Fmi2Status
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
-from fmus.controllers.force_control import ForceControlLaw, ForceLawOutput
+from fmus.controllers.force_controller.force_control import ForceControlLaw, ForceLawOutput
 from fmus.controllers.tables import (
     AXES,
     DESIRED_POSE,

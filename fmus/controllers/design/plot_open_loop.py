@@ -2,7 +2,7 @@
 
 Open loop: the measured pose/limbs are held at the nominal pose (plant disconnected) while the Setpoint
 steps z from 1.400 to 1.402 m at 0.1 s (and, dashed, the smooth 50 ms point-to-point move); the plot
-shows what each controller commands. Run: .venv/bin/python -m fmus.controllers.plot_open_loop
+shows what each controller commands. Run: .venv/bin/python -m fmus.controllers.design.plot_open_loop
 """
 
 from __future__ import annotations
@@ -16,13 +16,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from fmus.common.kinematics import Geometry, inverse_kinematics  # noqa: E402
-from fmus.controllers.force_control import ConditionLimits, ForceControlLaw, ForceControlOptions  # noqa: E402
-from fmus.controllers.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS  # noqa: E402
-from fmus.controllers.linear_analysis import closed_loop_poles, linear_model  # noqa: E402
-from fmus.controllers.rate_control import rate_control  # noqa: E402
-from fmus.controllers.setpoint import SMOOTH, STEP, SetpointParameters, setpoint  # noqa: E402
+from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS  # noqa: E402
+from fmus.controllers.design.linear_analysis import closed_loop_poles, linear_model  # noqa: E402
+from fmus.controllers.force_controller.force_control import (  # noqa: E402
+    ConditionLimits,
+    ForceControlLaw,
+    ForceControlOptions,
+)
+from fmus.controllers.rate_controller.rate_control import rate_control  # noqa: E402
+from fmus.controllers.setpoint.setpoint import SMOOTH, STEP, SetpointParameters, setpoint  # noqa: E402
 
-OUT = Path(__file__).with_name("open_loop_response.png")
+OUT = Path(__file__).resolve().parent.parent / "open_loop_response.png"  # beside fmus/controllers/README.md
 
 
 def main(out: Path = OUT) -> Path:

@@ -44,8 +44,8 @@ from scipy.linalg import eigvals, null_space
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_from_limbs
 from fmus.common.parameters import REFERENCE, PlatformParameters
-from fmus.controllers.force_control import ForceGains
-from fmus.controllers.rate_control import RateGains
+from fmus.controllers.force_controller.force_control import ForceGains
+from fmus.controllers.rate_controller.rate_control import RateGains
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -579,7 +579,7 @@ def gain_margin(
 
 def rate_gain_margin(model: LinearModel | None = None) -> float:
     """Gain margin of the default rate-scheme gains at the nominal pose (full linear model)."""
-    from fmus.controllers.gains import DEFAULT_RATE_GAINS
+    from fmus.controllers.design.gains import DEFAULT_RATE_GAINS
 
     return gain_margin(model or linear_model(), "rate", DEFAULT_RATE_GAINS)
 
@@ -610,7 +610,7 @@ def force_loop_damping(model: LinearModel | None = None, kf: float | None = None
     only a force error Ldot A / (K_q kf) produces, i.e. a damper c_f = stiffness / (force_rate_gain kf)
     per limb, H c_f H^T in task space (the cylinders' viscous damping c is compensated: the load cell
     measures it)."""
-    from fmus.controllers.gains import DEFAULT_FORCE_GAINS
+    from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS
 
     model = model or linear_model()
     kf = DEFAULT_FORCE_GAINS.kf if kf is None else kf

@@ -1,11 +1,11 @@
-"""Setpoint FMU: the desired pose and twist (fmus.controllers.setpoint) as FMU outputs."""
+"""Setpoint FMU: the desired pose and twist (fmus.controllers.setpoint.setpoint) as FMU outputs."""
 
 from __future__ import annotations
 
 from typing import Any
 
 from fmus.common.slave import TableSlave
-from fmus.controllers.setpoint import SetpointParameters, setpoint
+from fmus.controllers.setpoint.setpoint import SetpointParameters, setpoint
 from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, SETPOINT_VARIABLES, setpoint_parameters
 
 

@@ -1,4 +1,4 @@
-"""RateController FMU: eq. (9) of the paper (fmus.controllers.rate_control) as an FMU."""
+"""RateController FMU: eq. (9) of the paper (fmus.controllers.rate_controller.rate_control) as an FMU."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
-from fmus.controllers.rate_control import RateGains, rate_law
+from fmus.controllers.rate_controller.rate_control import RateGains, rate_law
 from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, RATE_CONTROLLER_VARIABLES, rate_gains
 
 

@@ -36,7 +36,7 @@ from fmus.common.errors import ModelError
 from fmus.common.kinematics import Geometry, forward_kinematics
 from fmus.common.parameters import REFERENCE
 from fmus.controllers import kernels
-from fmus.controllers.feedforward import EstimationWindow, GravityEstimator
+from fmus.controllers.force_controller.feedforward import EstimationWindow, GravityEstimator
 
 AXES = ("x", "y", "z", "alpha", "beta", "gamma")
 
@@ -157,7 +157,7 @@ def spool_commands(gains: ForceGains, F_des: np.ndarray, F_meas: np.ndarray,
 
     The flow feed-forward kv_flow Ldot (measured limb rates) opens the spool for the flow the moving
     limb needs, which eq. 11 alone can only get from a force error: without it the force loop acts on
-    the motion like a damper of about A / (K_q kf) per limb (fmus/controllers/linear_analysis.py)."""
+    the motion like a damper of about A / (K_q kf) per limb (fmus/controllers/design/linear_analysis.py)."""
     xs = gains.kf * (np.asarray(F_des, dtype=float) - np.asarray(F_meas, dtype=float))
     if gains.kv_flow != 0.0 or gains.kv_flow_retract != 0.0:
         rate = _vec6("Ldot", Ldot)

@@ -1,0 +1,164 @@
+"""The system's vocabulary: signal names, models, components and the wiring of each scheme.
+
+This is the one place where a name list or a connection of the Stewart-platform system is spelled.
+The FMUs' variable tables take their signal names from here; the scenario generator
+(ssp/generate.py), the archive checks (studies/scenario_values.py), `harness build`, the monolithic
+reference (studies/monolithic.py) and the metrics read the lists and the connections from here.
+
+Frames: the pose is the top member's centre of mass in the base frame (x, y, z in m) and its Z-Y-X
+Euler angles (alpha, beta, gamma in rad); the twist is the centre-of-mass velocity and the angular
+velocity, both in the base frame. Limb k (1..6) joins base joint k to top joint k; a per-limb signal
+is named `<name>[k]`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+# --------------------------------------------------------------------------- signals
+N_LIMBS = 6
+LIMBS = tuple(range(1, N_LIMBS + 1))  # limb numbers as the variable names use them
+
+POSE = ("x", "y", "z", "alpha", "beta", "gamma")
+POSE_UNITS = ("m", "m", "m", "rad", "rad", "rad")
+TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
+TWIST_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
+STATE = POSE + TWIST  # what the platform outputs and the force controller / environment read
+DESIRED_POSE = tuple(f"{a}_d" for a in POSE)
+DESIRED_TWIST = tuple(f"{a}_d" for a in TWIST)
+DESIRED = DESIRED_POSE + DESIRED_TWIST  # Setpoint outputs, controller inputs
+
+#: the Environment's contact wrench on the top member (base frame, about the centre of mass)
+ENVIRONMENT_WRENCH = ("f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
+#: the PlatformDynamics inputs it feeds, in the same order
+EXTERNAL_WRENCH = ("f_ext_x", "f_ext_y", "f_ext_z", "m_ext_x", "m_ext_y", "m_ext_z")
+WRENCH_UNITS = ("N", "N", "N", "N.m", "N.m", "N.m")
+#: the WrenchSetpoint outputs / ForceController inputs: the desired end-effector wrench per pose axis
+COMMANDED_WRENCH = ("f_d_x", "f_d_y", "f_d_z", "m_d_alpha", "m_d_beta", "m_d_gamma")
+
+
+def limb(name: str, k: int) -> str:
+    """The variable name of limb k's signal `name`: `L[3]`."""
+    return f"{name}[{k}]"
+
+
+def limb_names(name: str) -> tuple[str, ...]:
+    """`name[1]` .. `name[6]`."""
+    return tuple(limb(name, k) for k in LIMBS)
+
+
+# --------------------------------------------------------------------------- models
+@dataclass(frozen=True)
+class FmuModel:
+    """One FMU type: its model name and where its adapter lives (relative to the `fmus` package)."""
+
+    name: str
+    folder: str  # e.g. "controllers/setpoint"
+    adapter: str  # the adapter script in that folder
+
+
+PLATFORM_DYNAMICS = FmuModel("PlatformDynamics", "platform_dynamics", "platform_dynamics_fmu.py")
+HYDRAULIC_ACTUATOR = FmuModel("HydraulicActuator", "hydraulics", "hydraulic_actuator_fmu.py")
+SETPOINT_MODEL = FmuModel("Setpoint", "controllers/setpoint", "setpoint_fmu.py")
+RATE_CONTROLLER = FmuModel("RateController", "controllers/rate_controller", "rate_controller_fmu.py")
+FORCE_CONTROLLER = FmuModel("ForceController", "controllers/force_controller", "force_controller_fmu.py")
+ENVIRONMENT_MODEL = FmuModel("Environment", "environment", "environment_fmu.py")
+WRENCH_SETPOINT = FmuModel("WrenchSetpoint", "environment", "wrench_setpoint_fmu.py")
+
+#: every FMU the project builds, in build order
+MODELS: tuple[FmuModel, ...] = (PLATFORM_DYNAMICS, HYDRAULIC_ACTUATOR, SETPOINT_MODEL, RATE_CONTROLLER,
+                                FORCE_CONTROLLER, ENVIRONMENT_MODEL, WRENCH_SETPOINT)
+
+# --------------------------------------------------------------------------- components
+SETPOINT = "setpoint"
+CONTROLLER = "controller"
+PLATFORM = "platform"
+ENVIRONMENT = "environment"
+FORCE_COMMAND = "force_command"
+
+
+def actuator(k: int) -> str:
+    """The component name of limb k's actuator."""
+    return f"actuator{k}"
+
+
+ACTUATORS = tuple(actuator(k) for k in LIMBS)
+
+#: the control schemes and their controller model
+SCHEMES = ("rate", "force")
+CONTROLLER_MODEL = {"rate": RATE_CONTROLLER, "force": FORCE_CONTROLLER}
+
+
+# --------------------------------------------------------------------------- connections
+class Connection(NamedTuple):
+    """`src.src_var -> dst.dst_var`."""
+
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+
+
+def equilibrium_start(platform: str = PLATFORM, actuators: tuple[str, ...] = ACTUATORS) -> list[Connection]:
+    """`platform.F_hold[k] -> actuator_k.F_init`: each actuator starts holding its share of the load
+    (init_mode 2). Optional in an archive; the generator always writes it."""
+    return [Connection(platform, limb("F_hold", k), a, "F_init") for k, a in enumerate(actuators, start=1)]
+
+
+def scheme_connections(
+    scheme: str,
+    *,
+    setpoint: str = SETPOINT,
+    controller: str = CONTROLLER,
+    platform: str = PLATFORM,
+    actuators: tuple[str, ...] = ACTUATORS,
+    with_equilibrium_start: bool = True,
+) -> list[Connection]:
+    """Every connection of the paper's system under `scheme` ("rate" or "force"), in the order the
+    generator writes them."""
+    if scheme not in SCHEMES:
+        raise ValueError(f"unknown scheme {scheme!r} (expected one of {SCHEMES})")
+    if len(actuators) != N_LIMBS:
+        raise ValueError(f"expected {N_LIMBS} actuators, got {len(actuators)}")
+    conns = [Connection(setpoint, s, controller, s) for s in DESIRED]
+    hold = {c.dst: c for c in equilibrium_start(platform, actuators)}
+    for k, act in enumerate(actuators, start=1):
+        conns += [
+            Connection(platform, limb("L", k), act, "L"),
+            Connection(platform, limb("Ldot", k), act, "Ldot"),
+            Connection(act, "F", platform, limb("F", k)),
+        ]
+        if with_equilibrium_start:
+            conns.append(hold[act])
+        if scheme == "rate":
+            conns += [
+                Connection(platform, limb("L", k), controller, limb("L", k)),
+                Connection(platform, limb("Ldot", k), controller, limb("Ldot", k)),
+                Connection(controller, limb("i", k), act, "i"),
+            ]
+        else:
+            conns += [
+                Connection(act, "F_meas", controller, limb("F_meas", k)),
+                Connection(platform, limb("L", k), controller, limb("L", k)),
+                Connection(platform, limb("Ldot", k), controller, limb("Ldot", k)),
+                Connection(controller, limb("xs", k), act, "xs_cmd"),
+            ]
+    if scheme == "force":
+        conns += [Connection(platform, s, controller, s) for s in STATE]
+    return conns
+
+
+def environment_connections(platform: str = PLATFORM, environment: str = ENVIRONMENT) -> list[Connection]:
+    """An Environment: the pose and twist in, its contact wrench out to the platform."""
+    return [Connection(platform, s, environment, s) for s in STATE] + [
+        Connection(environment, out, platform, inp)
+        for out, inp in zip(ENVIRONMENT_WRENCH, EXTERNAL_WRENCH, strict=True)
+    ]
+
+
+def force_command_connections(
+    force_command: str = FORCE_COMMAND, controller: str = CONTROLLER
+) -> list[Connection]:
+    """A WrenchSetpoint: the controller's desired end-effector wrench."""
+    return [Connection(force_command, s, controller, s) for s in COMMANDED_WRENCH]

@@ -1,0 +1,1 @@
+"""Controller design tools (linear analysis, gain rules, open-loop plots); not bundled into FMUs."""

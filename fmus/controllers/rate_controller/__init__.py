@@ -1,0 +1,1 @@
+"""The RateController FMU: the rate-based constant-gain scheme (servovalve currents)."""

@@ -1,0 +1,1 @@
+"""The Setpoint FMU: the desired pose and twist of the top member."""
