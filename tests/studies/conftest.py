@@ -19,6 +19,12 @@ def archive_path(name: str) -> Path:
     return path
 
 
+@pytest.fixture(scope="session")
+def built_archive():
+    """`built_archive(name)`: the path of build/ssp/<name>.ssp (skips when not built)."""
+    return archive_path
+
+
 @pytest.fixture
 def step_rate() -> Path:
     return archive_path("step_rate")

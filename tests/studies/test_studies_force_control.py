@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import archive_path
 
 from harness.run import RunOptions, run_scenario
 from studies.monolithic import MonolithicModel
@@ -17,8 +16,8 @@ from studies.scenario_values import read_system
 
 
 @pytest.fixture(scope="module")
-def contact_runs(tmp_path_factory) -> tuple[dict, dict, MonolithicModel]:
-    archive = archive_path("contact_force")
+def contact_runs(tmp_path_factory, built_archive) -> tuple[dict, dict, MonolithicModel]:
+    archive = built_archive("contact_force")
     model = MonolithicModel(read_system(archive))
     reference = model.simulate(rtol=1e-7, interval=1e-3).columns()
     out = tmp_path_factory.mktemp("contact") / "contact_force.csv"
@@ -52,8 +51,8 @@ def test_the_held_force_bias_is_the_feed_forward_sample(contact_runs):
     assert abs(np.mean(reference["environment.normal_force"][hold]) - 2000.0) < 0.002 * 2000.0
 
 
-def test_a_point_window_outside_the_start_is_refused(tmp_path: Path):
-    archive = archive_path("contact_force")
+def test_a_point_window_outside_the_start_is_refused(tmp_path: Path, built_archive):
+    archive = built_archive("contact_force")
     spec = read_system(archive, ["controller.t_ff_start=0.01", "controller.t_ff_end=0.01"])
     with pytest.raises(ValueError, match="start time alone"):
         MonolithicModel(spec)
