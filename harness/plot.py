@@ -7,7 +7,7 @@ from pathlib import Path
 
 from harness.errors import HarnessError
 from harness.metrics import PoseStepMetrics
-from harness.recorder import read_csv
+from harness.recorder import read_output
 
 MAX_PANELS = 8
 #: Formats the Agg canvas writes (checked before a run, so a bad --plot fails before simulating).
@@ -37,7 +37,7 @@ def plot_csv(csv: Path, png: Path, metrics: PoseStepMetrics | None = None) -> Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cols = read_csv(csv)
+    cols = read_output(csv)
     t = cols.pop("time")
     groups: dict[str, list[str]] = {}
     for name in cols:

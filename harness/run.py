@@ -23,7 +23,7 @@ from harness.master import (
     n_steps_for,
 )
 from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
-from harness.recorder import CsvRecorder
+from harness.recorder import Recorder, output_format, read_output
 from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
 from harness.validate import (
     LoadedModels,
@@ -401,6 +401,7 @@ def _simulate(
 def check_outputs(path: Path, output: Path, plot: Path | None) -> None:
     """Refuse an output or plot that is an input of the run (the archive, or a file inside a folder
     archive), a folder, or a plot format matplotlib cannot write."""
+    output_format(output)
     archive = path.resolve()
     for option, target in (("--output", output), ("--plot", plot)):
         if target is None:
@@ -441,7 +442,7 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         assert prep.step is not None and prep.stop is not None
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
         every = 1 if options.interval is None else round(options.interval / prep.step)
-        recorder = CsvRecorder(output, prep.variables, every)
+        recorder = Recorder(output, prep.variables, every)
         observers: list[object] = [recorder]
         if options.progress:
             from harness.progress import ProgressBar
@@ -489,8 +490,11 @@ def _metrics_from_csv(output: Path, columns: list[str]) -> PoseStepMetrics | Non
     wanted = [i for i, c in enumerate(columns) if is_pose_column(c)]
     if len(wanted) < 3:
         return None
-    data = np.loadtxt(output, delimiter=",", skiprows=1, usecols=wanted, ndmin=2)
-    cols = {columns[i]: data[:, j] for j, i in enumerate(wanted)}
+    if output.suffix.lower() == ".csv":
+        data = np.loadtxt(output, delimiter=",", skiprows=1, usecols=wanted, ndmin=2)
+        cols = {columns[i]: data[:, j] for j, i in enumerate(wanted)}
+    else:
+        cols = {columns[i]: v for i, v in enumerate(read_output(output).values()) if i in wanted}
     try:
         return pose_step_metrics(cols)
     except ValueError:
