@@ -6,7 +6,9 @@ A stand-in execution publishes the columns from ten components (ten arrays of ou
 master's output blocks, here views of one buffer); every row is new standard-normal doubles
 (copied into the buffer before each sample; that copy is timed separately and subtracted).
 Measured: `sample` for every row plus `commit` (the last block's formatting, the file
-closed and renamed), in microseconds per row. Formats whose optional dependency is missing are
+closed and renamed), in microseconds per row, wall and CPU time of this process (the CPU time is
+the steadier figure on a shared machine), after a first small run that pays the imports and the
+load of the compiled CSV formatter (printed as "first use"). Formats whose optional dependency is missing are
 skipped with a note.
 """
 
@@ -55,7 +57,8 @@ class _Execution:
         pass
 
 
-def bench(suffix: str, rows: int, columns: int) -> float:
+def bench(suffix: str, rows: int, columns: int) -> tuple[float, float]:
+    """(wall, CPU) microseconds per row."""
     n_comp = 10
     per = columns // n_comp
     ex = _Execution(n_comp, per)
@@ -65,17 +68,18 @@ def bench(suffix: str, rows: int, columns: int) -> float:
         rec = _recorder.CsvRecorder(Path(tmp) / f"out{suffix}", variables)
         rec.attach(ex)
         buffer = ex.buffer
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(rows):
             buffer[:] = data[k]
             rec.sample(k, 1e-4 * k)
         rec.commit(True)
-        wall = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(rows):  # the copies into the stand-in arrays alone
             buffer[:] = data[k]
         wall -= time.perf_counter() - t0
-    return wall / rows * 1e6
+        cpu -= time.process_time() - c0
+    return wall / rows * 1e6, cpu / rows * 1e6
 
 
 def main() -> None:
@@ -91,8 +95,12 @@ def main() -> None:
         except Exception as err:  # a missing optional dependency
             print(f"{suffix:9s} skipped: {err}")
             continue
-        us = bench(suffix, args.rows, args.columns)
-        print(f"{suffix:9s} {us:7.2f} us/row ({args.columns} float columns, {args.rows} rows)")
+        t0 = time.perf_counter()
+        bench(suffix, 10, args.columns)  # imports, the compiled formatter's first load
+        first = time.perf_counter() - t0
+        wall, cpu = bench(suffix, args.rows, args.columns)
+        print(f"{suffix:9s} {wall:7.2f} us/row wall, {cpu:7.2f} us/row CPU "
+              f"({args.columns} float columns, {args.rows} rows; first use {first:.2f} s)")
 
 
 if __name__ == "__main__":

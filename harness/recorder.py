@@ -30,10 +30,11 @@ import tempfile
 import time as _time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TextIO
+from typing import BinaryIO
 
 import numpy as np
 
+from harness import csv_text
 from harness.errors import HarnessError
 from harness.master import Execution
 
@@ -224,16 +225,25 @@ CsvRecorder = Recorder
 
 
 class _CsvSink:
-    """Rows as CSV text; a block is formatted by one `%` of a repeated row format (`%r` per value)."""
+    """Rows as CSV text: float64 blocks through the compiled formatter (harness.csv_text, the same
+    bytes as `repr`), other blocks (every recorded variable an Integer or Boolean) and all blocks
+    without numba by one `%` of a repeated row format (`%r` per value)."""
 
     def __init__(self, fd: int, columns: Sequence[str]) -> None:
-        self._file: TextIO = open(fd, "w", encoding="utf-8", newline="\n")  # noqa: SIM115
-        self._file.write(",".join(columns) + "\n")
+        self._file: BinaryIO = open(fd, "wb")  # noqa: SIM115
+        self._file.write((",".join(columns) + "\n").encode("utf-8"))
         self._file.flush()
         self._row = "%r" + ",%r" * (len(columns) - 1) + "\n"
+        self._buf: np.ndarray | None = None
 
     def write(self, times: np.ndarray, values: np.ndarray) -> None:
-        self._file.write(format_rows(times, values, self._row))
+        if csv_text.AVAILABLE and values.dtype == np.float64:
+            size = len(times) * (values.shape[1] + 1) * csv_text.MAX_CHARS
+            if self._buf is None or len(self._buf) < size:
+                self._buf = np.empty(size, dtype=np.uint8)
+            self._file.write(csv_text.format_block(times, values, self._buf))
+        else:
+            self._file.write(format_rows(times, values, self._row).encode("ascii"))
 
     def flush(self) -> None:
         self._file.flush()
@@ -256,7 +266,11 @@ def format_rows(times: np.ndarray, values: np.ndarray, row: str | None = None) -
 
 
 #: FMI type -> (pyarrow type name, numpy dtype) of a Parquet column.
-_PARQUET_TYPES = {"Real": ("float64", np.float64), "Integer": ("int32", np.int32), "Boolean": ("bool_", np.bool_)}
+_PARQUET_TYPES = {
+    "Real": ("float64", np.float64),
+    "Integer": ("int32", np.int32),
+    "Boolean": ("bool_", np.bool_),
+}
 
 
 class _ParquetSink:

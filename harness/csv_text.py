@@ -1,0 +1,369 @@
+"""CSV rows of float64 blocks as bytes, exactly as Python's `repr` writes each double (compiled).
+
+Python's `repr(float)` is the SHORTEST decimal string that reads back as the same double (of
+several, the closest), laid out as `repr` does: positional when the decimal exponent is in
+[-4, 16), else `d.ddde+XX` with at least two exponent digits; `inf`, `-inf`, `nan`, `-0.0`.
+The shortest digits come from the Ryu algorithm (Ulf Adams, "Ryu: fast float-to-string
+conversion", PLDI 2018; the d2s routine with its full tables, which are computed here from their
+definition with Python integers), written with 64-bit halves for numba. The 128-bit products
+are emulated with 32-bit limbs.
+
+`format_block(times, values)` gives the CSV lines of a block (time then the values, `,` between,
+`\\n` after each row). numba missing or disabled (`STEWART_NO_NUMBA=1`): `AVAILABLE` is False and
+the recorder formats with `repr` (same bytes, slower). The equality with `repr` is a property test
+(tests/master/test_recorder_text.py).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+AVAILABLE = False
+if os.environ.get("STEWART_NO_NUMBA", "").strip() in ("", "0"):
+    try:
+        import numba
+
+        AVAILABLE = True
+    except Exception:  # ImportError, or a broken llvmlite
+        AVAILABLE = False
+
+_POW5_INV_BITCOUNT = 125
+_POW5_BITCOUNT = 125
+_MASK64 = (1 << 64) - 1
+
+
+def _tables() -> tuple[np.ndarray, np.ndarray]:
+    """DOUBLE_POW5_INV_SPLIT (342 entries) and DOUBLE_POW5_SPLIT (326), as (n, 2) uint64 [lo, hi]."""
+    inv = np.zeros((342, 2), dtype=np.uint64)
+    for q in range(342):
+        p = 5**q
+        v = (1 << (p.bit_length() - 1 + _POW5_INV_BITCOUNT)) // p + 1
+        inv[q] = (v & _MASK64, v >> 64)
+    fwd = np.zeros((326, 2), dtype=np.uint64)
+    for i in range(326):
+        p = 5**i
+        shift = p.bit_length() - _POW5_BITCOUNT
+        v = p >> shift if shift >= 0 else p << -shift
+        fwd[i] = (v & _MASK64, v >> 64)
+    return inv, fwd
+
+
+POW5_INV_SPLIT, POW5_SPLIT = _tables()
+
+# a row's widest text: 24 characters a double ('-2.2250738585072014e-308') and its separator
+MAX_CHARS = 25
+
+_U = np.uint64
+
+
+def _pow5bits(e: int) -> int:
+    return ((e * 1217359) >> 19) + 1
+
+
+def _log10_pow2(e: int) -> int:
+    return (e * 78913) >> 18
+
+
+def _log10_pow5(e: int) -> int:
+    return (e * 732923) >> 20
+
+
+def _pow5_factor(value: np.uint64) -> int:
+    count = 0
+    while True:
+        q = value // _U(5)
+        r = value - _U(5) * q
+        if r != _U(0):
+            break
+        value = q
+        count += 1
+    return count
+
+
+def _mul_shift64(m: np.uint64, lo: np.uint64, hi: np.uint64, j: int) -> np.uint64:
+    """((m * (hi * 2**64 + lo)) >> j) for 64 <= j < 192, with 32-bit limbs."""
+    mask = _U(0xFFFFFFFF)
+    m_lo = m & mask
+    m_hi = m >> _U(32)
+    # high 64 bits of m * lo
+    a_lo = lo & mask
+    a_hi = lo >> _U(32)
+    b00 = m_lo * a_lo
+    b01 = m_lo * a_hi
+    b10 = m_hi * a_lo
+    b11 = m_hi * a_hi
+    mid1 = b10 + (b00 >> _U(32))
+    mid2 = b01 + (mid1 & mask)
+    p0_hi = b11 + (mid1 >> _U(32)) + (mid2 >> _U(32))
+    # m * hi as 128 bits
+    c_lo = hi & mask
+    c_hi = hi >> _U(32)
+    d00 = m_lo * c_lo
+    d01 = m_lo * c_hi
+    d10 = m_hi * c_lo
+    d11 = m_hi * c_hi
+    e1 = d10 + (d00 >> _U(32))
+    e2 = d01 + (e1 & mask)
+    p2_hi = d11 + (e1 >> _U(32)) + (e2 >> _U(32))
+    p2_lo = (e2 << _U(32)) | (d00 & mask)
+    # (p0_hi + p2) >> (j - 64)
+    s_lo = p2_lo + p0_hi
+    carry = _U(1) if s_lo < p2_lo else _U(0)
+    s_hi = p2_hi + carry
+    s = j - 64
+    if s == 0:
+        return s_lo
+    if s >= 64:
+        return s_hi >> _U(s - 64)
+    return (s_lo >> _U(s)) | (s_hi << _U(64 - s))
+
+
+def _shortest(bits: np.uint64, inv_split: np.ndarray, split: np.ndarray) -> tuple[np.uint64, int]:
+    """Ryu d2d: (digits, exponent) with digits * 10**exponent the shortest round-trip decimal of a
+    finite nonzero double given by its IEEE bits (sign ignored)."""
+    ieee_mantissa = bits & _U((1 << 52) - 1)
+    ieee_exponent = int((bits >> _U(52)) & _U(0x7FF))
+    if ieee_exponent == 0:
+        e2 = 1 - 1023 - 52 - 2
+        m2 = ieee_mantissa
+    else:
+        e2 = ieee_exponent - 1023 - 52 - 2
+        m2 = (_U(1) << _U(52)) | ieee_mantissa
+    even = (m2 & _U(1)) == _U(0)
+    accept_bounds = even
+    mv = _U(4) * m2
+    mm_shift = _U(1) if (ieee_mantissa != _U(0) or ieee_exponent <= 1) else _U(0)
+    vm_trailing = False
+    vr_trailing = False
+    if e2 >= 0:
+        q = _log10_pow2(e2) - (1 if e2 > 3 else 0)
+        e10 = q
+        k = _POW5_INV_BITCOUNT + _pow5bits(q) - 1
+        i = -e2 + q + k
+        lo = inv_split[q, 0]
+        hi = inv_split[q, 1]
+        vr = _mul_shift64(_U(4) * m2, lo, hi, i)
+        vp = _mul_shift64(_U(4) * m2 + _U(2), lo, hi, i)
+        vm = _mul_shift64(_U(4) * m2 - _U(1) - mm_shift, lo, hi, i)
+        if q <= 21:
+            if mv % _U(5) == _U(0):
+                vr_trailing = _pow5_factor(mv) >= q
+            elif accept_bounds:
+                vm_trailing = _pow5_factor(mv - _U(1) - mm_shift) >= q
+            elif _pow5_factor(mv + _U(2)) >= q:
+                vp -= _U(1)
+    else:
+        q = _log10_pow5(-e2) - (1 if -e2 > 1 else 0)
+        e10 = q + e2
+        i = -e2 - q
+        k = _pow5bits(i) - _POW5_BITCOUNT
+        j = q - k
+        lo = split[i, 0]
+        hi = split[i, 1]
+        vr = _mul_shift64(_U(4) * m2, lo, hi, j)
+        vp = _mul_shift64(_U(4) * m2 + _U(2), lo, hi, j)
+        vm = _mul_shift64(_U(4) * m2 - _U(1) - mm_shift, lo, hi, j)
+        if q <= 1:
+            vr_trailing = True
+            if accept_bounds:
+                vm_trailing = mm_shift == _U(1)
+            else:
+                vp -= _U(1)
+        elif q < 63:
+            vr_trailing = (mv & ((_U(1) << _U(q)) - _U(1))) == _U(0)
+    removed = 0
+    last_removed = 0
+    ten = _U(10)
+    if vm_trailing or vr_trailing:
+        while True:
+            vp_div = vp // ten
+            vm_div = vm // ten
+            if vp_div <= vm_div:
+                break
+            vm_mod = int(vm - ten * vm_div)
+            vr_div = vr // ten
+            vr_mod = int(vr - ten * vr_div)
+            vm_trailing = vm_trailing and vm_mod == 0
+            vr_trailing = vr_trailing and last_removed == 0
+            last_removed = vr_mod
+            vr = vr_div
+            vp = vp_div
+            vm = vm_div
+            removed += 1
+        if vm_trailing:
+            while True:
+                vm_div = vm // ten
+                vm_mod = int(vm - ten * vm_div)
+                if vm_mod != 0:
+                    break
+                vp_div = vp // ten
+                vr_div = vr // ten
+                vr_mod = int(vr - ten * vr_div)
+                vr_trailing = vr_trailing and last_removed == 0
+                last_removed = vr_mod
+                vr = vr_div
+                vp = vp_div
+                vm = vm_div
+                removed += 1
+        if vr_trailing and last_removed == 5 and vr % _U(2) == _U(0):
+            last_removed = 4
+        up = (vr == vm and (not accept_bounds or not vm_trailing)) or last_removed >= 5
+        output = vr + (_U(1) if up else _U(0))
+    else:
+        round_up = False
+        while True:
+            vp_div = vp // ten
+            vm_div = vm // ten
+            if vp_div <= vm_div:
+                break
+            vr_div = vr // ten
+            vr_mod = int(vr - ten * vr_div)
+            round_up = vr_mod >= 5
+            vr = vr_div
+            vp = vp_div
+            vm = vm_div
+            removed += 1
+        output = vr + (_U(1) if (vr == vm or round_up) else _U(0))
+    return output, e10 + removed
+
+
+#: "00" .. "99" as ASCII codes, two digits written per division
+_DIGIT_PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), dtype=np.uint8).copy()
+_POW10 = np.array([10**i for i in range(20)], dtype=np.uint64)
+
+
+def _put_digits(buf: np.ndarray, end: int, value: np.uint64, count: int, pairs: np.ndarray) -> np.uint64:
+    """The `count` low decimal digits of value into buf[end - count:end]; the value left above them."""
+    hundred = _U(100)
+    while count >= 2:
+        q = value // hundred
+        r = 2 * int(value - hundred * q)
+        buf[end - 1] = pairs[r + 1]
+        buf[end - 2] = pairs[r]
+        end -= 2
+        count -= 2
+        value = q
+    if count:
+        q = value // _U(10)
+        buf[end - 1] = 48 + int(value - _U(10) * q)
+        value = q
+    return value
+
+
+def _put_double(x: float, bits: np.uint64, buf: np.ndarray, pos: int, t: tuple) -> int:
+    """Write repr(x) (`bits`: its IEEE bits) into buf at pos; the new position. `t`: the tables
+    (POW5_INV_SPLIT, POW5_SPLIT, _DIGIT_PAIRS, _POW10), passed down rather than global arrays."""
+    inv_split, split, pairs, pow10 = t
+    if x != x:
+        buf[pos] = 110  # n
+        buf[pos + 1] = 97  # a
+        buf[pos + 2] = 110
+        return pos + 3
+    if bits >> _U(63):
+        buf[pos] = 45  # -
+        pos += 1
+    if x == np.inf or x == -np.inf:
+        buf[pos] = 105  # i
+        buf[pos + 1] = 110  # n
+        buf[pos + 2] = 102  # f
+        return pos + 3
+    if x == 0.0:
+        buf[pos] = 48
+        buf[pos + 1] = 46
+        buf[pos + 2] = 48
+        return pos + 3
+    output, exp = _shortest(bits & _U((1 << 63) - 1), inv_split, split)
+    n = 17  # the number of digits; most doubles of a simulation need 16 or 17
+    while n > 1 and output < pow10[n - 1]:
+        n -= 1
+    decpt = n + exp  # as in Python's float formatting: the digits are 0.d1d2... * 10**decpt
+    if -4 < decpt <= 16:
+        if decpt <= 0:  # 0.000ddd
+            buf[pos] = 48
+            buf[pos + 1] = 46
+            pos += 2
+            for _ in range(-decpt):
+                buf[pos] = 48
+                pos += 1
+            _put_digits(buf, pos + n, output, n, pairs)
+            return pos + n
+        if decpt >= n:  # ddd000.0
+            _put_digits(buf, pos + n, output, n, pairs)
+            pos += n
+            for _ in range(decpt - n):
+                buf[pos] = 48
+                pos += 1
+            buf[pos] = 46
+            buf[pos + 1] = 48
+            return pos + 2
+        rest = _put_digits(buf, pos + n + 1, output, n - decpt, pairs)  # dd.ddd
+        buf[pos + decpt] = 46
+        _put_digits(buf, pos + decpt, rest, decpt, pairs)
+        return pos + n + 1
+    if n > 1:  # d.ddde+XX
+        lead = _put_digits(buf, pos + n + 1, output, n - 1, pairs)
+        buf[pos + 1] = 46
+        buf[pos] = 48 + int(lead)
+        pos += n + 1
+    else:
+        buf[pos] = 48 + int(output)
+        pos += 1
+    buf[pos] = 101  # e
+    e = decpt - 1
+    if e < 0:
+        buf[pos + 1] = 45
+        e = -e
+    else:
+        buf[pos + 1] = 43
+    pos += 2
+    if e >= 100:
+        buf[pos] = 48 + e // 100
+        pos += 1
+    buf[pos] = 48 + (e // 10) % 10
+    buf[pos + 1] = 48 + e % 10
+    return pos + 2
+
+
+def _format_block(times: np.ndarray, time_bits: np.ndarray, values: np.ndarray, value_bits: np.ndarray,
+                  buf: np.ndarray, t: tuple) -> int:
+    pos = 0
+    n, m = values.shape
+    for r in range(n):
+        pos = _put_double(times[r], time_bits[r], buf, pos, t)
+        for c in range(m):
+            buf[pos] = 44  # ,
+            pos = _put_double(values[r, c], value_bits[r, c], buf, pos + 1, t)
+        buf[pos] = 10  # \n
+        pos += 1
+    return pos
+
+
+if AVAILABLE:
+    # the helpers inlined into the block loop (no call, no reference counting of the tables)
+    _inline = numba.njit(cache=True, nogil=True, inline="always")
+    _pow5bits = _inline(_pow5bits)
+    _log10_pow2 = _inline(_log10_pow2)
+    _log10_pow5 = _inline(_log10_pow5)
+    _pow5_factor = _inline(_pow5_factor)
+    _mul_shift64 = _inline(_mul_shift64)
+    _shortest = _inline(_shortest)
+    _put_digits = _inline(_put_digits)
+    _put_double = _inline(_put_double)
+    _format_block = numba.njit(cache=True, nogil=True)(_format_block)
+
+
+_TABLES = (POW5_INV_SPLIT, POW5_SPLIT, _DIGIT_PAIRS, _POW10)
+
+
+def format_block(times: np.ndarray, values: np.ndarray, buf: np.ndarray | None = None) -> bytes:
+    """CSV lines of a float64 block: each row `repr(time),repr(v0),...` and a newline."""
+    n, m = values.shape
+    size = n * (m + 1) * MAX_CHARS
+    if buf is None or len(buf) < size:
+        buf = np.empty(size, dtype=np.uint8)
+    times = np.ascontiguousarray(times, dtype=np.float64)
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    end = _format_block(times, times.view(np.uint64), values, values.view(np.uint64), buf, _TABLES)
+    return buf[:end].tobytes()
