@@ -151,7 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-time", type=_positive_float, help="stop time in s (default: the archive's)")
     p.add_argument("--step", type=_positive_float, help="communication step in s (default: the archive's)")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
-    p.add_argument("--output", type=Path, help="CSV file (default: <archive>.csv next to the archive)")
+    p.add_argument("--output", type=Path, help="output file, format by extension: .csv or .parquet "
+                   "(pip extra [parquet]); default: <archive>.csv next to the archive")
     p.add_argument("--interval", type=_positive_float, help="output interval in s (a multiple of the step)")
     p.add_argument(
         "--variables",
