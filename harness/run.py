@@ -401,7 +401,6 @@ def _simulate(
 def check_outputs(path: Path, output: Path, plot: Path | None) -> None:
     """Refuse an output or plot that is an input of the run (the archive, or a file inside a folder
     archive), a folder, or a plot format matplotlib cannot write."""
-    output_format(output)
     archive = path.resolve()
     for option, target in (("--output", output), ("--plot", plot)):
         if target is None:
@@ -413,6 +412,7 @@ def check_outputs(path: Path, output: Path, plot: Path | None) -> None:
             raise HarnessError(f"{target} is inside the archive folder {path}, an input of the run", option)
         if where.is_dir():
             raise HarnessError(f"{target} is a folder, not a file", option)
+    output_format(output)  # a known extension, its optional dependency installed
     if plot is not None:
         if output.resolve() == plot.resolve():
             raise HarnessError("the plot would overwrite the CSV output", "--plot", str(plot))
