@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import copy
 import math
+import operator
 import pickle
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -162,6 +163,43 @@ class TableSlave(Fmi2Slave):
             self._dirty = True
         elif self._has_feedthrough and not self._dirty:
             self._stale = True  # feed-through outputs are recomputed when they are read
+
+    # Prepared accessors for the export library (fmus/export/fmi2_python.c): a host passes the same
+    # value references at every step, so the bridge asks once per distinct array for a closure and
+    # then calls it alone. Same semantics as `get_real`/`set_real` above; None (references that are
+    # not all Reals) makes the bridge call those, which raise as they always did.
+    def real_reader(self, vrs: tuple[int, ...]) -> Callable[[], Sequence[float]] | None:
+        """A prepared `get_real(vrs)`: returns the values (the bridge converts each to a double)."""
+        if not self._real_vrs.issuperset(vrs):
+            return None
+        names = [self._names[vr] for vr in vrs]
+        gather = operator.itemgetter(*names) if len(names) > 1 else (lambda d, n=names[0]: (d[n],))
+        feedthrough = not self._feedthrough_vrs.isdisjoint(vrs)
+
+        def read() -> Sequence[float]:
+            if self._in_init and self._dirty:
+                self._set_up()
+            elif feedthrough and self._stale:
+                self._refresh_feedthrough()
+            return gather(self.values)
+
+        return read
+
+    def real_writer(self, vrs: tuple[int, ...]) -> Callable[[list[float]], None] | None:
+        """A prepared `set_real(vrs, values)` (the bridge passes exactly len(vrs) values)."""
+        if not self._real_vrs.issuperset(vrs):
+            return None
+        names = [self._names[vr] for vr in vrs]
+        parameters = not self._parameter_vrs.isdisjoint(vrs)
+
+        def write(values: list[float]) -> None:
+            self.values.update(zip(names, values))
+            if self._in_init or parameters:
+                self._dirty = True
+            elif self._has_feedthrough and not self._dirty:
+                self._stale = True
+
+        return write
 
     def _refresh_feedthrough(self) -> None:
         """Recompute the feed-through outputs; a ModelError leaves them NaN and is raised to the

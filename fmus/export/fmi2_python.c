@@ -30,6 +30,16 @@
 
 #define EXPORT __attribute__((visibility("default")))
 
+/* The value references of the host's last call of one kind (hosts pass the same array every step),
+ * as a Python tuple, and the slave's prepared accessor for them (`real_reader`/`real_writer` of
+ * fmus/common/slave.py), or NULL: then the slave's `get_real`/`set_real` is called with the tuple. */
+typedef struct {
+    fmi2ValueReference *vr;
+    size_t n;
+    PyObject *vrs;
+    PyObject *plan;
+} Prepared;
+
 typedef struct {
     char *name;
     fmi2CallbackFunctions callbacks;
@@ -41,9 +51,12 @@ typedef struct {
     PyObject *strings;   /* keeps the buffers of the last fmi2GetString alive */
     PyObject *init_kwargs;
     double last_successful_time;
+    Prepared get_real, set_real;
 } Instance;
 
 static PyObject *boot_namespace; /* globals of resources/fmi2_boot.py, one per FMU binary */
+/* interned names of the attributes looked up on every call (created with the boot namespace) */
+static PyObject *str_log_queue, *str_get_real, *str_set_real, *str_real_reader, *str_real_writer;
 
 /* ---------------------------------------------------------------------------------- logging */
 static int category_enabled(const Instance *c, const char *category) {
@@ -86,8 +99,9 @@ static void log_formatted(const Instance *c, fmi2Status status, const char *fmt,
 static fmi2Status flush_log(const Instance *c) {
     fmi2Status worst = fmi2OK;
     if (!c->slave) return worst;
-    PyObject *queue = PyObject_GetAttrString(c->slave, "log_queue");
+    PyObject *queue = PyObject_GetAttr(c->slave, str_log_queue);
     if (!queue) { PyErr_Clear(); return worst; }
+    if (PyList_CheckExact(queue) && PyList_GET_SIZE(queue) == 0) { Py_DECREF(queue); return worst; }
     /* take the messages out first: formatting one runs Python code, which may touch the queue */
     PyObject *messages = PyList_Check(queue) ? PyList_GetSlice(queue, 0, PyList_GET_SIZE(queue)) : NULL;
     if (messages) PyList_SetSlice(queue, 0, PyList_GET_SIZE(messages), NULL);
@@ -252,10 +266,21 @@ EXPORT int fmi2py_init(const char *resources, char *err, size_t errlen) {
 
     PyGILState_STATE gil = PyGILState_Ensure();
     int rc = -1;
+    if (!str_log_queue) str_log_queue = PyUnicode_InternFromString("log_queue");
+    if (!str_get_real) str_get_real = PyUnicode_InternFromString("get_real");
+    if (!str_set_real) str_set_real = PyUnicode_InternFromString("set_real");
+    if (!str_real_reader) str_real_reader = PyUnicode_InternFromString("real_reader");
+    if (!str_real_writer) str_real_writer = PyUnicode_InternFromString("real_writer");
     char boot_path[PATH_MAX];
     snprintf(boot_path, sizeof boot_path, "%s/fmi2_boot.py", resources);
     FILE *f = fopen(boot_path, "rb");
     char *source = NULL;
+    if (!str_log_queue || !str_get_real || !str_set_real || !str_real_reader || !str_real_writer) {
+        PyErr_Clear();
+        snprintf(err, errlen, "out of memory");
+        if (f) fclose(f);
+        goto done;
+    }
     if (!f) {
         snprintf(err, errlen, "cannot read %s", boot_path);
         goto done;
@@ -306,6 +331,14 @@ done:
 }
 
 /* ---------------------------------------------------------------------------------- life cycle */
+static void clear_prepared(Prepared *p) { /* with the GIL */
+    free(p->vr);
+    Py_CLEAR(p->vrs);
+    Py_CLEAR(p->plan);
+    p->vr = NULL;
+    p->n = 0;
+}
+
 static void free_instance(Instance *c) {
     if (!c) return;
     for (size_t i = 0; i < c->n_categories; ++i) free(c->categories[i]);
@@ -356,6 +389,8 @@ EXPORT void fmi2py_FreeInstance(fmi2Component component) {
     if (!c) return;
     PyGILState_STATE gil = PyGILState_Ensure();
     flush_log(c);
+    clear_prepared(&c->get_real);
+    clear_prepared(&c->set_real);
     Py_XDECREF(c->slave);
     Py_XDECREF(c->cls);
     Py_XDECREF(c->strings);
@@ -431,6 +466,8 @@ EXPORT fmi2Status fmi2py_Reset(fmi2Component component) {
     Py_XDECREF(args);
     fmi2Status status = fmi2OK;
     if (fresh) {
+        clear_prepared(&c->get_real); /* the prepared accessors belong to the old slave */
+        clear_prepared(&c->set_real);
         Py_XSETREF(c->slave, fresh);
         c->last_successful_time = 0.0;
         status = finish(c, fresh, fmi2OK, "fmi2Reset");
@@ -524,7 +561,6 @@ static int to_int(PyObject *item, fmi2Integer *out) {
     return 0;
 }
 
-GETTER(Real, fmi2Real, "get_real", value[i] = PyFloat_AsDouble(item))
 GETTER(Integer, fmi2Integer, "get_integer", to_int(item, &value[i]))
 GETTER(Boolean, fmi2Boolean, "get_boolean", { int t = PyObject_IsTrue(item); value[i] = t > 0 ? fmi2True : fmi2False; })
 
@@ -575,10 +611,108 @@ EXPORT fmi2Status fmi2py_GetString(fmi2Component component, const fmi2ValueRefer
         return status;                                                                                \
     }
 
-SETTER(Real, fmi2Real, "set_real", PyFloat_FromDouble(value[i]))
 SETTER(Integer, fmi2Integer, "set_integer", PyLong_FromLong(value[i]))
 SETTER(Boolean, fmi2Boolean, "set_boolean", PyBool_FromLong(value[i]))
 SETTER(String, fmi2String, "set_string", PyUnicode_DecodeUTF8(value[i] ? value[i] : "", (Py_ssize_t)strlen(value[i] ? value[i] : ""), "strict"))
+
+/* The Reals fast path. Hosts pass the same value-reference array at every step: the tuple of the
+ * references and the slave's prepared accessor are made once per distinct array (compared with
+ * memcmp), not once per call. A slave without `real_reader`/`real_writer`, or whose accessor
+ * declines the references (returns None), is called as above (`get_real(vrs)`, `set_real(vrs,
+ * values)`), so its errors and statuses are exactly those of the general path. */
+static int prepare(Instance *c, Prepared *p, PyObject *factory, const fmi2ValueReference vr[], size_t nvr) {
+    if (p->vrs && p->n == nvr && memcmp(p->vr, vr, nvr * sizeof *vr) == 0) return 0;
+    clear_prepared(p);
+    fmi2ValueReference *copy = malloc(nvr * sizeof *vr);
+    PyObject *vrs = copy ? PyTuple_New((Py_ssize_t)nvr) : NULL;
+    if (!vrs) {
+        free(copy);
+        if (!PyErr_Occurred()) PyErr_NoMemory();
+        return -1;
+    }
+    memcpy(copy, vr, nvr * sizeof *vr);
+    for (size_t i = 0; i < nvr; ++i) {
+        PyObject *item = PyLong_FromUnsignedLong(vr[i]);
+        if (!item) { Py_DECREF(vrs); free(copy); return -1; }
+        PyTuple_SET_ITEM(vrs, (Py_ssize_t)i, item);
+    }
+    PyObject *plan = NULL;
+    PyObject *make = PyObject_GetAttr(c->slave, factory);
+    if (make) {
+        plan = PyObject_CallOneArg(make, vrs);
+        Py_DECREF(make);
+        if (!plan) { Py_DECREF(vrs); free(copy); return -1; }
+        if (plan == Py_None) Py_CLEAR(plan);
+    } else if (PyErr_ExceptionMatches(PyExc_AttributeError)) {
+        PyErr_Clear(); /* a slave of plain pythonfmu: the general path */
+    } else {
+        Py_DECREF(vrs);
+        free(copy);
+        return -1;
+    }
+    p->vr = copy;
+    p->n = nvr;
+    p->vrs = vrs;
+    p->plan = plan;
+    return 0;
+}
+
+EXPORT fmi2Status fmi2py_GetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                 fmi2Real value[]) {
+    Instance *c = component;
+    if (!c) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    PyGILState_STATE gil = PyGILState_Ensure();
+    PyObject *seq = NULL;
+    if (prepare(c, &c->get_real, str_real_reader, vr, nvr) == 0) {
+        PyObject *plan = Py_XNewRef(c->get_real.plan);
+        PyObject *result = plan ? PyObject_CallNoArgs(plan)
+                                : PyObject_CallMethodOneArg(c->slave, str_get_real, c->get_real.vrs);
+        Py_XDECREF(plan);
+        seq = result ? PySequence_Fast(result, "get_real did not return a sequence") : NULL;
+        Py_XDECREF(result);
+    }
+    if (seq && (size_t)PySequence_Fast_GET_SIZE(seq) != nvr) {
+        PyErr_Format(PyExc_ValueError, "get_real returned %zd values for %zu value references",
+                     PySequence_Fast_GET_SIZE(seq), nvr);
+        Py_CLEAR(seq);
+    }
+    for (size_t i = 0; seq && i < nvr; ++i) {
+        value[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, (Py_ssize_t)i));
+        if (value[i] == -1.0 && PyErr_Occurred()) Py_CLEAR(seq);
+    }
+    fmi2Status status = finish(c, seq, fmi2OK, "fmi2GetReal");
+    Py_XDECREF(seq);
+    PyGILState_Release(gil);
+    return status;
+}
+
+EXPORT fmi2Status fmi2py_SetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                 const fmi2Real value[]) {
+    Instance *c = component;
+    if (!c) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    PyGILState_STATE gil = PyGILState_Ensure();
+    PyObject *result = NULL;
+    if (prepare(c, &c->set_real, str_real_writer, vr, nvr) == 0) {
+        PyObject *values = PyList_New((Py_ssize_t)nvr);
+        for (size_t i = 0; values && i < nvr; ++i) {
+            PyObject *item = PyFloat_FromDouble(value[i]);
+            if (!item) { Py_CLEAR(values); break; }
+            PyList_SET_ITEM(values, (Py_ssize_t)i, item);
+        }
+        PyObject *plan = Py_XNewRef(c->set_real.plan);
+        if (values)
+            result = plan ? PyObject_CallOneArg(plan, values)
+                          : PyObject_CallMethodObjArgs(c->slave, str_set_real, c->set_real.vrs, values, NULL);
+        Py_XDECREF(plan);
+        Py_XDECREF(values);
+    }
+    fmi2Status status = finish(c, result, fmi2OK, "fmi2SetReal");
+    Py_XDECREF(result);
+    PyGILState_Release(gil);
+    return status;
+}
 
 /* ---------------------------------------------------------------------------------- FMU state */
 EXPORT fmi2Status fmi2py_GetFMUstate(fmi2Component component, fmi2FMUstate *state) {
