@@ -1,8 +1,10 @@
 """A `Slave` over fmpy's FMU2Slave: cached value references, preallocated ctypes arrays, checked calls.
 
-Every FMI call goes through the raw ctypes function (no per-call allocation, no fmpy wrapper
-overhead) and its status is checked: fmi2Warning is reported as one `harness: warning:` line on
-stderr (at most `MAX_WARNINGS` per component) and the run goes on, as in fmpy; anything worse raises
+fmpy loads the binary and instantiates it (`FMU2Slave`, public API). Every later FMI call goes
+through our own ctypes function objects taken from the library fmpy loaded (`_Binding`: no per-call
+allocation, no fmpy wrapper, no private fmpy attribute), and its status is checked: fmi2Warning is
+reported as one `harness: warning:` line on stderr (at most `MAX_WARNINGS` per component) and the
+run goes on, as in fmpy; anything worse raises
 `StepFailedError` naming the component, the time and the FMU's last log messages (captured with a
 logger callback, dispatched by instance name). Our FMUs report a refused `do_step` as fmi2Discard
 and a failure a call detected as fmi2Error (fmus/export/README.md).
@@ -30,6 +32,56 @@ from harness.master import VarInfo
 from harness.ssp import parse_xml
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+_C = ctypes.c_void_p
+_VALUES = {
+    "Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int, "String": ctypes.c_char_p
+}
+#: FMI 2.0 prototypes (fmi2FunctionTypes.h) of the functions called after fmi2Instantiate.
+_PROTOTYPES: dict[str, tuple[object, tuple[object, ...]]] = {
+    **{
+        f"fmi2{op}{kind}": (
+            ctypes.c_int, (_C, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.POINTER(ct))
+        )
+        for kind, ct in _VALUES.items()
+        for op in ("Get", "Set")
+    },
+    "fmi2SetupExperiment": (ctypes.c_int, (_C, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_int,
+                                           ctypes.c_double)),
+    "fmi2EnterInitializationMode": (ctypes.c_int, (_C,)),
+    "fmi2ExitInitializationMode": (ctypes.c_int, (_C,)),
+    "fmi2DoStep": (ctypes.c_int, (_C, ctypes.c_double, ctypes.c_double, ctypes.c_int)),
+    "fmi2Terminate": (ctypes.c_int, (_C,)),
+    "fmi2FreeInstance": (None, (_C,)),
+}
+
+
+class _Binding:
+    """Our own ctypes function objects of one FMU binary, with the FMI 2.0 prototypes.
+
+    Public fmpy API only: `FMU2Slave.dll` is the `ctypes.CDLL` fmpy loaded the binary with (a public
+    attribute; `freeLibrary` unloads it). `dll[name]` makes a new function object for the symbol
+    each time, so fmpy's own objects (its private `_functions`, which this module used before) are
+    neither used nor reconfigured. `raw(name)` is an object without `argtypes` for the per-step value
+    calls, which pass ready ctypes arguments: ctypes then converts nothing."""
+
+    def __init__(self, dll: ctypes.CDLL) -> None:
+        self._dll = dll
+        self._typed: dict[str, object] = {}
+
+    def __getitem__(self, name: str):
+        fn = self._typed.get(name)
+        if fn is None:
+            restype, argtypes = _PROTOTYPES[name]
+            fn = self._dll[name]
+            fn.restype, fn.argtypes = restype, argtypes
+            self._typed[name] = fn
+        return fn
+
+    def raw(self, name: str):
+        fn = self._dll[name]
+        fn.restype = ctypes.c_int
+        return fn
 
 
 def status_label(status: int) -> str:
@@ -136,28 +188,29 @@ def _shared_callbacks():
 class _Block:
     """Preallocated value references and values of one type; `values` is a numpy view of the buffer."""
 
-    __slots__ = ("values", "_vrs", "_buf", "_n", "_get", "_set", "_slave", "_kind")
+    __slots__ = ("values", "_vrs", "_buf", "_n", "_get", "_set", "_slave", "_kind", "_args")
 
     def __init__(self, slave: FmuSlave, kind: str, vrs: Sequence[int]) -> None:
         n = len(vrs)
         ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
         self._vrs = (ctypes.c_uint * n)(*vrs)
         self._buf = (ctype * n)()
-        self._n = n
+        self._n = ctypes.c_size_t(n)
         self.values = np.ctypeslib.as_array(self._buf)
-        fns = slave.fmu._functions
-        self._get = fns[f"fmi2Get{kind}"]
-        self._set = fns[f"fmi2Set{kind}"]
+        self._get = slave.binding.raw(f"fmi2Get{kind}")
+        self._set = slave.binding.raw(f"fmi2Set{kind}")
         self._slave = slave
         self._kind = kind
+        # the call's arguments, made once: (fmi2Component, const fmi2ValueReference*, size_t, values*)
+        self._args = (ctypes.c_void_p(slave.component), self._vrs, self._n, self._buf)
 
     def read(self) -> None:
-        status = self._get(self._slave.component, self._vrs, self._n, self._buf)
+        status = self._get(*self._args)
         if status:
             self._slave.fail(status, f"fmi2Get{self._kind}")
 
     def write(self) -> None:
-        status = self._set(self._slave.component, self._vrs, self._n, self._buf)
+        status = self._set(*self._args)
         if status:
             self._slave.fail(status, f"fmi2Set{self._kind}")
 
@@ -202,7 +255,8 @@ class FmuSlave:
             raise StepFailedError(name, 0.0, f"fmi2Instantiate failed ({err})", self.log_text()) from None
         _LIVE[name] = self
         self.component = self.fmu.component
-        self._fns = self.fmu._functions
+        self.binding = _Binding(self.fmu.dll)
+        self._fns = self.binding
         self._do_step = self._fns["fmi2DoStep"]
         self._freed = False
         try:

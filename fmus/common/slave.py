@@ -193,7 +193,7 @@ class TableSlave(Fmi2Slave):
         parameters = not self._parameter_vrs.isdisjoint(vrs)
 
         def write(values: list[float]) -> None:
-            self.values.update(zip(names, values))
+            self.values.update(zip(names, values, strict=True))
             if self._in_init or parameters:
                 self._dirty = True
             elif self._has_feedthrough and not self._dirty:
