@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import HarnessError, StepFailedError, one_line, say
+from harness.extract_cache import known_valid, remember_valid
 from harness.master import VarInfo
 from harness.ssp import parse_xml
 
@@ -108,9 +109,16 @@ def read_model(unzipdir: Path, label: str) -> ModelInfo:
         raise HarnessError("the FMU has no modelDescription.xml", label)
     parse_xml(md_path, f"{label}/modelDescription.xml")  # refuses DOCTYPE/entities before fmpy parses it
     try:
-        md = read_model_description(str(md_path), validate=True)
+        content = md_path.read_bytes()
+    except OSError as err:
+        raise HarnessError(f"cannot read modelDescription.xml: {err.strerror}", label) from None
+    validated = known_valid(content)  # fmpy's validation (schema and checks) passed for these bytes
+    try:
+        md = read_model_description(str(md_path), validate=not validated)
     except Exception as err:  # fmpy raises plain Exceptions with the schema message
         raise HarnessError(f"invalid modelDescription.xml: {str(err).splitlines()[0]}", label) from None
+    if not validated:
+        remember_valid(content)
     if md.coSimulation is None:
         raise HarnessError("the FMU does not support co-simulation", label)
     if not md.fmiVersion.startswith("2."):

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from harness.binary_check import check_binary
 from harness.errors import HarnessError, Problem
+from harness.extract_cache import extract_fmu
 from harness.fmu import ModelInfo, read_model
 from harness.master import NUMERIC, Connection, VarInfo, describe_loop, find_algebraic_loops
 from harness.ssp import (
@@ -29,7 +30,6 @@ from harness.ssp import (
     _resolve_source,
     binding_parameters,
     is_file,
-    safe_extract,
 )
 
 #: The longest run accepted (base steps): beyond this the step arithmetic or the run time is absurd.
@@ -91,7 +91,7 @@ def load_models(
         by_file[path.resolve()] = src
         label = scenario.file_label(src)
         try:
-            unzip = safe_extract(path, workdir / "fmus" / f"{i}", label, budget=budget)
+            unzip = extract_fmu(path, workdir / "fmus" / f"{i}", label, budget)
             model = read_model(unzip, label)
             check_binary(unzip, model.model_identifier, label)
             loaded.models[src] = model
