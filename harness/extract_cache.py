@@ -30,6 +30,7 @@ import json
 import os
 import shutil
 import tempfile
+import time
 import zipfile
 import zlib
 from pathlib import Path
@@ -42,6 +43,7 @@ _FORMAT = 1  # manifest format; a manifest of another format is a miss
 _CHUNK = 1 << 20
 #: Entries kept; the least recently used beyond are removed when a new one is added.
 MAX_ENTRIES = 48
+MIN_AGE_S = 3600.0
 
 
 def cache_root() -> Path | None:
@@ -131,17 +133,19 @@ def _compile_bytecode(folder: Path) -> None:
 
 
 def _prune(fmus: Path, keep: Path) -> None:
-    """Remove the least recently used entries beyond MAX_ENTRIES (manifest first: then a miss)."""
+    """Remove the least recently used entries beyond MAX_ENTRIES (manifest first: then a miss);
+    none used within the last hour (a run may still import from it)."""
     try:
         manifests = sorted(fmus.glob("*.json"), key=lambda p: p.stat().st_mtime)
+        now = time.time()
+        for old in manifests[: max(0, len(manifests) - MAX_ENTRIES)]:
+            if old == keep or now - old.stat().st_mtime < MIN_AGE_S:
+                continue
+            with contextlib.suppress(OSError):
+                old.unlink()
+            _discard(old.with_suffix(""))
     except OSError:
         return
-    for old in manifests[: max(0, len(manifests) - MAX_ENTRIES)]:
-        if old == keep:
-            continue
-        with contextlib.suppress(OSError):
-            old.unlink()
-        _discard(old.with_suffix(""))
 
 
 def _discard(folder: Path) -> None:

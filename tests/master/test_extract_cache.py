@@ -110,3 +110,14 @@ def test_validation_is_remembered_per_content(cache: Path) -> None:
     assert not extract_cache.known_valid(b"<a/>")
     extract_cache.remember_valid(b"<a/>")
     assert extract_cache.known_valid(b"<a/>") and not extract_cache.known_valid(b"<a />")
+
+
+@pytest.mark.parametrize("min_age, first_kept", [(0.0, False), (3600.0, True)])
+def test_least_recently_used_entries_go_unless_used_lately(
+    cache: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, min_age: float, first_kept: bool
+) -> None:
+    monkeypatch.setattr(extract_cache, "MAX_ENTRIES", 1)
+    monkeypatch.setattr(extract_cache, "MIN_AGE_S", min_age)
+    first = _extract(_archive(tmp_path / "a.fmu"), tmp_path, "a")
+    second = _extract(_archive(tmp_path / "b.fmu", {**FILES, "resources/m.py": b"X = 4\n"}), tmp_path, "b")
+    assert second.is_dir() and first.is_dir() == first_kept
