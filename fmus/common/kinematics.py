@@ -10,6 +10,7 @@ u_i the unit limb vector and r_i = R_base_top q_i, so that Ldot = H^T twist and 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -93,6 +94,13 @@ class Geometry:
             raise ModelError("geometry: the base joints are collinear")
         if np.linalg.matrix_rank(self.q_top_joint - self.q_top_joint.mean(axis=0), tol=1e-9) < 2:
             raise ModelError("geometry: the top joints are collinear")
+
+    @cached_property
+    def limb_layout(self) -> tuple[np.ndarray, np.ndarray]:
+        """p_base_joint.T and q_top_joint.T flattened (18,) each, component-major: the joint layout of
+        the compiled limb kernel (`fmus.common.limb_kernel`), computed once per geometry."""
+        return (np.ascontiguousarray(self.p_base_joint.T).ravel(),
+                np.ascontiguousarray(self.q_top_joint.T).ravel())
 
     @classmethod
     def from_layout(cls, layout: JointLayout) -> Geometry:

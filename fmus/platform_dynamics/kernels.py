@@ -14,101 +14,28 @@ matrix numpy can still solve, returns numpy's answer).
 numba is optional: `AVAILABLE` is False when it cannot be imported or when the environment variable
 ``STEWART_NO_NUMBA=1`` is set; the functions are then plain (slow) Python and the model uses numpy.
 
-Compilation cache: FMUs run from a fresh temporary extraction folder every time, and numba's default
-cache directory name contains a hash of the source file's folder, so the default cache would miss
-on every run. The kernels therefore use `stable_cache_jit`, a cache locator keyed on the source
-CONTENT (sha256) and the module name only: ``$NUMBA_CACHE_DIR/<module>-<sha256[:16]>/`` (this module
-sets ``NUMBA_CACHE_DIR`` to ``$XDG_CACHE_HOME/stewart-cosim/numba``, default ``~/.cache/...``, if it
-is unset, before importing numba).
+The limb kinematics (R, rho, u, L, limb rates) are the shared kernel `fmus.common.limb_kernel`;
+numba, its availability and the content-keyed compilation cache come from `fmus.common.jit`.
 """
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
 import math
-import os
-from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
-# ---------------------------------------------------------------- optional numba + persistent cache
-
-
-def default_cache_dir() -> Path:
-    """``$XDG_CACHE_HOME/stewart-cosim/numba`` (``~/.cache`` when XDG_CACHE_HOME is unset)."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "stewart-cosim" / "numba"
-
-
-def _numba_disabled() -> bool:
-    return os.environ.get("STEWART_NO_NUMBA", "").strip() not in ("", "0")
-
-
-AVAILABLE = False
-if not _numba_disabled():
-    os.environ.setdefault("NUMBA_CACHE_DIR", str(default_cache_dir()))
-    try:
-        import numba
-        from numba.core import caching as _caching
-
-        AVAILABLE = True
-    except Exception:  # ImportError, or a broken llvmlite: fall back to numpy
-        AVAILABLE = False
-
-
-def _cache_root() -> str:
-    return os.environ.get("NUMBA_CACHE_DIR") or str(default_cache_dir())
-
+from fmus.common import limb_kernel
+from fmus.common.jit import AVAILABLE, default_cache_dir, stable_cache_jit  # noqa: F401 (re-exported)
 
 if AVAILABLE:
-
-    class ContentCacheLocator(_caching._SourceFileBackedLocatorMixin, _caching._CacheLocator):
-        """Cache locator independent of the source file's folder: the cache directory is
-        ``<root>/<module>-<sha256(source)[:16]>``, so every extraction of the same FMU (a new temp
-        path each run) and the installed package share one cache, and different versions of the
-        source never overwrite each other's entries. numba additionally stamps the index with the
-        source hash and keys each entry on the bytecode, signature, CPU and numba version."""
-
-        def __init__(self, py_func: Callable, py_file: str) -> None:
-            self._py_file = py_file
-            self._lineno = py_func.__code__.co_firstlineno
-            with open(py_file, "rb") as f:
-                digest = hashlib.sha256(f.read()).hexdigest()[:16]
-            self._cache_path = os.path.join(_cache_root(), f"{py_func.__module__}-{digest}")
-
-        def get_cache_path(self) -> str:
-            return self._cache_path
-
-    class _ContentCacheImpl(_caching.CompileResultCacheImpl):
-        _locator_classes = [ContentCacheLocator]
-
-    class _ContentFunctionCache(_caching.FunctionCache):
-        _impl_class = _ContentCacheImpl
-
-
-def stable_cache_jit(func: Callable) -> Callable:
-    """``numba.njit(cache=True)`` with the content-keyed cache locator (falls back to numba's own
-    cache if its internals differ); the plain function when numba is unavailable."""
-    if not AVAILABLE:
-        return func
-    # error_model "numpy": a division by zero gives inf/nan (caught by the status checks) instead of
-    # raising ZeroDivisionError, so the kernels never raise
-    dispatcher = numba.njit(error_model="numpy")(func)
-    try:
-        dispatcher._cache = _ContentFunctionCache(dispatcher.py_func)
-    except Exception:  # numba internals changed, or the cache folder is not writable
-        with contextlib.suppress(Exception):  # else no cache at all: compiles every run, still correct
-            dispatcher.enable_caching()
-    return dispatcher
+    from fmus.common.jit import ContentCacheLocator  # noqa: F401 (re-exported)
 
 
 # ---------------------------------------------------------------- status codes and the packed model
-OK = 0
-POSE_NOT_FINITE = 1
-EULER_SINGULAR = 2
-LIMB_TOO_SHORT = 3
+OK = limb_kernel.OK
+POSE_NOT_FINITE = limb_kernel.POSE_NOT_FINITE
+EULER_SINGULAR = limb_kernel.EULER_SINGULAR
+LIMB_TOO_SHORT = limb_kernel.LIMB_TOO_SHORT
 NOT_POSITIVE_DEFINITE = 4
 ACCELERATIONS_NOT_FINITE = 5
 STATE_NOT_FINITE = 6
@@ -160,38 +87,8 @@ def pack_model(
 @stable_cache_jit
 def _limbs(y, P, R, rho, u, L):  # pragma: no cover - compiled
     """R (3,3), rho = R q_i, u (unit limb vectors) as (3,6) and L (6,); status code."""
-    x0, x1, x2, alpha, beta, gamma = y[0], y[1], y[2], y[3], y[4], y[5]
-    if not math.isfinite(x0 + x1 + x2 + alpha + beta + gamma):
-        return POSE_NOT_FINITE
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    cb, sb = math.cos(beta), math.sin(beta)
-    cg, sg = math.cos(gamma), math.sin(gamma)
-    if abs(cb) < P[_EULER_COS]:
-        return EULER_SINGULAR
-    R[0, 0] = cg * cb
-    R[0, 1] = -sg * ca + cg * sb * sa
-    R[0, 2] = sg * sa + cg * sb * ca
-    R[1, 0] = sg * cb
-    R[1, 1] = cg * ca + sg * sb * sa
-    R[1, 2] = -cg * sa + sg * sb * ca
-    R[2, 0] = -sb
-    R[2, 1] = cb * sa
-    R[2, 2] = cb * ca
-    for i in range(6):
-        q0, q1, q2 = P[_Q_TOP + i], P[_Q_TOP + 6 + i], P[_Q_TOP + 12 + i]
-        r0 = R[0, 0] * q0 + R[0, 1] * q1 + R[0, 2] * q2
-        r1 = R[1, 0] * q0 + R[1, 1] * q1 + R[1, 2] * q2
-        r2 = R[2, 0] * q0 + R[2, 1] * q1 + R[2, 2] * q2
-        rho[0, i], rho[1, i], rho[2, i] = r0, r1, r2
-        l0 = r0 - P[_P_BASE + i] + x0
-        l1 = r1 - P[_P_BASE + 6 + i] + x1
-        l2 = r2 - P[_P_BASE + 12 + i] + x2
-        Li = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
-        if not Li >= P[_MIN_L]:
-            return LIMB_TOO_SHORT
-        L[i] = Li
-        u[0, i], u[1, i], u[2, i] = l0 / Li, l1 / Li, l2 / Li
-    return OK
+    return limb_kernel.limbs(y, P[_P_BASE:_Q_TOP], P[_Q_TOP:_J_TOP], P[_MIN_L], P[_EULER_COS],
+                             R, rho, u, L)
 
 
 @stable_cache_jit
@@ -372,22 +269,8 @@ def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
 @stable_cache_jit
 def limb_lengths_and_rates(y, P, out):  # pragma: no cover - compiled
     """L (6,) into out[:6] and Ldot = H^T twist into out[6:12]; status code."""
-    R = np.empty((3, 3))
-    rho = np.empty((3, 6))
-    u = np.empty((3, 6))
-    L = np.empty(6)
-    status = _limbs(y, P, R, rho, u, L)
-    if status != OK:
-        return status
-    v0, v1, v2, w0, w1, w2 = y[6], y[7], y[8], y[9], y[10], y[11]
-    for i in range(6):
-        r0, r1, r2 = rho[0, i], rho[1, i], rho[2, i]
-        s0 = w1 * r2 - w2 * r1 + v0
-        s1 = w2 * r0 - w0 * r2 + v1
-        s2 = w0 * r1 - w1 * r0 + v2
-        out[i] = L[i]
-        out[6 + i] = u[0, i] * s0 + u[1, i] * s1 + u[2, i] * s2
-    return OK
+    return limb_kernel.lengths_and_rates(y, P[_P_BASE:_Q_TOP], P[_Q_TOP:_J_TOP], P[_MIN_L],
+                                         P[_EULER_COS], out)
 
 
 @stable_cache_jit

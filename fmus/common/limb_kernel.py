@@ -1,0 +1,161 @@
+"""The one compiled limb-kinematics kernel (numba), used by the platform model and both controllers.
+
+Same quantities as the readable numpy reference `fmus.common.kinematics` (`inverse_kinematics`,
+`jacobian_from_limbs`, `limb_rates`), written as scalar loops over the six limbs because numpy's
+fixed per-call cost dominates on 6-element arrays; they agree to rounding (tests/unit/
+test_kernels_limbs.py). Joint coordinates travel as two flat component-major vectors
+``p = p_base_joint.T.ravel()``, ``q = q_top_joint.T.ravel()`` (18,) (`Geometry.limb_layout`), so
+``p[6 k + i]`` is component k of base joint i.
+
+Kernels never raise: they return a status code (`OK` or one of the failure codes) and the Python
+callers raise the usual error. Without numba (`fmus.common.jit.AVAILABLE` False) `LimbKernel`
+computes with the numpy reference instead.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fmus.common.jit import AVAILABLE, stable_cache_jit
+from fmus.common.kinematics import Geometry, KinematicsError, inverse_kinematics, jacobian_from_limbs
+
+OK = 0
+POSE_NOT_FINITE = 1
+EULER_SINGULAR = 2
+LIMB_TOO_SHORT = 3
+
+#: Below this limb length (m) the controllers' kinematics refuse a pose (as `inverse_kinematics`).
+ZERO_LENGTH = 1e-9
+
+
+@stable_cache_jit
+def limbs(pose, p, q, min_length, min_cos, R, rho, u, L):  # pragma: no cover - compiled
+    """R_base_top (3,3), rho = R q_i (3,6), unit limb vectors u (3,6) and lengths L (6,) at `pose`;
+    status code (POSE_NOT_FINITE, EULER_SINGULAR when |cos beta| < min_cos, LIMB_TOO_SHORT when a
+    length is below min_length)."""
+    x0, x1, x2, alpha, beta, gamma = pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]
+    if not math.isfinite(x0 + x1 + x2 + alpha + beta + gamma):
+        return POSE_NOT_FINITE
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    cb, sb = math.cos(beta), math.sin(beta)
+    cg, sg = math.cos(gamma), math.sin(gamma)
+    if abs(cb) < min_cos:
+        return EULER_SINGULAR
+    R[0, 0] = cg * cb
+    R[0, 1] = -sg * ca + cg * sb * sa
+    R[0, 2] = sg * sa + cg * sb * ca
+    R[1, 0] = sg * cb
+    R[1, 1] = cg * ca + sg * sb * sa
+    R[1, 2] = -cg * sa + sg * sb * ca
+    R[2, 0] = -sb
+    R[2, 1] = cb * sa
+    R[2, 2] = cb * ca
+    for i in range(6):
+        q0, q1, q2 = q[i], q[6 + i], q[12 + i]
+        r0 = R[0, 0] * q0 + R[0, 1] * q1 + R[0, 2] * q2
+        r1 = R[1, 0] * q0 + R[1, 1] * q1 + R[1, 2] * q2
+        r2 = R[2, 0] * q0 + R[2, 1] * q1 + R[2, 2] * q2
+        rho[0, i], rho[1, i], rho[2, i] = r0, r1, r2
+        l0 = r0 - p[i] + x0
+        l1 = r1 - p[6 + i] + x1
+        l2 = r2 - p[12 + i] + x2
+        Li = math.sqrt(l0 * l0 + l1 * l1 + l2 * l2)
+        if not Li >= min_length:
+            return LIMB_TOO_SHORT
+        L[i] = Li
+        u[0, i], u[1, i], u[2, i] = l0 / Li, l1 / Li, l2 / Li
+    return OK
+
+
+@stable_cache_jit
+def jacobian(rho, u, H):  # pragma: no cover - compiled
+    """H (6,6) from rho and u: column i = [u_i; rho_i x u_i]."""
+    for i in range(6):
+        r0, r1, r2 = rho[0, i], rho[1, i], rho[2, i]
+        u0, u1, u2 = u[0, i], u[1, i], u[2, i]
+        H[0, i] = u0
+        H[1, i] = u1
+        H[2, i] = u2
+        H[3, i] = r1 * u2 - r2 * u1
+        H[4, i] = r2 * u0 - r0 * u2
+        H[5, i] = r0 * u1 - r1 * u0
+
+
+@stable_cache_jit
+def rates(twist, rho, u, Ldot):  # pragma: no cover - compiled
+    """Ldot (6,) = H^T twist = u_i . (v + omega x rho_i), twist = [v; omega] (6,)."""
+    v0, v1, v2, w0, w1, w2 = twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]
+    for i in range(6):
+        r0, r1, r2 = rho[0, i], rho[1, i], rho[2, i]
+        s0 = w1 * r2 - w2 * r1 + v0
+        s1 = w2 * r0 - w0 * r2 + v1
+        s2 = w0 * r1 - w1 * r0 + v2
+        Ldot[i] = u[0, i] * s0 + u[1, i] * s1 + u[2, i] * s2
+
+
+@stable_cache_jit
+def lengths_and_rates(y, p, q, min_length, min_cos, out):  # pragma: no cover - compiled
+    """L (6,) into out[:6] and Ldot = H^T twist into out[6:12] for y = [pose; twist]; status code."""
+    R = np.empty((3, 3))
+    rho = np.empty((3, 6))
+    u = np.empty((3, 6))
+    L = np.empty(6)
+    status = limbs(y, p, q, min_length, min_cos, R, rho, u, L)
+    if status != OK:
+        return status
+    Ldot = np.empty(6)
+    rates(y[6:12], rho, u, Ldot)
+    for i in range(6):
+        out[i] = L[i]
+        out[6 + i] = Ldot[i]
+    return OK
+
+
+@stable_cache_jit
+def lengths_and_jacobian(pose, p, q, min_length, L, H):  # pragma: no cover - compiled
+    """L (6,) and H (6,6) at `pose`; status code."""
+    R = np.empty((3, 3))
+    rho = np.empty((3, 6))
+    u = np.empty((3, 6))
+    status = limbs(pose, p, q, min_length, 0.0, R, rho, u, L)
+    if status == OK:
+        jacobian(rho, u, H)
+    return status
+
+
+class LimbKernel:
+    """The limb kernel for one geometry (its flat joint layout), with the numpy reference as the
+    fallback when numba is unavailable. Law objects own one each."""
+
+    def __init__(self, geometry: Geometry) -> None:
+        self.geometry = geometry
+        self.p, self.q = geometry.limb_layout
+        self.compiled = AVAILABLE
+
+    def lengths_and_jacobian(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """L (6,) and H (6, 6) at `pose` (KinematicsError for a zero-length limb or a bad pose)."""
+        pose = np.asarray(pose, dtype=float)
+        if not self.compiled:
+            kin = inverse_kinematics(self.geometry, pose)
+            return kin.length, jacobian_from_limbs(kin)
+        L = np.empty(6)
+        H = np.empty((6, 6))
+        status = lengths_and_jacobian(pose, self.p, self.q, ZERO_LENGTH, L, H)
+        if status != OK:
+            raise_status(status, pose)
+        return L, H
+
+    def jacobian(self, pose: np.ndarray) -> np.ndarray:
+        """H (6, 6) at `pose`."""
+        return self.lengths_and_jacobian(pose)[1]
+
+
+def raise_status(status: int, pose: np.ndarray) -> None:
+    """The KinematicsError of a failed kernel call."""
+    if status == LIMB_TOO_SHORT:
+        raise KinematicsError("a limb has zero length: top and base joints coincide")
+    if status == POSE_NOT_FINITE:
+        raise KinematicsError(f"pose is not finite: {np.asarray(pose).tolist()}")
+    raise KinematicsError(f"Euler angles singular at pose {np.asarray(pose).tolist()}")
