@@ -65,9 +65,17 @@ class GravityEstimator:
             )
         return self.wrench_sum / self.samples
 
+    def takes_sample(self, t: float) -> bool:
+        """t lies inside the estimation window: `update` at t would take a sample."""
+        return within(t, self.window.t_start, self.window.t_end)
+
+    def add(self, wrench_measured: np.ndarray) -> None:
+        """Take one sample of the measured wrench (the caller checked `takes_sample`)."""
+        self.wrench_sum = self.wrench_sum + np.asarray(wrench_measured, dtype=float)
+        self.samples += 1
+
     def update(self, t: float, wrench_measured: np.ndarray) -> np.ndarray:
         """Take the sample of time t (if inside the window) and return the feed-forward wrench w_ff."""
-        if within(t, self.window.t_start, self.window.t_end):
-            self.wrench_sum = self.wrench_sum + np.asarray(wrench_measured, dtype=float)
-            self.samples += 1
+        if self.takes_sample(t):
+            self.add(wrench_measured)
         return self.feedforward(t)

@@ -7,6 +7,11 @@ Errors are MEASURED minus DESIRED: e_L = L - L_d, edot_L = Ldot - Ldot_d. The se
 so a limb that is too short (e_L < 0) gets a positive current, and a positive current extends the
 limb (HydraulicActuator convention). L_d comes from inverse kinematics of the desired pose and
 Ldot_d = H(pose_d)^T twist_d (eq. 1).
+
+Implementation: the law at one instant is one compiled kernel (`_law`, numba through
+`fmus.common.jit`, plain Python without numba) over the limb kernel of `fmus.common.limb_kernel`;
+`RateControlLaw` owns the packed constants of one geometry and gain set. The readable numpy
+formulation is the reference in tests/unit/test_controllers_rate.py; they agree to rounding.
 """
 
 from __future__ import annotations
@@ -16,10 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmus.common import limb_kernel
 from fmus.common.errors import ModelError
-from fmus.common.kinematics import Geometry
+from fmus.common.jit import stable_cache_jit
+from fmus.common.kinematics import Geometry, KinematicsError
 from fmus.common.parameters import REFERENCE
-from fmus.controllers import kernels
+
+OK = 0
+L_NOT_POSITIVE = 8
 
 
 @dataclass(frozen=True)
@@ -39,20 +48,101 @@ class RateGains:
             raise ModelError(f"rate controller: rated_current must be positive, got {self.rated_current}")
 
 
-_LIMBS: list = [None, None]  # one-entry cache: [geometry, its kernels.LimbGeometry]
+_NO_GAINS = RateGains(kp=0.0, kv=0.0)
+
+
+#: layout of the packed law model (`pack_law`): kp, kv, rated current, the joint layout p, q
+_KP, _KV, _RATED, _P, _Q, _SIZE = 0, 1, 2, 3, 21, 39
+
+
+def pack_law(geometry: Geometry, gains: RateGains) -> np.ndarray:
+    """The constants of the law in one float vector (one kernel argument to unbox)."""
+    model = np.empty(_SIZE)
+    model[:_P] = (gains.kp, gains.kv, gains.rated_current)
+    model[_P:_Q], model[_Q:] = geometry.limb_layout
+    return model
+
+
+@stable_cache_jit
+def _desired(pose_d, twist_d, G, L_d, Ldot_d):  # pragma: no cover - compiled
+    """L_d (inverse kinematics) and Ldot_d = H(pose_d)^T twist_d; status code."""
+    R = np.empty((3, 3))
+    rho = np.empty((3, 6))
+    u = np.empty((3, 6))
+    status = limb_kernel.limbs(pose_d, G[_P:_Q], G[_Q:_SIZE], limb_kernel.ZERO_LENGTH, 0.0, R, rho, u, L_d)
+    if status == OK:
+        limb_kernel.rates(twist_d, rho, u, Ldot_d)
+    return status
+
+
+@stable_cache_jit
+def _law(pose_d, twist_d, L, Ldot, G, out):  # pragma: no cover - compiled
+    """Eq. (9) into out (18,): currents [0:6], L_d [6:12], Ldot_d [12:18]; status code."""
+    for k in range(6):
+        if L[k] <= 0.0:
+            return L_NOT_POSITIVE
+    status = _desired(pose_d, twist_d, G, out[6:12], out[12:18])
+    if status != OK:
+        return status
+    kp, kv, rated = G[_KP], G[_KV], G[_RATED]
+    for k in range(6):
+        i = -kp * (L[k] - out[6 + k]) - kv * (Ldot[k] - out[12 + k])
+        if i > rated:
+            i = rated
+        elif i < -rated:
+            i = -rated
+        out[k] = i
+    return OK
+
+
+def _six(name: str, values: object) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (6,):
+        raise ModelError(f"rate controller: {name} needs six values, got {values}")
+    return arr
+
+
+def _raise(status: int, L: np.ndarray, pose_d: np.ndarray) -> None:
+    if status == L_NOT_POSITIVE:
+        raise ModelError(f"rate controller: measured limb lengths L must be positive, got {L.tolist()}")
+    if status == limb_kernel.POSE_NOT_FINITE:
+        raise ModelError(f"rate controller: the desired pose is not finite, got {pose_d.tolist()}")
+    raise KinematicsError("a limb has zero length: top and base joints coincide")
+
+
+class RateControlLaw:
+    """Eq. (9) for one geometry and gain set; owns its packed constants (`model`)."""
+
+    def __init__(self, geometry: Geometry, gains: RateGains) -> None:
+        self.geometry, self.gains = geometry, gains
+        self.model = pack_law(geometry, gains)
+
+    def evaluate(self, pose_d: object, twist_d: object, L: object, Ldot: object,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(currents (A), L_d, Ldot_d) for the desired pose/twist and the measured L, Ldot."""
+        pose_d, L = _six("pose_d", pose_d), _six("L", L)
+        out = np.empty(18)
+        status = _law(pose_d, _six("twist_d", twist_d), L, _six("Ldot", Ldot), self.model, out)
+        if status != OK:
+            _raise(status, L, pose_d)
+        return out[0:6], out[6:12], out[12:18]
+
+    def desired_limbs(self, pose_d: object, twist_d: object) -> tuple[np.ndarray, np.ndarray]:
+        """L_d and Ldot_d = H(pose_d)^T twist_d."""
+        pose_d = _six("pose_d", pose_d)
+        L_d, Ldot_d = np.empty(6), np.empty(6)
+        status = _desired(pose_d, _six("twist_d", twist_d), self.model, L_d, Ldot_d)
+        if status != OK:
+            _raise(status, np.ones(6), pose_d)
+        return L_d, Ldot_d
 
 
 def desired_limbs(
     geometry: Geometry, pose_d: np.ndarray, twist_d: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Desired limb lengths (inverse kinematics) and rates H(pose_d)^T twist_d.
-
-    Same as `kinematics.inverse_kinematics` + `jacobian_from_limbs` (to rounding), through the
-    cheap `kernels.LimbGeometry`."""
-    if _LIMBS[0] is not geometry:
-        _LIMBS[:] = [geometry, kernels.LimbGeometry(geometry)]
-    L_d, H = _LIMBS[1].limbs_and_jacobian(np.asarray(pose_d, dtype=float))
-    return L_d, np.asarray(twist_d, dtype=float) @ H
+    """Desired limb lengths (inverse kinematics) and rates H(pose_d)^T twist_d (to rounding the same
+    as `kinematics.inverse_kinematics` + `jacobian_from_limbs`), by the limb kernel."""
+    return RateControlLaw(geometry, _NO_GAINS).desired_limbs(pose_d, twist_d)
 
 
 def rate_law(
@@ -63,12 +153,10 @@ def rate_law(
     L: np.ndarray,
     Ldot: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """`rate_control` that also returns the L_d, Ldot_d it used: (currents (A), L_d, Ldot_d)."""
-    L = np.asarray(L, dtype=float)
-    if L.min() <= 0:
-        raise ModelError(f"rate controller: measured limb lengths L must be positive, got {L.tolist()}")
-    L_d, Ldot_d = desired_limbs(geometry, pose_d, twist_d)
-    return valve_currents(gains, L, Ldot, L_d, Ldot_d), L_d, Ldot_d
+    """`rate_control` that also returns the L_d, Ldot_d it used: (currents (A), L_d, Ldot_d).
+
+    A `RateControlLaw` held by the caller saves packing the constants on every call."""
+    return RateControlLaw(geometry, gains).evaluate(pose_d, twist_d, L, Ldot)
 
 
 def valve_currents(

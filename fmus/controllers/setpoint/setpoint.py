@@ -17,6 +17,11 @@ Profiles (`SetpointParameters.profile`):
 "From `t_start` on" and "at `t_start + duration`" follow `fmus.common.time_rule`: a time within 1 ns
 of an edge counts as at it, so accumulated communication times such as 0.09 + 0.01 =
 0.09999999999999999 do not delay the step by one communication step.
+
+Implementation: `setpoint` is one compiled kernel (`_setpoint`, numba through `fmus.common.jit`,
+plain Python without numba) on the parameters packed once per `SetpointParameters`; the time
+comparisons stay with `fmus.common.time_rule` (done before the call). The readable numpy version,
+`pose_and_rates` + `omega_from_euler_rates`, is the reference in tests/unit/test_setpoint.py.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fmus.common.errors import ModelError
-from fmus.common.kinematics import omega_from_euler_rates
+from fmus.common.jit import stable_cache_jit
 from fmus.common.parameters import REFERENCE
 from fmus.common.time_rule import reached
 
@@ -83,6 +88,16 @@ class SetpointParameters:
             if abs(self._arrays[name][4]) >= 0.5 * math.pi:
                 raise ModelError(f"setpoint: {name} beta must be inside (-90, 90) deg (Euler singularity)")
 
+        self._arrays["packed"] = np.concatenate(
+            [[float(self.profile), float(self.t_start), float(self.duration)],
+             *(self._arrays[n] for n in ("pose_0", "pose_1", "amplitude", "frequency", "phase"))])
+
+    @property
+    def packed(self) -> np.ndarray:
+        """[profile, t_start, duration, pose_0, pose_1, amplitude, frequency, phase] (33,): the
+        parameters as the setpoint kernel reads them (shared, do not modify)."""
+        return self._arrays["packed"]
+
     def array(self, name: str) -> np.ndarray:
         """One of the six-vectors as a (copied) float array."""
         return self._arrays[name].copy()
@@ -125,14 +140,70 @@ def pose_and_rates(params: SetpointParameters, t: float) -> tuple[np.ndarray, np
     return p0 + amp * np.sin(arg), amp * w * np.cos(arg)
 
 
+_PROFILE, _T_START, _DURATION, _P0, _P1, _AMP, _FREQ, _PHASE = 0, 1, 2, 3, 9, 15, 21, 27
+_BETA_LIMIT = 0.5 * math.pi - 1e-9
+
+
+@stable_cache_jit
+def _quintic(tau):  # pragma: no cover - compiled
+    """s, ds/dtau of `quintic` (same arithmetic; the powers through pow as in Python)."""
+    if tau <= 0.0:
+        return 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0
+    return (math.pow(tau, 3.0) * (10.0 - 15.0 * tau + 6.0 * math.pow(tau, 2.0)),
+            30.0 * math.pow(tau, 2.0) * math.pow(1.0 - tau, 2.0))
+
+
+@stable_cache_jit
+def _setpoint(P, t, started, finished, out):  # pragma: no cover - compiled
+    """Desired pose into out[0:6] and twist into out[6:12] at t (`started`: t reached t_start,
+    `finished`: t reached t_start + duration, by the time rule); False at the Euler singularity."""
+    profile = P[_PROFILE]
+    for k in range(6):
+        out[k] = P[_P0 + k]
+        out[6 + k] = 0.0
+    if profile == STEP:
+        if started:
+            for k in range(6):
+                out[k] = P[_P1 + k]
+    elif profile == SMOOTH:
+        duration = P[_DURATION]
+        tau = 0.0 if not started else (1.0 if finished else (t - P[_T_START]) / duration)
+        s, ds = _quintic(tau)
+        for k in range(6):
+            delta = P[_P1 + k] - P[_P0 + k]
+            out[k] = P[_P0 + k] + s * delta
+            out[6 + k] = delta * ds / duration
+    elif started:
+        for k in range(6):
+            w = 2.0 * math.pi * P[_FREQ + k]
+            arg = w * (t - P[_T_START]) + P[_PHASE + k]
+            amp = P[_AMP + k]
+            out[k] = P[_P0 + k] + amp * math.sin(arg)
+            out[6 + k] = amp * w * math.cos(arg)
+    beta, gamma = out[4], out[5]
+    if abs(beta) >= _BETA_LIMIT:
+        return False
+    # omega = E(euler) euler_rates (kinematics.omega_from_euler_rates)
+    ra, rb, rg = out[9], out[10], out[11]
+    cb, sb = math.cos(beta), math.sin(beta)
+    cg, sg = math.cos(gamma), math.sin(gamma)
+    out[9] = cg * cb * ra - sg * rb + 0.0 * rg
+    out[10] = sg * cb * ra + cg * rb + 0.0 * rg
+    out[11] = -sb * ra + 0.0 * rb + rg
+    return True
+
+
 def setpoint(params: SetpointParameters, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Desired pose [x, y, z, alpha, beta, gamma] and twist [v; omega] (base frame) at time t."""
     if not math.isfinite(t):
         raise ModelError(f"setpoint: time must be finite, got {t}")
-    pose, rates = pose_and_rates(params, t)
-    if abs(pose[4]) >= 0.5 * math.pi - 1e-9:
+    out = np.empty(12)
+    t_start = params.t_start
+    finished = params.profile == SMOOTH and reached(t, t_start + params.duration)
+    if not _setpoint(params.packed, float(t), reached(t, t_start), finished, out):
         raise ModelError(
-            f"setpoint: desired beta = {pose[4]:.6g} rad reaches the Euler singularity (+-90 deg)"
+            f"setpoint: desired beta = {out[4]:.6g} rad reaches the Euler singularity (+-90 deg)"
         )
-    twist = np.concatenate([rates[:3], omega_from_euler_rates(pose[3:], rates[3:])])
-    return pose, twist
+    return out[:6], out[6:]
