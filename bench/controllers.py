@@ -2,15 +2,21 @@
 
 Prints us per communication step (set all Real inputs, doStep, get all Real outputs) of each built
 controller FMU beside the trivial yardstick round trip (bench/yardstick.py), the ratio in yardstick
-round trips, and the cost of the pure control laws in process (per evaluation).
+round trips, and the cost of the pure control laws and the Setpoint in process (per evaluation: the
+free functions the adapters call, the law objects, the Setpoint's step and smooth profiles).
 
-    .venv/bin/python bench/controllers.py
+    .venv/bin/python bench/controllers.py            # laws and FMUs
+    .venv/bin/python bench/controllers.py --laws     # the in-process laws only (no FMU build)
+
+Law figures are the best of 5 repeats in CPU time of the process; on a loaded machine compare runs
+made side by side.
 """
 
 from __future__ import annotations
 
 import sys
 import tempfile
+import time
 import timeit
 from pathlib import Path
 
@@ -22,7 +28,9 @@ from yardstick import build_yardstick, time_round_trips  # noqa: E402
 
 
 def best_us(func, number: int, repeat: int = 5) -> float:
-    return min(timeit.repeat(func, number=number, repeat=repeat)) / number * 1e6
+    """Best of `repeat` runs, us per call, in CPU time of this process (less disturbed than wall
+    time when other processes share the cores; single-threaded code, so equal when idle)."""
+    return min(timeit.repeat(func, number=number, repeat=repeat, timer=time.process_time)) / number * 1e6
 
 
 def fmu_io(fmu: str) -> tuple[dict[str, float], list[str]]:
@@ -41,7 +49,8 @@ def fmu_io(fmu: str) -> tuple[dict[str, float], list[str]]:
 
 
 def law_figures() -> dict[str, float]:
-    """In-process cost (us) of the pure laws at the nominal pose with small errors."""
+    """In-process cost (us) of the pure laws at the nominal pose with small errors, and of the
+    Setpoint (step profile after the step, smooth profile mid-move)."""
     from fmus.common.kinematics import Geometry
     from fmus.common.parameters import REFERENCE
     from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
@@ -51,6 +60,7 @@ def law_figures() -> dict[str, float]:
         ForceControlOptions,
     )
     from fmus.controllers.rate_controller.rate_control import rate_control
+    from fmus.controllers.setpoint.setpoint import SMOOTH, SetpointParameters, setpoint
 
     geometry = Geometry.reference()
     pose_d = np.array(REFERENCE.nominal_pose, dtype=float)
@@ -60,17 +70,34 @@ def law_figures() -> dict[str, float]:
     Ldot = np.zeros(6)
     law = ForceControlLaw(geometry, DEFAULT_FORCE_GAINS, ConditionLimits(), ForceControlOptions(), pose)
     F = np.full(6, 500.0)
-    return {
-        "rate law (us)": best_us(
+    step, smooth = SetpointParameters(), SetpointParameters(profile=SMOOTH)
+    figures = {
+        "rate law, rate_control(geometry, gains, ...) (us)": best_us(
             lambda: rate_control(geometry, DEFAULT_RATE_GAINS, pose_d, np.zeros(6), L, Ldot), 5000),
-        "force law (us)": best_us(lambda: law.evaluate(0.0, pose_d, np.zeros(6), pose, twist, F), 5000),
     }
+    try:
+        from fmus.controllers.rate_controller.rate_control import RateControlLaw
+    except ImportError:  # before the compiled laws
+        pass
+    else:
+        rate = RateControlLaw(geometry, DEFAULT_RATE_GAINS)
+        figures["rate law, RateControlLaw.evaluate (us)"] = best_us(
+            lambda: rate.evaluate(pose_d, np.zeros(6), L, Ldot), 5000)
+    figures["force law, ForceControlLaw.evaluate (us)"] = best_us(
+        lambda: law.evaluate(0.0, pose_d, np.zeros(6), pose, twist, F), 5000)
+    figures["setpoint, step profile (us)"] = best_us(lambda: setpoint(step, 0.2), 5000)
+    figures["setpoint, smooth profile (us)"] = best_us(lambda: setpoint(smooth, 0.12), 5000)
+    return figures
 
 
 def main() -> int:
+    figures = law_figures()
+    if "--laws" in sys.argv[1:]:
+        for label, value in figures.items():
+            print(f"{label:58s}{value:9.1f}")
+        return 0
     from harness.build import FMU_SOURCES, build_fmu
 
-    figures = law_figures()
     with tempfile.TemporaryDirectory(prefix="bench_ctrl_") as tmp:
         yard = build_yardstick(tmp)
         yard_us = time_round_trips(yard, {"u": 1.0}, ["y"], 20000, 1e-3)
