@@ -28,7 +28,14 @@ from fmus.controllers.force_controller.force_control import (
     orientation_error,
 )
 from fmus.controllers.rate_controller.rate_control import RateControlLaw, RateGains, rate_law
-from fmus.controllers.setpoint.setpoint import SINE, SMOOTH, STEP, SetpointParameters, pose_and_rates, setpoint
+from fmus.controllers.setpoint.setpoint import (
+    SINE,
+    SMOOTH,
+    STEP,
+    SetpointParameters,
+    pose_and_rates,
+    setpoint,
+)
 
 GEOM = Geometry.reference()
 NOMINAL = np.array(REFERENCE.nominal_pose, dtype=float)
@@ -134,7 +141,8 @@ def test_force_law_kernel_equals_the_reference_over_random_inputs(flow):
         F_meas, w_ff = rng.uniform(-5e3, 5e3, 6), rng.uniform(-3e3, 3e3, 6)
         mode, wrench_d = rng.uniform(size=6) < 0.3, rng.uniform(-500, 500, 6)
         Ldot = rng.uniform(-0.1, 0.1, 6)
-        out = force_control(GEOM, gains, LIMITS, pose_d, twist_d, pose, twist, F_meas, w_ff, mode, wrench_d, Ldot)
+        out = force_control(GEOM, gains, LIMITS, pose_d, twist_d, pose, twist, F_meas, w_ff, mode, wrench_d,
+                            Ldot)
         xs, F, w, cond = reference_force_law(gains, pose_d, twist_d, pose, twist, F_meas, w_ff, mode,
                                              wrench_d, Ldot if flow else np.zeros(6))
         assert close(out.wrench, w, 1e-14)
@@ -147,7 +155,8 @@ def test_force_law_object_equals_the_free_function_and_owns_its_constants():
     rng = np.random.default_rng(8)
     gains = ForceGains(Kp=(1e6,) * 6, Kv=(1e4,) * 6, kf=1e-7)
     law = ForceControlLaw(GEOM, gains, LIMITS, ForceControlOptions(), NOMINAL)
-    other = ForceControlLaw(Geometry.from_layout(REFERENCE.joints), gains, LIMITS, ForceControlOptions(), NOMINAL)
+    other = ForceControlLaw(Geometry.from_layout(REFERENCE.joints), gains, LIMITS, ForceControlOptions(),
+                            NOMINAL)
     assert law.model is not other.model and np.array_equal(law.model, other.model)
     for _ in range(50):
         pose, pose_d = random_pose(rng), random_pose(rng, 0.1)

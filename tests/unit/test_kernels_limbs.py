@@ -71,7 +71,8 @@ def test_jacobian_transpose_is_the_finite_difference_of_the_lengths():
             gamma, beta, alpha = R_new.as_euler("ZYX")
             return np.r_[pose[:3] + sign * dt * twist[:3], alpha, beta, gamma]
 
-        fd = (KERNEL.lengths_and_jacobian(moved(1.0))[0] - KERNEL.lengths_and_jacobian(moved(-1.0))[0]) / (2 * dt)
+        fd = (KERNEL.lengths_and_jacobian(moved(1.0))[0] - KERNEL.lengths_and_jacobian(moved(-1.0))[0])
+        fd /= 2 * dt
         L_dot = KERNEL.jacobian(pose).T @ twist
         np.testing.assert_allclose(L_dot, fd, rtol=0, atol=1e-8)
 
@@ -95,4 +96,4 @@ def test_layout_is_the_transposed_joints():
     p, q = GEOM.limb_layout
     assert np.array_equal(p.reshape(3, 6), GEOM.p_base_joint.T)
     assert np.array_equal(q.reshape(3, 6), GEOM.q_top_joint.T)
-    assert GEOM.limb_layout is GEOM.limb_layout or GEOM.limb_layout[0] is GEOM.limb_layout[0]
+    assert GEOM.limb_layout is GEOM.limb_layout  # computed once per geometry
