@@ -43,7 +43,7 @@ import numpy as np
 
 from fmus.common import limb_kernel
 from fmus.common.errors import ModelError
-from fmus.common.jit import stable_cache_jit
+from fmus.common.jit import AVAILABLE, stable_cache_jit
 from fmus.common.kinematics import Geometry, forward_kinematics
 from fmus.common.limb_kernel import LimbKernel
 from fmus.common.parameters import REFERENCE
@@ -206,6 +206,20 @@ def _solve6(H, b, x):  # pragma: no cover - compiled
             t -= A[i, j] * x[j]
         x[i] = t / A[i, i]
     return True
+
+
+if not AVAILABLE:  # plain Python: LAPACK beats the interpreted loops (same results to rounding)
+
+    def _condition(H: np.ndarray) -> float:
+        s = np.linalg.svd(H, compute_uv=False)
+        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+    def _solve6(H: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
+        try:
+            x[:] = np.linalg.solve(H, b)
+        except np.linalg.LinAlgError:
+            return False
+        return True
 
 
 @stable_cache_jit
