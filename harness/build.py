@@ -28,13 +28,9 @@ class FmuSource:
         return ".".join(self.script.relative_to(REPO_ROOT).with_suffix("").parts)
 
 
-#: the README documenting each model (the three controllers share one until each has its own)
-_README = {"Setpoint": "controllers/README.md", "RateController": "controllers/README.md",
-           "ForceController": "controllers/README.md"}
-
+#: every FMU, documented by the README of its folder
 FMU_SOURCES: tuple[FmuSource, ...] = tuple(
-    FmuSource(m.name, FMUS_PACKAGE / m.folder / m.adapter,
-              FMUS_PACKAGE / _README.get(m.name, f"{m.folder}/README.md"))
+    FmuSource(m.name, FMUS_PACKAGE / m.folder / m.adapter, FMUS_PACKAGE / m.folder / "README.md")
     for m in vocab.MODELS
 )
 

@@ -28,16 +28,11 @@ from pathlib import Path
 from fmus.common import vocabulary as vocab
 from fmus.common.variables import Variable
 from fmus.controllers.design.linear_analysis import flow_feedforward_gain
-from fmus.controllers.tables import (
-    FORCE_CONTROLLER_VARIABLES,
-    RATE_CONTROLLER_VARIABLES,
-    SETPOINT_VARIABLES,
-)
-from fmus.environment.table import (
-    ENVIRONMENT_VARIABLES,
-    TOOL_HEIGHT,
-    WRENCH_SETPOINT_VARIABLES,
-)
+from fmus.controllers.force_controller.table import FORCE_CONTROLLER_VARIABLES
+from fmus.controllers.rate_controller.table import RATE_CONTROLLER_VARIABLES
+from fmus.controllers.setpoint.table import SETPOINT_VARIABLES
+from fmus.controllers.wrench_setpoint.table import WRENCH_SETPOINT_VARIABLES
+from fmus.environment.table import ENVIRONMENT_VARIABLES, TOOL_HEIGHT
 from fmus.hydraulics.table import VARIABLES as ACTUATOR_VARIABLES
 from fmus.hydraulics.valves import PROPORTIONAL, SERVO
 from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES

@@ -51,11 +51,14 @@ from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import jacobian_H
 from fmus.common.vocabulary import DESIRED, N_LIMBS, POSE, TWIST
 from fmus.controllers.force_controller.force_control import force_control, pose_twist_from_limbs
+from fmus.controllers.force_controller.table import force_settings
 from fmus.controllers.rate_controller.rate_control import desired_limbs, valve_currents
+from fmus.controllers.rate_controller.table import rate_gains
 from fmus.controllers.setpoint.setpoint import SINE, SMOOTH, STEP, setpoint
-from fmus.controllers.tables import force_settings, rate_gains, setpoint_parameters
+from fmus.controllers.setpoint.table import setpoint_parameters
+from fmus.controllers.wrench_setpoint.table import command_profile, commanded_wrench
 from fmus.environment.contact import environment_wrench
-from fmus.environment.table import command_profile, commanded_wrench, plane_contact, push_schedule
+from fmus.environment.table import plane_contact, push_schedule
 from fmus.hydraulics.actuator import (
     INIT_EQUILIBRIUM_INPUT,
     ActuatorInputs,

@@ -38,6 +38,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from fmus.common.vocabulary import POSE as AXES
 from fmus.controllers.design.gains import (
     DEFAULT_FORCE_GAINS,
     DEFAULT_RATE_GAINS,
@@ -47,7 +48,6 @@ from fmus.controllers.design.gains import (
 from fmus.controllers.design.linear_analysis import gain_margin, linear_model, scaled_gains
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
-from fmus.controllers.tables import AXES
 from harness.build import scenario_path
 from harness.run import RunOptions, run_scenario
 

@@ -100,6 +100,15 @@ class TableSlave(Fmi2Slave):
         """Log an error message for the host (status fmi2Error)."""
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
 
+    def warn(self, message: str) -> None:
+        """Log a warning for the host (status fmi2Warning), prefixed with the instance name."""
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
+
+    def request_setup(self) -> None:
+        """Mark the set-up as pending: `setup()` runs again before the next output read in
+        initialisation mode or the next step (e.g. after setup_experiment changed the start time)."""
+        self._dirty = True
+
     # ----------------------------------------------------------------- FMI life cycle
     def enter_initialization_mode(self) -> None:
         self._in_init = True

@@ -64,7 +64,7 @@ SETPOINT_MODEL = FmuModel("Setpoint", "controllers/setpoint", "setpoint_fmu.py")
 RATE_CONTROLLER = FmuModel("RateController", "controllers/rate_controller", "rate_controller_fmu.py")
 FORCE_CONTROLLER = FmuModel("ForceController", "controllers/force_controller", "force_controller_fmu.py")
 ENVIRONMENT_MODEL = FmuModel("Environment", "environment", "environment_fmu.py")
-WRENCH_SETPOINT = FmuModel("WrenchSetpoint", "environment", "wrench_setpoint_fmu.py")
+WRENCH_SETPOINT = FmuModel("WrenchSetpoint", "controllers/wrench_setpoint", "wrench_setpoint_fmu.py")
 
 #: every FMU the project builds, in build order
 MODELS: tuple[FmuModel, ...] = (PLATFORM_DYNAMICS, HYDRAULIC_ACTUATOR, SETPOINT_MODEL, RATE_CONTROLLER,

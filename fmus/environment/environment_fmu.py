@@ -7,15 +7,9 @@ from typing import Any
 import numpy as np
 
 from fmus.common.slave import TableSlave
+from fmus.common.vocabulary import ENVIRONMENT_WRENCH, POSE, TWIST
 from fmus.environment.contact import PlaneContact, Push, environment_wrench
-from fmus.environment.table import (
-    ENVIRONMENT_VARIABLES,
-    POSE_INPUTS,
-    TWIST_INPUTS,
-    WRENCH_OUTPUTS,
-    plane_contact,
-    push_schedule,
-)
+from fmus.environment.table import ENVIRONMENT_VARIABLES, plane_contact, push_schedule
 
 DESCRIPTION = "Compliant plane contact with Coulomb friction and a scheduled push on the top member"
 
@@ -38,7 +32,7 @@ class Environment(TableSlave):
 
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self.start_time = float(start_time)
-        self._dirty = True
+        self.request_setup()
 
     def setup(self) -> None:
         self.contact = plane_contact(self.values)
@@ -55,10 +49,10 @@ class Environment(TableSlave):
 
     def _write(self) -> None:
         v = self.values
-        pose = np.array([v[n] for n in POSE_INPUTS], dtype=float)
-        twist = np.array([v[n] for n in TWIST_INPUTS], dtype=float)
+        pose = np.array([v[n] for n in POSE], dtype=float)
+        twist = np.array([v[n] for n in TWIST], dtype=float)
         out = environment_wrench(self.contact, self.push_schedule, self.time, pose, twist)
-        for name, value in zip(WRENCH_OUTPUTS, out.wrench.tolist(), strict=True):
+        for name, value in zip(ENVIRONMENT_WRENCH, out.wrench.tolist(), strict=True):
             v[name] = value
         v["penetration"] = out.contact.penetration
         v["normal_force"] = out.contact.normal_force

@@ -1,24 +1,23 @@
-"""Declared variables of the Environment and WrenchSetpoint FMUs (no FMI imports) and their mapping."""
+"""Declared variables of the Environment FMU (no FMI imports) and their mapping."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
-import numpy as np
-
-from fmus.common.errors import ModelError
 from fmus.common.parameters import REFERENCE
 from fmus.common.variables import Variable
-from fmus.controllers.tables import AXES, POSE_UNITS, TWIST, TWIST_UNITS, WRENCH, WRENCH_UNITS
-from fmus.environment.contact import PlaneContact, Push, pulse_timing, trapezoid
+from fmus.common.vocabulary import (
+    ENVIRONMENT_WRENCH,
+    POSE,
+    POSE_UNITS,
+    STATE,
+    TWIST,
+    TWIST_UNITS,
+    WRENCH_UNITS,
+)
+from fmus.environment.contact import PlaneContact, Push
 
-#: the top member's pose and twist (the names of PlatformDynamics' outputs)
-POSE_INPUTS = AXES
-TWIST_INPUTS = TWIST
-WRENCH_OUTPUTS = ("f_x", "f_y", "f_z", "m_x", "m_y", "m_z")
-_POSE_UNITS, _TWIST_UNITS, _WRENCH_UNITS = POSE_UNITS, TWIST_UNITS, WRENCH_UNITS
 _NOMINAL = tuple(float(v) for v in REFERENCE.nominal_pose)
-_STATE = POSE_INPUTS + TWIST_INPUTS
 
 #: tool point default: the centre of the top member's upper face, 0.1 m above its CoM
 TOOL_HEIGHT = 0.1
@@ -47,19 +46,19 @@ ENVIRONMENT_VARIABLES: tuple[Variable, ...] = (
     Variable("push_start", "parameter", 0.1, "s", "Start of the push"),
     Variable("push_duration", "parameter", 0.05, "s", "Duration of the push, edges included"),
     Variable("push_rise", "parameter", 0.0, "s", "Duration of each edge of the push (linear ramps)"),
-    *(Variable(n, "input", _NOMINAL[k], _POSE_UNITS[k], f"top member {n} (PlatformDynamics output)")
-      for k, n in enumerate(POSE_INPUTS)),
-    *(Variable(n, "input", 0.0, _TWIST_UNITS[k], f"top member {n}, base frame (PlatformDynamics output)")
-      for k, n in enumerate(TWIST_INPUTS)),
-    *(Variable(n, "output", 0.0, _WRENCH_UNITS[k],
+    *(Variable(n, "input", _NOMINAL[k], POSE_UNITS[k], f"top member {n} (PlatformDynamics output)")
+      for k, n in enumerate(POSE)),
+    *(Variable(n, "input", 0.0, TWIST_UNITS[k], f"top member {n}, base frame (PlatformDynamics output)")
+      for k, n in enumerate(TWIST)),
+    *(Variable(n, "output", 0.0, WRENCH_UNITS[k],
                f"{'force' if k < 3 else 'moment'} of contact + push on the top member, base frame "
-               f"{'xyz'[k % 3]}, at its CoM (feeds PlatformDynamics f_ext_*/m_ext_*)", depends_on=_STATE)
-      for k, n in enumerate(WRENCH_OUTPUTS)),
+               f"{'xyz'[k % 3]}, at its CoM (feeds PlatformDynamics f_ext_*/m_ext_*)", depends_on=STATE)
+      for k, n in enumerate(ENVIRONMENT_WRENCH)),
     Variable("penetration", "output", 0.0, "m", "Depth of the tool point below the surface (< 0: the gap)",
-             depends_on=POSE_INPUTS),
+             depends_on=POSE),
     Variable("normal_force", "output", 0.0, "N", "Normal contact force (what the top member presses with)",
-             depends_on=_STATE),
-    Variable("friction_force", "output", 0.0, "N", "Magnitude of the friction force", depends_on=_STATE),
+             depends_on=STATE),
+    Variable("friction_force", "output", 0.0, "N", "Magnitude of the friction force", depends_on=STATE),
     Variable("push", "output", 0.0, "N", "Magnitude of the push at this time"),
 )
 
@@ -88,36 +87,3 @@ def push_schedule(values: Mapping[str, float]) -> Push:
         duration=v["push_duration"],
         rise=v["push_rise"],
     )
-
-
-# --------------------------------------------------------------------------- WrenchSetpoint
-#: the ForceController's desired-wrench inputs, fed by the WrenchSetpoint outputs of the same names
-COMMAND_OUTPUTS = WRENCH
-_AXES = AXES
-
-WRENCH_SETPOINT_VARIABLES: tuple[Variable, ...] = (
-    *(Variable(f"{n}_hold", "parameter", 0.0, _WRENCH_UNITS[k], f"commanded wrench on {_AXES[k]} while held")
-      for k, n in enumerate(COMMAND_OUTPUTS)),
-    Variable("t_start", "parameter", 0.1, "s", "Start of the ramp up"),
-    Variable("duration", "parameter", 0.3, "s", "From the start of the ramp up to the end of the ramp down"),
-    Variable("ramp", "parameter", 0.05, "s", "Duration of each ramp (linear)"),
-    *(Variable(n, "output", 0.0, _WRENCH_UNITS[k],
-               f"commanded wrench on {_AXES[k]} (ForceController input {n}): {n}_hold x trapezoid(t)")
-      for k, n in enumerate(COMMAND_OUTPUTS)),
-)
-
-
-def command_profile(values: Mapping[str, float]) -> tuple[np.ndarray, tuple[float, float, float]]:
-    """The held wrench (6,) and the (start, duration, ramp) of its trapezoid from WrenchSetpoint
-    parameter values."""
-    hold = np.array([float(values[f"{n}_hold"]) for n in COMMAND_OUTPUTS])
-    if not np.all(np.isfinite(hold)):
-        raise ModelError(f"parameters *_hold must be finite, got {hold.tolist()}")
-    timing = pulse_timing(values["t_start"], values["duration"], values["ramp"],
-                          ("t_start", "duration", "ramp"))
-    return hold, timing
-
-
-def commanded_wrench(hold: np.ndarray, timing: tuple[float, float, float], t: float) -> np.ndarray:
-    """hold x trapezoid(t): the WrenchSetpoint's outputs at time t."""
-    return hold * trapezoid(t, *timing)

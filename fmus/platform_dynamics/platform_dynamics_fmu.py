@@ -11,20 +11,18 @@ from fmus.common.errors import ModelError
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.slave import TableSlave
 from fmus.common.substeps import substeps
+from fmus.common.vocabulary import EXTERNAL_WRENCH, STATE
 from fmus.platform_dynamics.rigid_body import MAX_H_CONDITION, RigidBodyModel
 from fmus.platform_dynamics.table import (
     FORCE_INPUTS,
     LENGTH_OUTPUTS,
-    POSE_OUTPUTS,
     RATE_OUTPUTS,
-    TWIST_OUTPUTS,
     VARIABLES,
-    WRENCH_INPUTS,
     initial_pose,
     rigid_body_parameters,
 )
 
-_STATE_OUTPUTS = POSE_OUTPUTS + TWIST_OUTPUTS
+_STATE_OUTPUTS = STATE
 _OUTPUTS = (*_STATE_OUTPUTS, *LENGTH_OUTPUTS, *RATE_OUTPUTS)  # the layout of RigidBodyModel.advance
 DESCRIPTION = "Rigid-body dynamics of a 6-6 Stewart platform (Nanua 1990, compact 6x6 form)"
 
@@ -65,7 +63,7 @@ class PlatformDynamics(TableSlave):
             raise ModelError(f"communication step size must be positive, got {h}")
         v = self.values
         forces = np.array([v[n] for n in FORCE_INPUTS], dtype=float)
-        wrench = np.array([v[n] for n in WRENCH_INPUTS], dtype=float)
+        wrench = np.array([v[n] for n in EXTERNAL_WRENCH], dtype=float)
         n = substeps(h, self.h_internal, "h_internal")
         # n RK4 sub-steps + L, Ldot at the end (numba kernel, numpy fallback); raises ModelError
         # (state non-finite, singular pose) before anything is committed

@@ -10,7 +10,17 @@ import numpy as np
 from fmus.common.errors import ModelError
 from fmus.common.geometry_table import GEOMETRY_VARIABLES
 from fmus.common.parameters import REFERENCE
-from fmus.common.variables import Variable, names, vector
+from fmus.common.variables import Variable, vector
+from fmus.common.vocabulary import (
+    EXTERNAL_WRENCH,
+    N_LIMBS,
+    POSE,
+    POSE_UNITS,
+    TWIST,
+    TWIST_UNITS,
+    WRENCH_UNITS,
+    limb_names,
+)
 from fmus.platform_dynamics.rigid_body import RigidBodyParameters
 
 _T = REFERENCE.top
@@ -19,9 +29,7 @@ _L = REFERENCE.limb
 #: Default internal integration step (s): one RK4 sub-step per 1 ms communication step.
 H_INTERNAL = 1e-3
 
-POSE_OUTPUTS = ("x", "y", "z", "alpha", "beta", "gamma")
-TWIST_OUTPUTS = ("vx", "vy", "vz", "wx", "wy", "wz")
-POSE0 = ("x0", "y0", "z0", "alpha0", "beta0", "gamma0")
+POSE0 = tuple(f"{a}0" for a in POSE)  # the initial-pose parameters
 
 VARIABLES: tuple[Variable, ...] = (
     # geometry: the joint circles that generate the joint positions (shared with the controllers)
@@ -48,7 +56,7 @@ VARIABLES: tuple[Variable, ...] = (
         for n, v, u, d in zip(
             POSE0,
             REFERENCE.nominal_pose,
-            ("m", "m", "m", "rad", "rad", "rad"),
+            POSE_UNITS,
             ("CoM x", "CoM y", "CoM z", "roll alpha", "pitch beta", "yaw gamma"),
             strict=True,
         )
@@ -56,42 +64,38 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("h_internal", "parameter", H_INTERNAL, "s",
              "Maximum internal RK4 step; a communication step h uses ceil(h/h_internal) equal sub-steps"),
     # inputs
-    *vector("F", 6, "input", 0.0, "N", "Actuator force of limb {i} (positive extends the limb)"),
+    *vector("F", N_LIMBS, "input", 0.0, "N", "Actuator force of limb {i} (positive extends the limb)"),
     *(
-        Variable(n, "input", 0.0, u, f"External {what} on the top member, base frame {axis}, at its CoM "
-                 "(a contact or a push; 0 = none)")
-        for n, u, what, axis in (
-            ("f_ext_x", "N", "force", "x"), ("f_ext_y", "N", "force", "y"), ("f_ext_z", "N", "force", "z"),
-            ("m_ext_x", "N.m", "moment", "x"), ("m_ext_y", "N.m", "moment", "y"),
-            ("m_ext_z", "N.m", "moment", "z"),
-        )
+        Variable(n, "input", 0.0, u, f"External {'force' if k < 3 else 'moment'} on the top member, "
+                 f"base frame {'xyz'[k % 3]}, at its CoM (a contact or a push; 0 = none)")
+        for k, (n, u) in enumerate(zip(EXTERNAL_WRENCH, WRENCH_UNITS, strict=True))
     ),
     # outputs (functions of the state only)
-    Variable("x", "output", REFERENCE.nominal_pose[0], "m", "Top member CoM x, base frame"),
-    Variable("y", "output", REFERENCE.nominal_pose[1], "m", "Top member CoM y, base frame"),
-    Variable("z", "output", REFERENCE.nominal_pose[2], "m", "Top member CoM z, base frame"),
-    Variable("alpha", "output", 0.0, "rad", "Z-Y-X Euler angle about x (roll)"),
-    Variable("beta", "output", 0.0, "rad", "Z-Y-X Euler angle about y (pitch)"),
-    Variable("gamma", "output", 0.0, "rad", "Z-Y-X Euler angle about z (yaw)"),
-    Variable("vx", "output", 0.0, "m/s", "CoM velocity x, base frame"),
-    Variable("vy", "output", 0.0, "m/s", "CoM velocity y, base frame"),
-    Variable("vz", "output", 0.0, "m/s", "CoM velocity z, base frame"),
-    Variable("wx", "output", 0.0, "rad/s", "Angular velocity x, base frame"),
-    Variable("wy", "output", 0.0, "rad/s", "Angular velocity y, base frame"),
-    Variable("wz", "output", 0.0, "rad/s", "Angular velocity z, base frame"),
-    *vector("L", 6, "output", 0.0, "m", "Length of limb {i} (base joint -> top joint)"),
-    *vector("Ldot", 6, "output", 0.0, "m/s", "Extension rate of limb {i}"),
-    *vector("F_hold", 6, "output", 0.0, "N",
+    *(
+        Variable(n, "output", start, u, d)
+        for n, start, u, d in zip(
+            POSE + TWIST,
+            (*REFERENCE.nominal_pose[:3], 0.0, 0.0, 0.0, *(0.0,) * 6),
+            POSE_UNITS + TWIST_UNITS,
+            (*(f"Top member CoM {c}, base frame" for c in "xyz"),
+             *(f"Z-Y-X Euler angle about {c} ({r})"
+               for c, r in zip("xyz", ("roll", "pitch", "yaw"), strict=True)),
+             *(f"CoM velocity {c}, base frame" for c in "xyz"),
+             *(f"Angular velocity {c}, base frame" for c in "xyz")),
+            strict=True,
+        )
+    ),
+    *vector("L", N_LIMBS, "output", 0.0, "m", "Length of limb {i} (base joint -> top joint)"),
+    *vector("Ldot", N_LIMBS, "output", 0.0, "m/s", "Extension rate of limb {i}"),
+    *vector("F_hold", N_LIMBS, "output", 0.0, "N",
             "Actuator force of limb {i} that holds the platform at rest at its initial pose (constant; "
             "feeds the actuators' equilibrium start, init_mode 2)"),
 )
 
-FORCE_INPUTS = names("F", 6)
-#: the external wrench [f_ext; m_ext] on the top member (base frame, at the CoM)
-WRENCH_INPUTS = ("f_ext_x", "f_ext_y", "f_ext_z", "m_ext_x", "m_ext_y", "m_ext_z")
-LENGTH_OUTPUTS = names("L", 6)
-RATE_OUTPUTS = names("Ldot", 6)
-HOLD_OUTPUTS = names("F_hold", 6)
+FORCE_INPUTS = limb_names("F")
+LENGTH_OUTPUTS = limb_names("L")
+RATE_OUTPUTS = limb_names("Ldot")
+HOLD_OUTPUTS = limb_names("F_hold")
 
 
 def rigid_body_parameters(values: Mapping[str, float]) -> RigidBodyParameters:

@@ -5,17 +5,14 @@ import numpy as np
 import pytest
 
 from fmus.common.errors import ModelError
+from fmus.common.vocabulary import ENVIRONMENT_WRENCH as WRENCH_OUTPUTS
+from fmus.common.vocabulary import POSE as POSE_INPUTS
+from fmus.common.vocabulary import TWIST as TWIST_INPUTS
+from fmus.controllers.wrench_setpoint.table import WRENCH_SETPOINT_VARIABLES
+from fmus.controllers.wrench_setpoint.wrench_setpoint_fmu import WrenchSetpoint
 from fmus.environment.contact import contact_force
 from fmus.environment.environment_fmu import Environment
-from fmus.environment.table import (
-    ENVIRONMENT_VARIABLES,
-    POSE_INPUTS,
-    TWIST_INPUTS,
-    WRENCH_OUTPUTS,
-    WRENCH_SETPOINT_VARIABLES,
-    plane_contact,
-)
-from fmus.environment.wrench_setpoint_fmu import WrenchSetpoint
+from fmus.environment.table import ENVIRONMENT_VARIABLES, plane_contact
 
 
 def start(cls, **values):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from fmus.controllers.design import linear_analysis as la
-from fmus.controllers.tables import force_settings
+from fmus.controllers.force_controller.table import force_settings
 from fmus.environment.table import plane_contact, push_schedule
 from harness.build import scenario_path
 from harness.run import RunOptions, run_scenario

@@ -15,7 +15,7 @@ import pytest
 
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import jacobian_H
-from fmus.controllers.tables import force_settings
+from fmus.controllers.force_controller.table import force_settings
 from fmus.platform_dynamics.rigid_body import holding_forces
 from fmus.platform_dynamics.table import rigid_body_parameters
 from harness.build import scenario_path

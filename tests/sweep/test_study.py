@@ -13,7 +13,7 @@ STUDY = REPO / "ssp" / "studies" / "poses_payloads.toml"
 
 
 def _tables() -> dict[str, dict[str, object]]:
-    from fmus.controllers.tables import SETPOINT_VARIABLES
+    from fmus.controllers.setpoint.table import SETPOINT_VARIABLES
     from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
 
     return {"setpoint": {v.name: v for v in SETPOINT_VARIABLES},

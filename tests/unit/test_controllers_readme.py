@@ -1,8 +1,8 @@
-"""The controllers' README carries the variable tables generated from the declared tables."""
+"""The controller design README shows its open-loop plot."""
 
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[2] / "fmus" / "controllers" / "README.md"
+README = Path(__file__).resolve().parents[2] / "fmus" / "controllers" / "design" / "README.md"
 
 
 def test_readme_plot_exists():

@@ -10,8 +10,8 @@ from scipy.integrate import solve_ivp
 
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import rotation_matrix
+from fmus.controllers.wrench_setpoint.table import command_profile, commanded_wrench
 from fmus.environment.contact import PlaneContact, Push, contact_force, environment_wrench, trapezoid
-from fmus.environment.table import command_profile, commanded_wrench
 
 CEILING = PlaneContact(point=(0.0, 0.0, 1.6), normal=(0.0, 0.0, -1.0), stiffness=1e7, damping=2e4,
                        friction=0.3, v_slip=1e-3, tool=(0.0, 0.0, 0.1))

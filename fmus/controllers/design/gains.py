@@ -1,4 +1,5 @@
-"""The default controller gains, in one place (chosen with `linear_analysis`, see README).
+"""How the default controller gains were chosen (with `linear_analysis`, see README); the values are
+the FMUs' start values in each controller's table.py.
 
 Both sets start from the rounded output of the gain proposal at the nominal pose with the reference
 parameters (fmus.common.parameters.REFERENCE), full linear models (cylinders and valves included),
@@ -17,8 +18,8 @@ from __future__ import annotations
 
 import math
 
-from fmus.controllers.force_controller.force_control import ForceGains
-from fmus.controllers.rate_controller.rate_control import RateGains
+from fmus.controllers.force_controller.table import DEFAULT_FORCE_GAINS
+from fmus.controllers.rate_controller.table import DEFAULT_RATE_GAINS
 
 RATE_ZETA, RATE_ZETA_MIN = 0.7, 0.0
 FORCE_ZETA, FORCE_ZETA_MIN = 0.7, 0.2
@@ -30,10 +31,7 @@ FORCE_ZETA, FORCE_ZETA_MIN = 0.7, 0.2
 RATE_TUNING_SCALE = math.sqrt(2)
 FORCE_TUNING_SCALE = 1.0
 
-DEFAULT_RATE_GAINS = RateGains(kp=0.200, kv=0.0)  # A/m, A.s/m: 0.1414 (proposal) x sqrt(2) (tuning)
-
-DEFAULT_FORCE_GAINS = ForceGains(
-    Kp=(1.11e7, 1.11e7, 1.14e7, 1.19e6, 1.19e6, 2.08e6),  # N/m (x, y, z), N.m/rad (alpha, beta, gamma)
-    Kv=(7.75e4, 7.75e4, 7.98e4, 8.30e3, 8.31e3, 1.45e4),  # N.s/m, N.m.s/rad
-    kf=1.71e-7,  # m/N
-)
+#: The FMU start values live with their controllers (rate_controller/table.py,
+#: force_controller/table.py); re-exported here beside the rules that chose them.
+__all__ = ["DEFAULT_FORCE_GAINS", "DEFAULT_RATE_GAINS", "FORCE_TUNING_SCALE", "FORCE_ZETA", "FORCE_ZETA_MIN",
+           "RATE_TUNING_SCALE", "RATE_ZETA", "RATE_ZETA_MIN"]

@@ -26,7 +26,7 @@ from fmus.controllers.force_controller.force_control import (  # noqa: E402
 from fmus.controllers.rate_controller.rate_control import rate_control  # noqa: E402
 from fmus.controllers.setpoint.setpoint import SMOOTH, STEP, SetpointParameters, setpoint  # noqa: E402
 
-OUT = Path(__file__).resolve().parent.parent / "open_loop_response.png"  # beside fmus/controllers/README.md
+OUT = Path(__file__).resolve().parent / "open_loop_response.png"  # beside fmus/controllers/design/README.md
 
 
 def main(out: Path = OUT) -> Path:

@@ -5,22 +5,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from pythonfmu.enums import Fmi2Status
 
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
+from fmus.common.vocabulary import COMMANDED_WRENCH, DESIRED_POSE, DESIRED_TWIST, POSE, TWIST
 from fmus.controllers.force_controller.force_control import ForceControlLaw, ForceLawOutput
-from fmus.controllers.tables import (
-    AXES,
-    DESIRED_POSE,
-    DESIRED_TWIST,
-    FORCE_CONTROLLER_VARIABLES,
-    MEASURED_POSE,
-    MEASURED_TWIST,
-    WRENCH,
-    force_settings,
-)
+from fmus.controllers.force_controller.table import FORCE_CONTROLLER_VARIABLES, force_settings
 
 
 class ForceController(TableSlave):
@@ -46,7 +37,7 @@ class ForceController(TableSlave):
 
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self.time = float(start_time)
-        self._dirty = True
+        self.request_setup()
 
     def _get(self, names: tuple[str, ...]) -> np.ndarray:
         return np.array([self.values[n] for n in names], dtype=float)
@@ -55,7 +46,7 @@ class ForceController(TableSlave):
         v = self.values
         gains, limits, options = force_settings(v)
         self.geometry = geometry_from_values(v)
-        self.law = ForceControlLaw(self.geometry, gains, limits, options, self._get(MEASURED_POSE))
+        self.law = ForceControlLaw(self.geometry, gains, limits, options, self._get(POSE))
         self.cond_warned = False
         self._sampled(self._evaluate(self.time, sample=False))
 
@@ -73,12 +64,12 @@ class ForceController(TableSlave):
             t,
             self._get(DESIRED_POSE),
             self._get(DESIRED_TWIST),
-            self._get(MEASURED_POSE),
-            self._get(MEASURED_TWIST),
+            self._get(POSE),
+            self._get(TWIST),
             self.vec("F_meas", 6),
             self.vec("L", 6),
             self.vec("Ldot", 6),
-            self._get(WRENCH),
+            self._get(COMMANDED_WRENCH),
             sample=sample,
         )
         self.set_vec("xs", out.xs)
@@ -88,11 +79,8 @@ class ForceController(TableSlave):
 
     def _sampled(self, out: ForceLawOutput) -> None:
         """After initialisation or a doStep: the feed-forward outputs and the conditioning warning."""
-        for a, value in zip(AXES, self.law.w_ff, strict=True):
+        for a, value in zip(POSE, self.law.w_ff, strict=True):
             self.values[f"ff_{a}"] = float(value)
         if out.cond_H > self.law.limits.warn and not self.cond_warned:
-            self.log(
-                f"{self.instance_name}: cond_H = {out.cond_H:.4g} > cond_H_warn = {self.law.limits.warn:.4g}",
-                Fmi2Status.warning,
-            )
+            self.warn(f"cond_H = {out.cond_H:.4g} > cond_H_warn = {self.law.limits.warn:.4g}")
         self.cond_warned = out.cond_H > self.law.limits.warn

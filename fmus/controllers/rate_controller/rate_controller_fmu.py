@@ -9,8 +9,9 @@ import numpy as np
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
+from fmus.common.vocabulary import DESIRED_POSE, DESIRED_TWIST
 from fmus.controllers.rate_controller.rate_control import RateGains, rate_law
-from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, RATE_CONTROLLER_VARIABLES, rate_gains
+from fmus.controllers.rate_controller.table import RATE_CONTROLLER_VARIABLES, rate_gains
 
 
 class RateController(TableSlave):

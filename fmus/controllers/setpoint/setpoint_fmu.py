@@ -5,8 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 from fmus.common.slave import TableSlave
+from fmus.common.vocabulary import DESIRED
 from fmus.controllers.setpoint.setpoint import SetpointParameters, setpoint
-from fmus.controllers.tables import DESIRED_POSE, DESIRED_TWIST, SETPOINT_VARIABLES, setpoint_parameters
+from fmus.controllers.setpoint.table import SETPOINT_VARIABLES, setpoint_parameters
 
 
 class Setpoint(TableSlave):
@@ -22,7 +23,7 @@ class Setpoint(TableSlave):
 
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self.start_time = float(start_time)
-        self._dirty = True
+        self.request_setup()
 
     def setup(self) -> None:
         self.params = setpoint_parameters(self.values)
@@ -33,5 +34,5 @@ class Setpoint(TableSlave):
 
     def _write(self, t: float) -> None:
         pose, twist = setpoint(self.params, t)
-        for name, value in zip(DESIRED_POSE + DESIRED_TWIST, (*pose, *twist), strict=True):
+        for name, value in zip(DESIRED, (*pose, *twist), strict=True):
             self.values[name] = float(value)

@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 
 from fmus.common.slave import TableSlave
-from fmus.environment.table import (
-    COMMAND_OUTPUTS,
+from fmus.common.vocabulary import COMMANDED_WRENCH
+from fmus.controllers.wrench_setpoint.table import (
     WRENCH_SETPOINT_VARIABLES,
     command_profile,
     commanded_wrench,
@@ -30,7 +30,7 @@ class WrenchSetpoint(TableSlave):
 
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self.start_time = float(start_time)
-        self._dirty = True
+        self.request_setup()
 
     def setup(self) -> None:
         self.hold, self.timing = command_profile(self.values)
@@ -41,5 +41,5 @@ class WrenchSetpoint(TableSlave):
 
     def _write(self, t: float) -> None:
         command = commanded_wrench(self.hold, self.timing, t).tolist()
-        for name, value in zip(COMMAND_OUTPUTS, command, strict=True):
+        for name, value in zip(COMMANDED_WRENCH, command, strict=True):
             self.values[name] = value

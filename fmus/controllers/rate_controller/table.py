@@ -1,0 +1,67 @@
+"""Declared variables of the RateController FMU (no FMI), its default gains and their mapping."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from fmus.common.geometry_table import GEOMETRY_VARIABLES
+from fmus.common.variables import Variable, vector
+from fmus.common.vocabulary import DESIRED, DESIRED_POSE, N_LIMBS
+from fmus.controllers.inputs_table import NOMINAL_LENGTHS, desired_inputs
+from fmus.controllers.rate_controller.rate_control import RateGains
+
+#: the FMU's start gains (A/m, A.s/m): 0.1414 (proposal) x sqrt(2) (tuning); how they were chosen and
+#: the test that checks them: fmus/controllers/design/gains.py
+DEFAULT_RATE_GAINS = RateGains(kp=0.200, kv=0.0)
+
+
+def _rate_table() -> tuple[Variable, ...]:
+    g = DEFAULT_RATE_GAINS
+    params = GEOMETRY_VARIABLES + (
+        Variable("kp", "parameter", g.kp, "A/m", "current per metre of limb length error (eq. 9)"),
+        Variable("kv", "parameter", g.kv, "A.s/m", "current per m/s of limb rate error (eq. 9)"),
+        Variable("rated_current", "parameter", g.rated_current, "A", "saturation of the valve currents"),
+    )
+    inputs = (
+        desired_inputs()
+        + vector("L", N_LIMBS, "input", NOMINAL_LENGTHS, "m", "measured length of limb {i}")
+        + vector("Ldot", N_LIMBS, "input", 0.0, "m/s", "measured rate of limb {i}")
+    )
+    outputs = (
+        vector(
+            "i",
+            N_LIMBS,
+            "output",
+            0.0,
+            "A",
+            "servovalve current of limb {i}: sat(-kp (L - L_d) - kv (Ldot - Ldot_d)), positive extends",
+            depends_on=("L[{i}]", "Ldot[{i}]", *DESIRED),
+        )
+        + vector(
+            "L_d",
+            N_LIMBS,
+            "output",
+            NOMINAL_LENGTHS,
+            "m",
+            "desired length of limb {i} (inverse kinematics)",
+            depends_on=DESIRED_POSE,
+        )
+        + vector(
+            "Ldot_d",
+            N_LIMBS,
+            "output",
+            0.0,
+            "m/s",
+            "desired rate of limb {i}, H(pose_d)^T twist_d",
+            depends_on=DESIRED,
+        )
+    )
+    return params + inputs + outputs
+
+
+RATE_CONTROLLER_VARIABLES = _rate_table()
+
+
+def rate_gains(values: Mapping[str, object]) -> RateGains:
+    """The rate scheme's gains (eq. 9) from FMU parameter values."""
+    return RateGains(float(values["kp"]), float(values["kv"]), float(values["rated_current"]))
