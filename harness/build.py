@@ -41,7 +41,8 @@ def fmu_path(model_name: str, build_dir: Path = BUILD_DIR) -> Path:
 
 
 def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
-    """Build one FMU; the whole `fmus` package is bundled so the FMU runs from the archive alone."""
+    """Build one FMU; `fmus/common` and the adapter's model code are bundled (fmi_export.bundled_sources)
+    so the FMU runs from the archive alone."""
     from harness.fmi_export import build_python_fmu
 
     out_dir = build_dir / "fmus"

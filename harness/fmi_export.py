@@ -218,16 +218,93 @@ def copy_fmus_package(dest: Path, source: Path = REPO_ROOT / "fmus") -> Path:
     return target
 
 
+#: sub-folders of `fmus` that hold no model code (design tools, references and checks, plot scripts,
+#: the export library): no FMU bundles them, and a model module that imports one is refused
+NON_MODEL_FOLDERS = frozenset({"design", "reference", "export"})
+
+
+def _fmus_imports(path: Path, package: Path) -> set[Path]:
+    """The files inside `package` (the `fmus` folder) that the module at `path` imports, wherever the
+    import statement is (module level or inside a function): `from fmus.a.b import c` gives
+    fmus/a/b.py (or fmus/a/b/__init__.py) and fmus/a/b/c.py when c is a module."""
+    found: set[Path] = set()
+
+    def module_file(dotted: str) -> Path | None:
+        rel = Path(*dotted.split(".")[1:])
+        for candidate in (package / rel.with_suffix(".py"), package / rel / "__init__.py"):
+            if str(rel) != "." and candidate.is_file():
+                return candidate
+        return package / "__init__.py" if dotted == package.name else None
+
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            raise HarnessError(f"relative import in a bundled module: use `from {package.name}...`",
+                               str(path))
+        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == package.name:
+            modules = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        elif isinstance(node, ast.Import):
+            modules = [a.name for a in node.names if a.name.split(".")[0] == package.name]
+        else:
+            continue
+        for dotted in modules:
+            file = module_file(dotted)
+            if file is not None:
+                found.add(file)
+    return found
+
+
+def bundled_sources(script: Path, package: Path = REPO_ROOT / "fmus") -> list[Path]:
+    """The files of `package` that the FMU of the adapter `script` bundles: every module of
+    `fmus/common`, and the adapter's own model code: what the adapter imports inside `fmus`,
+    transitively (an AST walk), with the `__init__.py` of each package on the way. A model module that
+    imports a non-model folder (`NON_MODEL_FOLDERS`) is refused: it would not run from the archive."""
+    package = Path(package).resolve()
+    files = {package / "__init__.py", *sorted((package / "common").glob("*.py"))}
+    todo = [Path(script).resolve(), *files]
+    seen: set[Path] = set()
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        for dep in _fmus_imports(path, package):
+            rel = dep.relative_to(package)
+            if NON_MODEL_FOLDERS.intersection(rel.parts[:-1]):
+                raise HarnessError(f"model code imports {package.name}/{rel.as_posix()}, which no FMU "
+                                   f"bundles (a non-model folder: {sorted(NON_MODEL_FOLDERS)})", str(path))
+            files.add(dep)
+            todo.append(dep)
+    if Path(script).resolve().is_relative_to(package):
+        files.add(Path(script).resolve())
+    for file in list(files):  # the packages on the way
+        for parent in file.relative_to(package).parents:
+            init = package / parent / "__init__.py"
+            if init.is_file():
+                files.add(init)
+    return sorted(files)
+
+
+def copy_model_sources(dest: Path, script: Path, source: Path = REPO_ROOT / "fmus") -> Path:
+    """A copy of the `fmus` files the FMU of `script` bundles (`bundled_sources`) under dest/fmus."""
+    source = Path(source).resolve()
+    target = Path(dest) / source.name
+    for file in bundled_sources(script, source):
+        out = target / file.relative_to(source)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(file, out)
+    return target
+
+
 def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None = None, *,
                      bundle_fmus: bool = True, fmus_source: Path = REPO_ROOT / "fmus",
                      cache_dir: Path = DEFAULT_CACHE) -> Path:
     """The one way this project builds an FMU from a Python slave script: pythonfmu's builder
-    (modelDescription, resources, with the `fmus` package from `fmus_source` bundled), then
-    `export_fmu`."""
+    (modelDescription, resources, with `fmus/common` and the model code of `script` from `fmus_source`
+    bundled, `bundled_sources`), then `export_fmu`."""
     from pythonfmu.builder import FmuBuilder  # build-time only dependency
 
     with tempfile.TemporaryDirectory(prefix="fmu_build_") as tmp:
-        bundled = [copy_fmus_package(Path(tmp), fmus_source)] if bundle_fmus else []
+        bundled = [copy_model_sources(Path(tmp), Path(script), fmus_source)] if bundle_fmus else []
         options: dict = {"project_files": bundled}
         if documentation_folder is not None:
             options["documentation_folder"] = Path(documentation_folder)

@@ -26,7 +26,14 @@ from dataclasses import dataclass, field, fields
 from fmus.common.errors import ModelError
 from fmus.common.parameters import REFERENCE
 from fmus.common.substeps import substeps
-from fmus.hydraulics.cylinder import end_stop_force, hydraulic_force, pressure_rates, valve_flows
+from fmus.hydraulics.cylinder import (
+    PressureConstants,
+    chamber_volumes,
+    end_stop_force,
+    hydraulic_force,
+    pressure_rates,
+    valve_flows,
+)
 from fmus.hydraulics.valves import PROPORTIONAL, SERVO, VALVE_TYPES, SpoolTransition, opening, spool_rates
 from fmus.hydraulics.valves import spool_target as _spool_target
 
@@ -80,7 +87,7 @@ class ActuatorParams:
     p_relief: float = 25.0e6  # Pa: port relief (anti-shock) valve setting, ~1.2 ps
     K_relief: float = 1.0e-9  # m^3/(s Pa): relief conductance: 1 l/s (~max valve flow) at 1 MPa override
     h_sub: float = 1.0e-4  # s: largest internal sub-step of the pressure integrator
-    k: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    k: PressureConstants = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -111,10 +118,13 @@ class ActuatorParams:
             raise ModelError(f"parameter ps ({self.ps!r} Pa) must be above pr ({self.pr!r} Pa)")
         if not self.p_relief > self.pr:
             raise ModelError(f"parameter p_relief ({self.p_relief!r} Pa) must be above pr ({self.pr!r} Pa)")
-        k = (float(self.A1), float(self.A2), float(self.b1), float(self.b2), float(self.V01), float(self.V02),
-             float(self.beta), float(self.ps), float(self.pr), float(self.K1), float(self.Ks),
-             float(self.dp_reg) ** 2, float(self.p_cav), float(self.dp_cav), float(self.p_relief),
-             float(self.K_relief))
+        k = PressureConstants(
+            A1=float(self.A1), A2=float(self.A2), b1=float(self.b1), b2=float(self.b2),
+            V01=float(self.V01), V02=float(self.V02), beta=float(self.beta), ps=float(self.ps),
+            pr=float(self.pr), K1=float(self.K1), Ks=float(self.Ks), dp_reg2=float(self.dp_reg) ** 2,
+            p_cav=float(self.p_cav), dp_cav=float(self.dp_cav), p_relief=float(self.p_relief),
+            K_relief=float(self.K_relief),
+        )
         object.__setattr__(self, "k", k)
 
     @property
@@ -129,8 +139,7 @@ class ActuatorParams:
 
     def volumes(self, L: float) -> tuple[float, float]:
         """(V1, V2) chamber volumes (m^3) at limb length L."""
-        x = min(max(L - self.b2, 0.0), self.b1)
-        return self.A1 * (self.b1 - x) + self.V01, self.A2 * x + self.V02
+        return chamber_volumes(L, self.k)
 
     def hydraulic_stiffness(self, L: float) -> float:
         """Oil-column stiffness beta (A2^2/V2 + A1^2/V1) (N/m) at limb length L, valve closed."""

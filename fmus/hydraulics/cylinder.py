@@ -7,14 +7,35 @@ tens of microseconds). Chamber 2 is the cap side, chamber 1 the rod side; the li
 The pressure physics lives in ONE function, `pressure_rates`, used both by the FMU's internal
 integrator and by `fmus.hydraulics.actuator.derivatives` (the monolithic-ODE interface).
 
-Constants tuple `k` (built once by `ActuatorParams`, see `PRESSURE_CONSTANTS`):
-    (A1, A2, b1, b2, V01, V02, beta, ps, pr, K1, Ks, dp_reg**2, p_cav, dp_cav, p_relief, K_relief)
+The constants travel as one `PressureConstants` (built once by `ActuatorParams` as `params.k`): a
+NamedTuple, read by name (`k.ps`) where speed does not matter and unpacked in one statement in the
+hot path (`pressure_rates`), so no code reads a constant by its position.
 """
 
 from __future__ import annotations
 
-PRESSURE_CONSTANTS = ("A1", "A2", "b1", "b2", "V01", "V02", "beta", "ps", "pr", "K1", "Ks", "dp_reg2",
-                      "p_cav", "dp_cav", "p_relief", "K_relief")
+from typing import NamedTuple
+
+
+class PressureConstants(NamedTuple):
+    """The constants of the pressure equations, SI."""
+
+    A1: float  # m^2: rod-side (annulus) area, chamber 1
+    A2: float  # m^2: cap-side area, chamber 2
+    b1: float  # m: stroke
+    b2: float  # m: limb length with the cap chamber empty
+    V01: float  # m^3: dead volume of chamber 1
+    V02: float  # m^3: dead volume of chamber 2
+    beta: float  # Pa: bulk modulus
+    ps: float  # Pa: supply pressure
+    pr: float  # Pa: return pressure
+    K1: float  # m^3/(s Pa): cross-piston leakage
+    Ks: float  # m^2/(s Pa^0.5): orifice flow gain
+    dp_reg2: float  # Pa^2: square of the root regularisation dp_reg
+    p_cav: float  # Pa: cavitation pressure
+    dp_cav: float  # Pa: width of the cavitation transition
+    p_relief: float  # Pa: port relief setting
+    K_relief: float  # m^3/(s Pa): relief valve gain
 
 
 def signed_sqrt(x: float, dp_reg: float) -> float:
@@ -26,13 +47,14 @@ def signed_sqrt(x: float, dp_reg: float) -> float:
     return x * (x * x + dp_reg * dp_reg) ** -0.25
 
 
-def chamber_volumes(L: float, k: tuple[float, ...]) -> tuple[float, float]:
-    """(V1, V2) (m^3): rod-side and cap-side volumes including dead volumes.
+def chamber_volumes(L: float, k: PressureConstants) -> tuple[float, float]:
+    """(V1, V2) (m^3): rod-side and cap-side volumes including dead volumes; the one place they are
+    computed (the integrator, `ActuatorParams.volumes`, the linear analysis).
 
     The piston position is clipped to the stroke: beyond an end the piston rests on the stop (the
     stop deforms, see `end_stop_force`), so a chamber never shrinks below its dead volume.
     """
-    A1, A2, b1, b2, V01, V02 = k[0], k[1], k[2], k[3], k[4], k[5]
+    A1, A2, b1, b2, V01, V02 = k.A1, k.A2, k.b1, k.b2, k.V01, k.V02
     x = L - b2
     if x < 0.0:
         x = 0.0
@@ -41,16 +63,10 @@ def chamber_volumes(L: float, k: tuple[float, ...]) -> tuple[float, float]:
     return A1 * (b1 - x) + V01, A2 * x + V02
 
 
-def piston_rate(L: float, Ldot: float, k: tuple[float, ...]) -> float:
-    """Piston velocity seen by the chambers (m/s): Ldot inside the stroke, 0 on a stop."""
-    b2 = k[3]
-    return Ldot if b2 < L < k[2] + b2 else 0.0
-
-
-def valve_flows(p1: float, p2: float, x_open: float, k: tuple[float, ...]) -> tuple[float, float]:
+def valve_flows(p1: float, p2: float, x_open: float, k: PressureConstants) -> tuple[float, float]:
     """(Q1, Q2) (m^3/s): Q2 net flow from the valve into chamber 2, Q1 net flow out of chamber 1
     into the valve, for the opening `x_open` (m, positive: supply -> 2 and 1 -> return), (b2)-(b9)."""
-    ps, pr, Ks, d2 = k[7], k[8], k[10], k[11]
+    ps, pr, Ks, d2 = k.ps, k.pr, k.Ks, k.dp_reg2
     if x_open >= 0.0:
         da, db = ps - p2, p1 - pr
     else:
@@ -59,7 +75,7 @@ def valve_flows(p1: float, p2: float, x_open: float, k: tuple[float, ...]) -> tu
 
 
 def pressure_rates(
-    p1: float, p2: float, x_open: float, L: float, Ldot: float, k: tuple[float, ...], jacobian: bool = False
+    p1: float, p2: float, x_open: float, L: float, Ldot: float, k: PressureConstants, jacobian: bool = False
 ) -> tuple[float, ...]:
     """Chamber pressure rates from the volume balances (b6)-(b9), with cavitation.
 
@@ -80,15 +96,9 @@ def pressure_rates(
     full bulk modulus at once.
     """
     A1, A2, b1, b2, V01, V02, beta, ps, pr, K1, Ks, d2, p_cav, dp_cav, p_rel, K_rel = k
+    V1, V2 = chamber_volumes(L, k)
     x = L - b2
-    if x <= 0.0:
-        x, v = 0.0, 0.0
-    elif x >= b1:
-        x, v = b1, 0.0
-    else:
-        v = Ldot
-    V1 = A1 * (b1 - x) + V01
-    V2 = A2 * x + V02
+    v = Ldot if 0.0 < x < b1 else 0.0  # the piston rate the chambers see: 0 on a stop
     if x_open >= 0.0:
         da, db = ps - p2, p1 - pr
     else:

@@ -15,7 +15,7 @@ import numpy as np
 
 from fmus.common.kinematics import Geometry, euler_rates_from_omega, inverse_kinematics
 from fmus.common.parameters import REFERENCE
-from fmus.platform_dynamics import newton_euler
+from fmus.platform_dynamics.reference import newton_euler
 from fmus.platform_dynamics.rigid_body import RigidBodyModel, RigidBodyParameters
 
 STEP_TIME = 0.05

@@ -109,3 +109,39 @@ def test_start_values_parse_back_to_the_values_the_fmu_starts_with(fmu):
                     sv.get("name"), el.get("start"), starts[sv.get("name")])
                 checked += 1
     assert checked == sum(sv.find("*").get("start") is not None for sv in root.iter("ScalarVariable")) > 0
+
+
+#: what no FMU may carry: design tools, independent references and checks, plot scripts
+_NOT_MODEL_CODE = ("design/", "reference/", "export/", "plot", "linear_analysis", "newton_euler", "gains")
+
+
+def test_archive_bundles_only_common_and_its_own_model_code(fmu):
+    """The bundled `fmus` package holds fmus/common and the modules the adapter imports (transitively),
+    nothing else: the same files as `bundled_sources`, and none of the non-model code."""
+    from harness.fmi_export import REPO_ROOT, bundled_sources
+
+    name, path = fmu
+    source = next(s for s in FMU_SOURCES if s.model_name == name)
+    with zipfile.ZipFile(path) as z:
+        members = [m for m in z.namelist() if m.startswith("resources/fmus_") and m.endswith(".py")]
+    inside = {m.split("/", 2)[2] for m in members}
+    assert inside, "no bundled fmus package"
+    assert not [m for m in inside if any(bad in m for bad in _NOT_MODEL_CODE)]
+    expected = {p.relative_to(REPO_ROOT / "fmus").as_posix() for p in bundled_sources(source.script)}
+    assert inside == expected
+    assert {m for m in inside if m.startswith("common/")} == {
+        p.relative_to(REPO_ROOT / "fmus").as_posix() for p in (REPO_ROOT / "fmus" / "common").glob("*.py")
+    }
+    own = source.script.parent.relative_to(REPO_ROOT / "fmus").as_posix()
+    assert f"{own}/{source.script.name}" in inside
+
+
+def test_a_model_module_importing_design_code_is_refused(tmp_path):
+    """The rule cannot silently drop a module the model needs: importing a non-model folder fails."""
+    from harness.errors import HarnessError
+    from harness.fmi_export import bundled_sources
+
+    script = tmp_path / "bad_fmu.py"
+    script.write_text("from fmus.controllers.design.gains import DEFAULT_RATE_GAINS\n")
+    with pytest.raises(HarnessError, match="non-model folder"):
+        bundled_sources(script)

@@ -5,7 +5,7 @@ import pytest
 
 from fmus.common.kinematics import Geometry, inverse_kinematics
 from fmus.common.parameters import REFERENCE
-from fmus.platform_dynamics import newton_euler as ne
+from fmus.platform_dynamics.reference import newton_euler as ne
 from fmus.platform_dynamics.rigid_body import RigidBodyModel, RigidBodyParameters
 
 GEOM = Geometry.reference()

@@ -15,7 +15,7 @@ from fmus.common.kinematics import (
     rotation_matrix,
 )
 from fmus.common.parameters import REFERENCE
-from fmus.platform_dynamics import newton_euler as ne
+from fmus.platform_dynamics.reference import newton_euler as ne
 from fmus.platform_dynamics.rigid_body import (
     PlatformState,
     RigidBodyModel,
