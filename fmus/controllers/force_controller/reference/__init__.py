@@ -1,0 +1,1 @@
+"""The force_controller reference result (not model code: no FMU bundles this folder)."""

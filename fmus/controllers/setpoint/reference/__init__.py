@@ -1,0 +1,1 @@
+"""The Setpoint reference result (not model code: no FMU bundles this folder)."""

@@ -1,0 +1,1 @@
+"""The Environment reference result (not model code: no FMU bundles this folder)."""

@@ -1,0 +1,1 @@
+"""The HydraulicActuator reference result (not model code: no FMU bundles this folder)."""
