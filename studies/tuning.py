@@ -45,7 +45,7 @@ from fmus.controllers.design.gains import (
     FORCE_TUNING_SCALE,
     RATE_TUNING_SCALE,
 )
-from fmus.controllers.design.linear_analysis import gain_margin, linear_model, scaled_gains
+from fmus.controllers.design.linear_analysis import gain_margin, linear_model_from_values, scaled_gains
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
 from harness.build import scenario_path
@@ -128,9 +128,13 @@ def growth_ratio(time: Sequence[float], columns: dict[str, Sequence[float]], win
     return float(np.max(late) / np.max(early)) if np.max(early) > 0 else math.inf
 
 
-def base_margin(scheme: str) -> float:
-    """The linear gain margin of the proposal."""
-    return gain_margin(linear_model(), scheme, proposal(scheme))
+def base_margin(scheme: str, archive: Path | None = None) -> float:
+    """The linear gain margin of the proposal, for the system of the archive the study runs
+    (default: the scheme's scenario): its parameter values, not the reference set."""
+    from studies.scenario_values import read_system
+
+    values = read_system(archive or scenario_path(SCENARIO[scheme])).values
+    return gain_margin(linear_model_from_values(values), scheme, proposal(scheme))
 
 
 def choose(trials: Sequence[Trial]) -> Trial | None:

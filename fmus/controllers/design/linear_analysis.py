@@ -36,16 +36,20 @@ matrix, which has those six zero eigenvalues in addition.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import eigvals, null_space
 
 from fmus.common.errors import ModelError
+from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_from_limbs
 from fmus.common.parameters import REFERENCE, PlatformParameters
+from fmus.common.vocabulary import ACTUATORS, PLATFORM
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
+from fmus.hydraulics.actuator import ActuatorParams
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -160,6 +164,33 @@ def linear_actuator(params: PlatformParameters, length: float) -> ActuatorLinear
     )
 
 
+def linear_actuator_from(params: ActuatorParams, length: float) -> ActuatorLinearisation:
+    """The same linearisation from the HydraulicActuator FMU's own parameter object (what
+    `fmus.hydraulics.table.actuator_parameters(values)` builds from its variables), so a bulk
+    modulus, an area or a valve set in an archive reaches the analysis; volumes by
+    `ActuatorParams.volumes`."""
+    if not params.L_min < length < params.L_max:
+        raise ModelError(
+            f"linear analysis: limb length {length:.4g} m outside the stroke "
+            f"[{params.L_min}, {params.L_max}] m"
+        )
+    V1, V2 = params.volumes(length)
+    return ActuatorLinearisation(
+        K_q=params.Ks * math.sqrt(0.5 * (params.ps - params.pr)),
+        A1=params.A1,
+        A2=params.A2,
+        V1=V1,
+        V2=V2,
+        beta=params.beta,
+        K1=params.K1,
+        c=params.c,
+        servo_gain=params.x_max / params.i_rated,
+        servo_omega=params.omega_v,
+        servo_zeta=params.zeta_v,
+        prop_tau=params.tau_v,
+    )
+
+
 @dataclass(frozen=True)
 class LinearModel:
     """Everything the linear analysis needs at one pose."""
@@ -179,11 +210,14 @@ def linear_model(
     params: PlatformParameters = REFERENCE,
     mass_matrix: np.ndarray | None = None,
     top_mass: float | None = None,
+    actuator: ActuatorParams | None = None,
 ) -> LinearModel:
     """Assemble M6 (default: `limb_inclusive_mass_matrix`), H and the actuator linearisations of the
     parameter set `params` (any `PlatformParameters`, e.g. a candidate of a calibration) at `pose`
     (default: the nominal pose) with the top member's mass (payload included) `top_mass` (kg,
-    default: params.top.mass; its inertia stays params.top's, as `platform.top_mass` does)."""
+    default: params.top.mass; its inertia stays params.top's, as `platform.top_mass` does).
+    `actuator`: the HydraulicActuator's parameter object (all six limbs), instead of params' cylinder
+    and valves; `linear_model_from_values` builds every argument from an archive's values."""
     geometry = Geometry.from_layout(params.joints) if geometry is None else geometry
     if top_mass is not None:
         if not (math.isfinite(top_mass) and top_mass > 0):
@@ -198,16 +232,45 @@ def linear_model(
         raise ModelError("linear analysis: mass_matrix must be a symmetric 6x6 matrix")
     if np.min(np.linalg.eigvalsh(M6)) <= 0:
         raise ModelError("linear analysis: mass_matrix must be positive definite")
-    acts = tuple(linear_actuator(params, float(l)) for l in kin.length)
+    if actuator is None:
+        def linearise(length: float) -> ActuatorLinearisation:
+            return linear_actuator(params, length)
+    else:
+        def linearise(length: float) -> ActuatorLinearisation:
+            return linear_actuator_from(actuator, length)
+    acts = tuple(linearise(float(l)) for l in kin.length)
     return LinearModel(
         pose,
         M6,
         jacobian_from_limbs(kin),
         kin.length,
-        linear_actuator(params, float(np.mean(kin.length))),
+        linearise(float(np.mean(kin.length))),
         acts,
         params,
     )
+
+
+def linear_model_from_values(
+    values: Mapping[str, Mapping[str, object]],
+    pose: np.ndarray | None = None,
+    platform: str = PLATFORM,
+    actuator: str = ACTUATORS[0],
+) -> LinearModel:
+    """The linear model of the system an archive describes: `values[component]` are its components'
+    variable values (studies.scenario_values.read_system(...).values). The parameter objects are the
+    ones the FMUs build from those variables: the geometry (`geometry_from_values`), the masses and
+    inertias (`rigid_body_parameters`, the PlatformDynamics' mass matrix of eq. 18), the actuator
+    (`actuator_parameters` of `values[actuator]`; the six limbs are assumed identical) and, by default,
+    the platform's initial pose."""
+    from fmus.hydraulics.table import actuator_parameters
+    from fmus.platform_dynamics.rigid_body import mass_matrix
+    from fmus.platform_dynamics.table import initial_pose, rigid_body_parameters
+
+    pv = values[platform]
+    geometry = geometry_from_values(pv)
+    pose = initial_pose(pv) if pose is None else np.asarray(pose, dtype=float)
+    M6 = mass_matrix(geometry, rigid_body_parameters(pv), pose)
+    return linear_model(pose, geometry, mass_matrix=M6, actuator=actuator_parameters(values[actuator]))
 
 
 # --------------------------------------------------------------------------- full state space
