@@ -11,7 +11,7 @@ import numpy as np
 from fmus.common.vocabulary import COMMANDED_WRENCH
 from fmus.reference.case import Case
 
-HOLD = (0.0, 0.0, 1500.0, 0.0, -40.0, 0.0)  # N, N.m
+HOLD = (200.0, -100.0, 1500.0, 10.0, -40.0, 5.0)  # N, N.m
 T_START, DURATION, RAMP = 0.05, 0.2, 0.04
 
 CASE = Case(
