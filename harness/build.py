@@ -28,13 +28,9 @@ class FmuSource:
         return ".".join(self.script.relative_to(REPO_ROOT).with_suffix("").parts)
 
 
-#: the README documenting each model (the three controllers share one until each has its own)
-_README = {"Setpoint": "controllers/README.md", "RateController": "controllers/README.md",
-           "ForceController": "controllers/README.md"}
-
+#: every FMU, documented by the README of its folder
 FMU_SOURCES: tuple[FmuSource, ...] = tuple(
-    FmuSource(m.name, FMUS_PACKAGE / m.folder / m.adapter,
-              FMUS_PACKAGE / _README.get(m.name, f"{m.folder}/README.md"))
+    FmuSource(m.name, FMUS_PACKAGE / m.folder / m.adapter, FMUS_PACKAGE / m.folder / "README.md")
     for m in vocab.MODELS
 )
 
@@ -45,7 +41,8 @@ def fmu_path(model_name: str, build_dir: Path = BUILD_DIR) -> Path:
 
 
 def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
-    """Build one FMU; the whole `fmus` package is bundled so the FMU runs from the archive alone."""
+    """Build one FMU; `fmus/common` and the adapter's model code are bundled (fmi_export.bundled_sources)
+    so the FMU runs from the archive alone."""
     from harness.fmi_export import build_python_fmu
 
     out_dir = build_dir / "fmus"
