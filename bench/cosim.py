@@ -1,212 +1,295 @@
-"""Co-simulation speed on the paper's move at each scenario's default step: where the wall time goes.
+"""Co-simulation speed per scenario and master algorithm, beside libcosim and Ecos on the same archive.
 
-    .venv/bin/python bench/cosim.py [--scenarios step_force step_rate] [--archives build/ssp]
-                                    [--stop-time T] [--no-libcosim] [--no-monolithic]
+    .venv/bin/python bench/cosim.py [--scenarios step_force step_rate ...] [--archives build/ssp]
+        [--algorithms gauss-seidel jacobi] [--stop-time 0.15] [--step H]
+        [--harness-args "--coupling X ..."] [--no-libcosim] [--no-ecos] [--monolithic]
+        [--json FILE] [--markdown] [--update-readme]
 
-Per scenario, printed:
+Per scenario (default: every archive in build/ssp) at the archive's step (or --step), run to
+--stop-time (default 0.15 s, past the paper's move at 0.1 s; `--stop-time 0` = the archive's), for
+each master algorithm:
 
-* `harness run` (run_scenario, Gauss-Seidel, every output recorded, as the CLI does): wall time and
-  real-time factor (wall / simulated time), uninstrumented, for the first run in the process (what
-  the CLI pays: the FMUs' Python imports and JIT) and a second, warm one;
-* the same run instrumented (every fmi2DoStep / fmi2Get* / fmi2Set* call of the master timed per
-  FMU type, and the CSV recorder's sampling): the share of the wall time inside each FMU type,
-  in the recorder, and in the master itself (the rest: value transfer, scheduling, observers'
-  plumbing, Python loop);
-* the master's own cost per step with zero-cost components (`harness.overhead`), for reference;
-* libcosim (libcosimpy, in a subprocess) on the same archive at the same step: wall time of
-  simulate_until (no observer);
-* the monolithic reference (studies.monolithic, Radau rtol 1e-9): integration wall time.
+* `harness run` as the user runs it (the CLI in a new process, every output recorded at its default
+  interval into a CSV): the process's wall time over the simulated time is the real-time factor,
+  cold (the first run of that scenario and algorithm here: imports, JIT, numba's cache) and warm (a
+  second process); the CLI's own "wall time" (initialise .. terminate) is kept too;
+* in this process, `run_scenario` with the same options (the CLI's own parser builds them, so
+  `--harness-args` reach both): a warm run's wall per step, then an instrumented run: the share of
+  the wall time inside each FMU type (summed over its instances), in the recorder, in other
+  observers, and in the master (the rest); see bench/cosim_timing.py;
+* libcosim and Ecos (bench/cosim_engines.py) on the same archive, step and stop time, once per
+  scenario, in a new process each, with the ratio ours / theirs: the warm `harness run`'s own wall
+  time (initialise .. terminate, in its new process) against their stepping wall (after loading and
+  instantiating); the in-process warm run's ratio is printed too. They record nothing, we record
+  every output.
 
-Targets: real-time factor at most 1, the master's own share under 10 %.
+The machine's load average (os.getloadavg) is recorded at the start and the end of each scenario:
+figures from a busy machine are not comparable. `--json FILE` writes everything measured;
+`--markdown` prints the README table; `--update-readme` rewrites the README's section from this run
+(bench/cosim_report.py does the same from a saved JSON).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import platform
+import re
+import shlex
 import subprocess
 import sys
 import tempfile
 import time
-import zipfile
-from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+for p in (REPO, REPO / "bench"):
+    if str(p) not in sys.path:
+        sys.path.insert(0, str(p))
 
-from harness import fmu as _fmu  # noqa: E402
-from harness import recorder as _recorder  # noqa: E402
-from harness.run import RunOptions, run_scenario  # noqa: E402
+from cosim_engines import EngineTime, run_ecos, run_libcosim  # noqa: E402
+from cosim_report import markdown_table, ours_wall, update_readme  # noqa: E402
+from cosim_timing import HookMissingError, Timers, proxy_cost  # noqa: E402
 
-_LIBCOSIM = r"""
-import sys, time
-from libcosimpy.CosimExecution import CosimExecution
-from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-log_output_level(CosimLogLevel.ERROR)
-folder, stop, step = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
-t0 = time.perf_counter()
-ex = CosimExecution.from_ssp_file(ssp_path=folder, step_size=int(round(step * 1e9)))
-t1 = time.perf_counter()
-ok = ex.simulate_until(target_time=int(round(stop * 1e9)))
-t2 = time.perf_counter()
-print(f"{t1 - t0!r} {t2 - t1!r} {ok}")
-"""
+ALGORITHMS = ("gauss-seidel", "jacobi")
+DEFAULT_STOP = 0.15
 
 
-class _Timers:
-    """Accumulated seconds per bucket while installed (monkeypatches harness.fmu and the recorder)."""
-
-    def __init__(self) -> None:
-        self.seconds: dict[str, float] = defaultdict(float)
-        self.calls: dict[str, int] = defaultdict(int)
-        self._saved: list[tuple[object, str, object]] = []
-
-    def _wrap(self, owner: object, attr: str, bucket) -> None:
-        original = getattr(owner, attr)
-        seconds, calls, clock = self.seconds, self.calls, time.perf_counter
-
-        def timed(obj, *args, _orig=original):
-            key = bucket(obj)
-            t0 = clock()
-            try:
-                return _orig(obj, *args)
-            finally:
-                seconds[key] += clock() - t0
-                calls[key] += 1
-
-        self._saved.append((owner, attr, original))
-        setattr(owner, attr, timed)
-
-    def install(self) -> None:
-        self._wrap(_fmu.FmuSlave, "do_step", lambda s: s.model.model_name)
-        self._wrap(_fmu._Block, "read", lambda b: b._slave.model.model_name)
-        self._wrap(_fmu._Block, "write", lambda b: b._slave.model.model_name)
-        self._wrap(_recorder.CsvRecorder, "sample", lambda r: "(recorder)")
-
-    def remove(self) -> None:
-        for owner, attr, original in reversed(self._saved):
-            setattr(owner, attr, original)
-        self._saved.clear()
+def _load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
 
 
-def _wrapper_cost(n: int = 200_000) -> float:
-    """Seconds the timing wrapper itself adds per call (subtracted from the buckets' sums)."""
-
-    class Probe:
-        def f(self) -> None:
-            pass
-
-    timers = _Timers()
-    plain = Probe()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        plain.f()
-    bare = time.perf_counter() - t0
-    timers._wrap(Probe, "f", lambda o: "probe")
-    t0 = time.perf_counter()
-    for _ in range(n):
-        plain.f()
-    wrapped = time.perf_counter() - t0
-    timers.remove()
-    return max(0.0, (wrapped - bare) / n)
+def harness_command() -> list[str]:
+    script = Path(sys.executable).with_name("harness")
+    if script.exists():
+        return [str(script)]
+    return [sys.executable, "-c", "from harness.cli import entry; entry()"]
 
 
-def run_harness(archive: Path, stop: float | None, instrument: bool) -> tuple[object, _Timers | None]:
-    timers = _Timers() if instrument else None
+def _run_args(archive: Path, algorithm: str, output: Path, stop: float | None, step: float | None,
+              extra: Sequence[str]) -> list[str]:
+    args = ["run", str(archive), "--algorithm", algorithm, "--output", str(output), "--quiet"]
+    if stop is not None:
+        args += ["--stop-time", repr(stop)]
+    if step is not None:
+        args += ["--step", repr(step)]
+    return args + list(extra)
+
+
+def run_cli(archive: Path, algorithm: str, stop: float | None, step: float | None,
+            extra: Sequence[str]) -> dict:
+    """One `harness run` in a new process: its wall time and the wall time it reports."""
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmp:
-        options = RunOptions(stop_time=stop, output=Path(tmp) / "out.csv", progress=False)
-        if timers:
-            timers.install()
-        try:
-            result = run_scenario(archive, options)
-        finally:
-            if timers:
-                timers.remove()
-    return result, timers
-
-
-def run_libcosim(archive: Path, stop: float, step: float) -> tuple[float, float] | str:
-    with tempfile.TemporaryDirectory(prefix="bench_libcosim_") as tmp:
-        folder = Path(tmp) / "ssp"
-        with zipfile.ZipFile(archive) as zf:
-            zf.extractall(folder)
-        try:
-            proc = subprocess.run([sys.executable, "-c", _LIBCOSIM, str(folder), repr(stop), repr(step)],
-                                  capture_output=True, text=True, timeout=3600)
-        except subprocess.TimeoutExpired:
-            return "timed out"
-    if proc.returncode != 0:
-        return f"failed: {(proc.stderr or proc.stdout).strip().splitlines()[-1:]}"
-    setup, sim, ok = proc.stdout.strip().splitlines()[-1].split()
-    if ok != "True":
-        return "simulate_until returned False"
-    return float(setup), float(sim)
-
-
-def bench(name: str, archives: Path, stop: float | None, libcosim: bool, mono: bool) -> None:
-    from harness.overhead import measure
-
-    archive = archives / f"{name}.ssp"
-    cold, _ = run_harness(archive, stop, instrument=False)
-    plain, _ = run_harness(archive, stop, instrument=False)
-    sim_time = plain.end_time - plain.start_time
-    print(f"\n{name}: 0 .. {sim_time:g} s, step {plain.step:g} s ({plain.n_steps} steps), {plain.algorithm}")
-    print(f"  harness run, 1st  wall {cold.wall_time:8.2f} s   real-time factor "
-          f"{cold.real_time_factor:7.2f}   (first in this process: FMU imports, JIT)")
-    print(f"  harness run       wall {plain.wall_time:8.2f} s   real-time factor "
-          f"{plain.real_time_factor:7.2f}   ({plain.wall_time / plain.n_steps * 1e6:.0f} us per step)")
-    inst, timers = run_harness(archive, stop, instrument=True)
-    per_call = _wrapper_cost()
-    wall = inst.wall_time
-    buckets = {k: max(0.0, v - per_call * timers.calls[k]) for k, v in timers.seconds.items()}
-    fmu_total = sum(v for k, v in buckets.items() if not k.startswith("("))
-    master = wall - sum(buckets.values()) - per_call * sum(timers.calls.values())
-    print(f"  instrumented      wall {wall:8.2f} s   (timing wrappers ~{per_call * 1e9:.0f} ns per call, "
-          f"removed from the shares)")
-    for key in sorted(buckets, key=buckets.get, reverse=True):
-        n = timers.calls[key]
-        print(f"    {key:18s} {100 * buckets[key] / wall:5.1f} %   {buckets[key]:7.2f} s   "
-              f"{n:8d} calls   {buckets[key] / n * 1e6:6.1f} us per call")
-    print(f"    {'master itself':18s} {100 * master / wall:5.1f} %   {master:7.2f} s   "
-          f"(+ recorder: {100 * (master + buckets.get('(recorder)', 0.0)) / wall:.1f} %)")
-    print(f"    {'all FMUs':18s} {100 * fmu_total / wall:5.1f} %")
-    null = min(measure(5000, plain.algorithm, record=True) for _ in range(3))
-    print(f"  master with zero-cost components (harness.overhead, recorder on): {null * 1e6:.1f} us per step "
-          f"= {100 * null * plain.n_steps / plain.wall_time:.1f} % of the real run")
-    if libcosim:
-        res = run_libcosim(archive, sim_time, plain.step)
-        if isinstance(res, str):
-            print(f"  libcosim          {res}")
-        else:
-            setup, sim = res
-            print(f"  libcosim          wall {sim:8.2f} s   real-time factor {sim / sim_time:7.2f}"
-                  f"   (set-up {setup:.2f} s, no observer)")
-    if mono:
-        from studies.monolithic import MonolithicModel
-        from studies.scenario_values import read_system
-
+        cmd = harness_command() + _run_args(archive, algorithm, Path(tmp) / "out.csv", stop, step, extra)
         t0 = time.perf_counter()
-        model = MonolithicModel(read_system(archive))
-        t_read = time.perf_counter() - t0
-        res = model.simulate(sim_time)
-        print(f"  monolithic Radau  wall {res.wall_time:8.2f} s   real-time factor "
-              f"{res.wall_time / sim_time:7.2f}   ({res.n_steps} steps, {res.n_rhs} RHS evaluations; "
-              f"reading the archive {t_read:.2f} s)")
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        return {"error": (proc.stderr or proc.stdout).strip().splitlines()[-1:][0][:300]
+                if (proc.stderr or proc.stdout).strip() else f"exit {proc.returncode}"}
+    out: dict = {"process_wall": wall, "loop_wall": None}
+    found = re.search(r"wall time ([0-9.eE+-]+) s", proc.stdout)
+    if found:
+        out["loop_wall"] = float(found.group(1))
+    found = re.search(r"simulated (\S+) \.\. \S+ s in \d+ steps of (\S+) s", proc.stdout)
+    if found:
+        out["start"], out["step"] = float(found.group(1)), float(found.group(2))
+    return out
+
+
+def run_options(archive: Path, algorithm: str, output: Path, stop: float | None, step: float | None,
+                extra: Sequence[str]):
+    """RunOptions exactly as `harness run` builds them from the same arguments."""
+    from harness import cli
+
+    args = cli.build_parser().parse_args(_run_args(archive, algorithm, output, stop, step, extra))
+    build = getattr(cli, "_run_options", None)
+    if build is None:
+        if extra:
+            raise SystemExit("bench: harness.cli._run_options is gone: --harness-args cannot be passed "
+                             "in process; update bench/cosim.py")
+        from harness.run import RunOptions
+
+        return RunOptions(stop_time=stop, step=step, algorithm=algorithm, output=output, progress=False)
+    return build(args)
+
+
+def run_in_process(archive: Path, algorithm: str, stop: float | None, step: float | None,
+                   extra: Sequence[str], timers: Timers | None = None):
+    """`run_scenario` as the CLI calls it, `timers` installed if given."""
+    from harness.run import run_scenario
+
+    with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmp:
+        options = run_options(archive, algorithm, Path(tmp) / "out.csv", stop, step, extra)
+        if timers is None:
+            return run_scenario(archive, options)
+        with timers.installed():
+            return run_scenario(archive, options)
+
+
+def breakdown(archive: Path, algorithm: str, stop: float | None, step: float | None,
+              extra: Sequence[str]) -> dict:
+    """Shares of an instrumented in-process run's wall time, the proxies' own cost removed."""
+    timers = Timers()
+    try:
+        result = run_in_process(archive, algorithm, stop, step, extra, timers)
+    except HookMissingError as err:
+        return {"error": f"no breakdown: {err}"}
+    inside, outside = proxy_cost()
+    n_calls = sum(timers.calls.values())
+    wall = result.wall_time - (inside + outside) * n_calls  # the run without the proxies
+    buckets = {k: max(0.0, v - inside * timers.calls[k]) for k, v in timers.seconds.items()}
+    timed = {k for k, n in timers.calls.items() if n}
+    missing = sorted(set(timers.buckets_of.values()) - timed)
+    out = {"wall": wall, "instrumented_wall": result.wall_time, "proxy_cost": [inside, outside],
+           "master": wall - sum(buckets.values()),
+           "buckets": {k: {"seconds": buckets[k], "calls": timers.calls[k]} for k in buckets}}
+    if missing:
+        out["warning"] = f"no call timed for {', '.join(missing)}: the master bypasses the slave objects"
+    return out
+
+
+def _engine(res: EngineTime | str) -> dict:
+    return {"error": res} if isinstance(res, str) else {"setup": res.setup, "wall": res.wall}
+
+
+def bench_scenario(archive: Path, algorithms: Sequence[str], stop: float | None, step: float | None,
+                   extra: Sequence[str], libcosim: bool, ecos: bool, monolithic: bool) -> dict:
+    name = archive.stem
+    entry: dict = {"scenario": name, "load_start": _load(), "algorithms": {}}
+    for algorithm in algorithms:
+        row: dict = {"cli_cold": run_cli(archive, algorithm, stop, step, extra),
+                     "cli_warm": run_cli(archive, algorithm, stop, step, extra)}
+        cold = row["cli_cold"]  # warm this process (imports, JIT, caches) over a few steps:
+        short = cold["start"] + 10 * cold["step"] if "step" in cold else stop
+        run_in_process(archive, algorithm, short, step, extra)
+        warm = run_in_process(archive, algorithm, stop, step, extra)
+        entry.update(step=warm.step, start=warm.start_time, stop=warm.end_time, n_steps=warm.steps_done,
+                     columns=len(warm.columns) - 1, rows=warm.rows)
+        row["in_process"] = {"wall": warm.wall_time}
+        row["breakdown"] = breakdown(archive, algorithm, stop, step, extra)
+        entry["algorithms"][algorithm] = row
+        print_row(entry, algorithm, row)
+    sim_stop, sim_step = entry["stop"], entry["step"]
+    if libcosim:
+        entry["libcosim"] = _engine(run_libcosim(archive, sim_stop - entry["start"], sim_step))
+    if ecos:
+        entry["ecos"] = _engine(run_ecos(archive, sim_stop - entry["start"], sim_step))
+    if monolithic:
+        entry["monolithic"] = run_monolithic(archive, sim_stop - entry["start"])
+    print_engines(entry)
+    entry["load_end"] = _load()
+    return entry
+
+
+def run_monolithic(archive: Path, sim_time: float) -> dict:
+    from studies.monolithic import MonolithicModel
+    from studies.scenario_values import read_system
+
+    try:
+        res = MonolithicModel(read_system(archive)).simulate(sim_time)
+    except Exception as err:  # noqa: BLE001 - reported, the bench goes on
+        return {"error": f"{type(err).__name__}: {err}"[:300]}
+    return {"wall": res.wall_time}
+
+
+# ------------------------------------------------------------------------------------------ printing
+def print_row(entry: dict, algorithm: str, row: dict) -> None:
+    sim = entry["stop"] - entry["start"]
+    print(f"\n{entry['scenario']} ({algorithm}): {entry['start']:g} .. {entry['stop']:g} s, step "
+          f"{entry['step']:g} s, {entry['n_steps']} steps, {entry['columns']} outputs recorded "
+          f"(load {entry['load_start'][0]:.1f})")
+    for label in ("cli_cold", "cli_warm"):
+        run = row[label]
+        if "error" in run:
+            print(f"  harness run {label[4:]:5s} failed: {run['error']}")
+            continue
+        loop = f", its own wall {run['loop_wall']:.2f} s" if run.get("loop_wall") is not None else ""
+        print(f"  harness run {label[4:]:5s} process {run['process_wall']:7.2f} s   real-time factor "
+              f"{run['process_wall'] / sim:6.2f}{loop}")
+    wall = row["in_process"]["wall"]
+    print(f"  in process, warm    {wall:7.2f} s   real-time factor {wall / sim:6.2f}   "
+          f"{wall / entry['n_steps'] * 1e6:.0f} us per step")
+    parts = row["breakdown"]
+    if "error" in parts:
+        print(f"  {parts['error']}")
+        return
+    inside, outside = parts["proxy_cost"]
+    print(f"  instrumented        {parts['instrumented_wall']:7.2f} s   ({parts['wall']:.2f} s without the "
+          f"proxies' {inside * 1e9:.0f} + {outside * 1e9:.0f} ns a call)")
+    for key, b in sorted(parts["buckets"].items(), key=lambda kv: -kv[1]["seconds"]):
+        n = b["calls"]
+        print(f"    {key:22s} {100 * b['seconds'] / parts['wall']:5.1f} %  {b['seconds']:7.3f} s  "
+              f"{n:8d} calls  {b['seconds'] / max(n, 1) * 1e6:6.1f} us a call")
+    print(f"    {'master (the rest)':22s} {100 * parts['master'] / parts['wall']:5.1f} %  "
+          f"{parts['master']:7.3f} s")
+    if "warning" in parts:
+        print(f"  warning: {parts['warning']}")
+
+
+def print_engines(entry: dict) -> None:
+    for key, label in (("libcosim", "libcosim"), ("ecos", "Ecos"), ("monolithic", "monolithic")):
+        res = entry.get(key)
+        if res is None:
+            continue
+        if "error" in res:
+            print(f"  {label:10s} {res['error']}")
+            continue
+        ratios = ", ".join(f"{a} {ours_wall(row) / res['wall']:.2f} (in process "
+                           f"{row['in_process']['wall'] / res['wall']:.2f})"
+                           for a, row in entry["algorithms"].items())
+        setup = f"set-up {res['setup']:.2f} s; " if "setup" in res else ""
+        print(f"  {label:10s} wall {res['wall']:7.2f} s ({setup}ours / theirs: {ratios})")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", nargs="+", default=["step_force", "step_rate"])
+    parser.add_argument("--scenarios", nargs="+", help="default: every archive in --archives")
     parser.add_argument("--archives", type=Path, default=REPO / "build" / "ssp")
-    parser.add_argument("--stop-time", type=float, default=None, help="default: each archive's stop time")
+    parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS), choices=ALGORITHMS)
+    parser.add_argument("--stop-time", type=float, default=DEFAULT_STOP,
+                        help=f"simulated stop time in s (default {DEFAULT_STOP}; 0 = each archive's)")
+    parser.add_argument("--step", type=float, help="communication step in s (default: each archive's)")
+    parser.add_argument("--harness-args", default="",
+                        help="more `harness run` options, one string (e.g. \"--coupling X\"), passed to the "
+                             "CLI runs and parsed by its parser for the in-process runs")
     parser.add_argument("--no-libcosim", action="store_true")
-    parser.add_argument("--no-monolithic", action="store_true")
+    parser.add_argument("--no-ecos", action="store_true")
+    parser.add_argument("--monolithic", action="store_true", help="also time the monolithic reference")
+    parser.add_argument("--json", type=Path, help="write every figure measured to this file")
+    parser.add_argument("--markdown", action="store_true", help="print the README's speed table")
+    parser.add_argument("--update-readme", action="store_true", help="rewrite README.md's speed table")
     args = parser.parse_args(argv)
-    print("targets: real-time factor <= 1, master's own share < 10 %")
-    for name in args.scenarios:
-        bench(name, args.archives, args.stop_time, not args.no_libcosim, not args.no_monolithic)
+    names = args.scenarios or sorted(p.stem for p in args.archives.glob("*.ssp"))
+    archives = [args.archives / f"{n}.ssp" for n in names]
+    absent = [str(a) for a in archives if not a.exists()]
+    if absent or not archives:
+        parser.error(f"no archive {', '.join(absent) or 'in ' + str(args.archives)} (run `make build`)")
+    stop = args.stop_time if args.stop_time > 0 else None
+    extra = shlex.split(args.harness_args)
+    data = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                        "platform": platform.platform(), "load_start": _load(),
+                        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())},
+            "settings": {"stop_time": stop, "step": args.step, "harness_args": extra,
+                         "algorithms": list(args.algorithms)},
+            "scenarios": []}
+    print(f"load average {data['machine']['load_start']} on {os.cpu_count()} cores "
+          "(figures from a busy machine are not comparable)")
+    for archive in archives:
+        data["scenarios"].append(bench_scenario(archive, args.algorithms, stop, args.step, extra,
+                                                not args.no_libcosim, not args.no_ecos, args.monolithic))
+    data["machine"]["load_end"] = _load()
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(data, indent=1) + "\n")
+        print(f"\nwrote {args.json}")
+    if args.markdown:
+        print("\n" + markdown_table(data))
+    if args.update_readme:
+        changed = update_readme(REPO / "README.md", data, source=args.json)
+        print("README.md speed table " + ("rewritten" if changed else "unchanged"))
     return 0
 
 
