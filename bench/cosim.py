@@ -190,7 +190,7 @@ def run_monolithic(archive: Path, sim_time: float) -> dict:
 
     try:
         res = MonolithicModel(read_system(archive)).simulate(sim_time)
-    except Exception as err:  # noqa: BLE001 - reported, the bench goes on
+    except Exception as err:  # reported, the bench goes on
         return {"error": f"{type(err).__name__}: {err}"[:300]}
     return {"wall": res.wall_time}
 
@@ -269,6 +269,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"no archive {', '.join(absent) or 'in ' + str(args.archives)} (run `make build`)")
     stop = args.stop_time if args.stop_time > 0 else None
     extra = shlex.split(args.harness_args)
+    try:  # the CLI's own parser judges them, before anything runs
+        run_options(archives[0], args.algorithms[0], Path("out.csv"), stop, args.step, extra)
+    except (Exception, SystemExit) as err:  # argparse exits, harness.cli raises
+        parser.error(f"--harness-args {args.harness_args!r}: {err}")
     data = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                         "platform": platform.platform(), "load_start": _load(),
                         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())},
