@@ -88,8 +88,9 @@ def markdown_table(data: dict) -> str:
     stop = ("each archive's stop time" if s.get("stop_time") is None
             else f"0 .. {s['stop_time']:g} s simulated")
     extra = f", `harness run {' '.join(s['harness_args'])}`" if s.get("harness_args") else ""
+    recorded = "recorded as those options say" if extra else "every output recorded at its default interval"
     lines += ["", f"Measured {m['date']} on {m['cpus']} cores, load average {m['load_start'][0]:.1f} at the "
-              f"start and {m['load_end'][0]:.1f} at the end (1 min), {stop}{extra}; every output recorded. "
+              f"start and {m['load_end'][0]:.1f} at the end (1 min), {stop}{extra}; {recorded}. "
               "libcosim and Ecos record nothing."]
     return "\n".join(lines) + "\n"
 
