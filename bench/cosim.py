@@ -14,7 +14,8 @@ each master algorithm:
   cold (the first run of that scenario and algorithm here: imports, JIT, numba's cache) and warm (a
   second process); the CLI's own "wall time" (initialise .. terminate) is kept too;
 * in this process, `run_scenario` with the same options (the CLI's own parser builds them, so
-  `--harness-args` reach both): a warm run's wall per step, then an instrumented run: the share of
+  `--harness-args` reach both): 10 steps to warm the process, a warm run's wall per step, then an
+  instrumented run (its proxies' measured cost per call removed): the share of
   the wall time inside each FMU type (summed over its instances), in the recorder, in other
   observers, and in the master (the rest); see bench/cosim_timing.py;
 * libcosim and Ecos (bench/cosim_engines.py) on the same archive, step and stop time, once per
@@ -137,6 +138,8 @@ def breakdown(archive: Path, algorithm: str, stop: float | None, step: float | N
         result = run_in_process(archive, algorithm, stop, step, extra, timers)
     except HookMissingError as err:
         return {"error": f"no breakdown: {err}"}
+    except Exception as err:  # the plain runs passed: the proxies no longer fit the master
+        return {"error": f"no breakdown: the instrumented run failed ({type(err).__name__}: {err})"[:300]}
     inside, outside = proxy_cost()
     n_calls = sum(timers.calls.values())
     wall = result.wall_time - (inside + outside) * n_calls  # the run without the proxies
