@@ -444,7 +444,7 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         recorder = CsvRecorder(output, prep.variables, every)
         observers: list[object] = [recorder]
         if options.progress:
-            from harness.progress import ProgressBar
+            from harness.master.observers import ProgressBar
 
             observers.append(ProgressBar(n_steps))
         try:

@@ -1,287 +1,52 @@
-"""The co-simulation master: components, value transfer, Gauss-Seidel and Jacobi, multi-rate.
+"""The execution: the components, the connections and the time of one co-simulation.
 
 Split after libcosim: an `Execution` owns the components, the connections and the time; an
-`Algorithm` steps the components and transfers values; `Observer`s only read (recorder, progress
-bar); `Manipulator`s change inputs (scenario events). The master never touches ctypes or FMI: a
-component is anything implementing `Slave` (`harness.fmu.FmuSlave` over fmpy, or a test mock).
+`Algorithm` (`harness.master.algorithms`) steps the components and transfers values; observers
+(`harness.master.observers`) only read; manipulators (`harness.master.manipulators`) change
+inputs. Components are `Slave`s (`harness.master.protocols`).
 
-Time: communication point k is at t_k = t0 + k*h (integer counter, never a running sum). Base step
-k advances from t_k to t_{k+1}. A component with decimation N steps at base steps k with
+Time: communication point k is at t_k = t0 + k*h (integer counter `k`, never a running sum). Base
+step k advances from t_k to t_{k+1}. A component with decimation N steps at base steps k with
 k % N == 0, from t_k over N*h; its outputs are published (made visible to the others and to the
 observers) at the end of its step, i.e. during base step k with (k + 1) % N == 0.
 
 Call order:
 
 * `Execution.initialize()`: observers' and manipulators' `attach(execution)` (they register the
-  variables they watch or override) -> buffers built -> every component `setup_experiment` ->
-  `enter_initialization_mode` -> manipulators' `step_commencing(0, t0)` -> all outputs published ->
-  repeated passes, in the algorithm's order, of (set inputs from the connections, publish outputs)
-  until a pass changes no output -> `exit_initialization_mode` -> all outputs published ->
-  observers' `sample(0, t0)`.
+  variables they watch or override) -> buffers built -> `algorithm.setup(execution)` -> every
+  component `setup_experiment` -> `enter_initialization_mode` -> manipulators'
+  `step_commencing(0, t0)` -> all outputs published -> repeated passes, in the algorithm's order,
+  of (set inputs from the connections, publish outputs) until a pass changes no output ->
+  `exit_initialization_mode` -> all outputs published -> observers' `sample(0, t0)`.
 * base step k (k = 0, 1, ...): manipulators' `step_commencing(k, t_k)` (k >= 1; k = 0 ran in
-  initialization) -> `algorithm.step(k)` -> observers' `sample(k + 1, t_{k+1})`.
+  initialization) -> `algorithm.step(k)` -> `k` becomes k + 1 -> observers' `sample(k + 1, t_{k+1})`.
 * `Execution.terminate()`: observers' `finish()` -> every component `terminate` and `free`.
+
+Inside `algorithm.step(k)`, "pull" (`Execution.pull`) means: copy the published source outputs
+into the component's connected inputs, then apply the manipulators' overrides (an override wins
+over a connection), then write them to the component; "publish" (`Execution.publish`) means: read
+the component's outputs into its buffers.
 
 Failures: a component's call that fails raises `StepFailedError` naming it. In initialisation the
 component named is the first (in the algorithm's order) whose published Real outputs are not
 finite although its connected inputs are, if there is one: a component that leaves NaN outputs
 is the culprit, not the one downstream that then fails on them. Between base steps the master
 checks for a signal (`harness.signals`) and stops there.
-
-Inside `algorithm.step(k)`, "pull" means: copy the published source outputs into the component's
-connected inputs, then apply the manipulators' overrides (an override wins over a connection), then
-write them to the component; "publish" means: read the component's outputs into its buffers.
-
-* Jacobi: for every due component in declaration order: pull, do_step; then publish every
-  component whose step ends at t_{k+1}. Every component steps on the values of t_k.
-* Gauss-Seidel: for each component in the Gauss-Seidel order: if due, pull and do_step; if its
-  step ends at t_{k+1}, publish. A component later in the order sees the t_{k+1} outputs of the
-  earlier ones. The order is a topological order of the graph of direct dependencies: an edge
-  A -> B when an output of A feeds an input u of B and an output of B depends directly on u
-  (ModelStructure/Outputs `dependencies`; "" = none; attribute missing = all inputs). Ties are
-  broken by declaration order. So every input that reaches an output within the same instant is
-  set from values at t_{k+1} before its component steps, and all outputs published at t_{k+1} are
-  consistent; inputs without feed-through may see t_k values (they do not affect the outputs at
-  t_{k+1}). A cycle among variables (output -> input -> dependent output ...) is an algebraic
-  loop and is refused with the variables in it.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
 from harness import signals
 from harness.errors import HarnessError, StepFailedError
-
-NUMERIC = ("Real", "Integer", "Boolean")
-_DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
-
-
-@dataclass(frozen=True)
-class VarInfo:
-    """A component variable. `depends_on` (outputs): inputs it depends on directly; None = all."""
-
-    name: str
-    vr: int
-    type: str
-    causality: str
-    unit: str | None = None
-    start: float | int | bool | str | None = None
-    variability: str | None = None
-    depends_on: tuple[str, ...] | None = ()
+from harness.master.algorithms import Algorithm, GaussSeidel
+from harness.master.protocols import NUMERIC, Connection, Manipulator, Observer, Slave, ValueBlock
 
 
-class ValueBlock(Protocol):
-    """A fixed set of variables of one type of one component, with a preallocated value array."""
-
-    values: np.ndarray
-
-    def read(self) -> None:
-        """Component -> `values`."""
-
-    def write(self) -> None:
-        """`values` -> component."""
-
-
-class Slave(Protocol):
-    """What the master needs from a component (an FMU instance or a mock)."""
-
-    name: str
-    variables: Mapping[str, VarInfo]
-
-    def block(self, type: str, names: Sequence[str]) -> ValueBlock: ...
-
-    def set_value(self, name: str, value: float | int | bool | str) -> None: ...
-
-    def setup_experiment(self, start: float, stop: float | None) -> None: ...
-
-    def enter_initialization_mode(self) -> None: ...
-
-    def exit_initialization_mode(self) -> None: ...
-
-    def do_step(self, t: float, h: float) -> None:
-        """Advance from t over h; raise `StepFailedError` on any non-OK status."""
-
-    def terminate(self) -> None: ...
-
-    def free(self) -> None: ...
-
-
-@dataclass(frozen=True)
-class Connection:
-    """`src.src_var` (an output) feeds `dst.dst_var` (an input)."""
-
-    src: str
-    src_var: str
-    dst: str
-    dst_var: str
-
-    def __str__(self) -> str:
-        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
-
-
-class Observer(Protocol):
-    """Read-only: may call `Execution.watch` in `attach`, never sets values."""
-
-    def attach(self, execution: Execution) -> None: ...
-
-    def sample(self, k: int, t: float) -> None:
-        """Called at every communication point k (t = t0 + k*h) once its outputs are published."""
-
-    def finish(self) -> None: ...
-
-
-class Manipulator(Protocol):
-    """Scenario events: may call `Execution.override` / `release`."""
-
-    def attach(self, execution: Execution) -> None: ...
-
-    def step_commencing(self, k: int, t: float) -> None:
-        """Called before the inputs of communication point k are set."""
-
-
-# ------------------------------------------------------------------------------------ dependencies
-def _direct_inputs(var: VarInfo, inputs: Sequence[str]) -> tuple[str, ...]:
-    if var.depends_on is None:
-        return tuple(inputs)
-    return tuple(d for d in var.depends_on if d in inputs)
-
-
-def find_algebraic_loops(slaves: Sequence[Slave], connections: Sequence[Connection]) -> list[list[str]]:
-    """Cycles of direct dependencies, each as the list of `component.variable` nodes on it."""
-    graph: dict[str, list[str]] = {}
-    for s in slaves:
-        inputs = [v.name for v in s.variables.values() if v.causality == "input"]
-        for v in s.variables.values():
-            if v.causality == "output":
-                for u in _direct_inputs(v, inputs):
-                    graph.setdefault(f"{s.name}.{u}", []).append(f"{s.name}.{v.name}")
-    for c in connections:
-        graph.setdefault(f"{c.src}.{c.src_var}", []).append(f"{c.dst}.{c.dst_var}")
-    loops = []
-    for scc in _strongly_connected(graph):
-        if len(scc) > 1:
-            loops.append(_cycle_in(graph, scc))
-    return loops
-
-
-def _strongly_connected(graph: Mapping[str, Sequence[str]]) -> list[list[str]]:
-    """Tarjan's algorithm, iterative; SCCs in a deterministic order."""
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    on_stack: set[str] = set()
-    stack: list[str] = []
-    result: list[list[str]] = []
-    counter = 0
-    nodes = list(dict.fromkeys([*graph, *(w for ws in graph.values() for w in ws)]))
-    for root in nodes:
-        if root in index:
-            continue
-        work = [(root, 0)]
-        while work:
-            node, i = work.pop()
-            if i == 0:
-                index[node] = low[node] = counter
-                counter += 1
-                stack.append(node)
-                on_stack.add(node)
-            succ = graph.get(node, ())
-            if i < len(succ):
-                work.append((node, i + 1))
-                w = succ[i]
-                if w not in index:
-                    work.append((w, 0))
-                elif w in on_stack:
-                    low[node] = min(low[node], index[w])
-                continue
-            if low[node] == index[node]:
-                scc = []
-                while True:
-                    w = stack.pop()
-                    on_stack.discard(w)
-                    scc.append(w)
-                    if w == node:
-                        break
-                result.append(scc[::-1])
-            if work:
-                parent = work[-1][0]
-                low[parent] = min(low[parent], low[node])
-    return result
-
-
-def _cycle_in(graph: Mapping[str, Sequence[str]], scc: Sequence[str]) -> list[str]:
-    members = set(scc)
-    start = min(scc)
-    path, seen = [start], {start}
-    node = start
-    while True:
-        nxt = sorted(w for w in graph.get(node, ()) if w in members)
-        if start in nxt and len(path) > 1:
-            return path
-        step = next((w for w in nxt if w not in seen), None)
-        if step is None:  # pragma: no cover - an SCC always closes
-            return path
-        path.append(step)
-        seen.add(step)
-        node = step
-
-
-def describe_loop(loop: Sequence[str]) -> str:
-    """`a.y -> b.u -> b.y -> a.u -> a.y` plus the components involved."""
-    comps = sorted({n.split(".", 1)[0] for n in loop})
-    return f"algebraic loop among {', '.join(comps)}: {' -> '.join([*loop, loop[0]])}"
-
-
-def gauss_seidel_order(slaves: Sequence[Slave], connections: Sequence[Connection]) -> list[str]:
-    """Topological order of the direct-dependency graph of components (ties: declaration order).
-
-    Raises HarnessError on an algebraic loop. Components on a cycle of the component graph that is
-    not an algebraic loop (possible when different outputs feed through different inputs) keep their
-    declaration order among themselves.
-    """
-    loops = find_algebraic_loops(slaves, connections)
-    if loops:
-        raise HarnessError(describe_loop(loops[0]), element="Connections")
-    by_name = {s.name: s for s in slaves}
-    decl = {s.name: i for i, s in enumerate(slaves)}
-    edges: dict[str, set[str]] = {s.name: set() for s in slaves}
-    for c in connections:
-        dst = by_name[c.dst]
-        inputs = [v.name for v in dst.variables.values() if v.causality == "input"]
-        if c.src != c.dst and any(
-            c.dst_var in _direct_inputs(v, inputs) for v in dst.variables.values() if v.causality == "output"
-        ):
-            edges[c.src].add(c.dst)
-    # condense cycles of the component graph, then Kahn with declaration priority
-    sccs = _strongly_connected({k: sorted(v) for k, v in edges.items()})
-    group = {n: min(scc, key=decl.__getitem__) for scc in sccs for n in scc}
-    members: dict[str, list[str]] = {}
-    for n in sorted(decl, key=decl.__getitem__):
-        members.setdefault(group[n], []).append(n)
-    g_edges = {g: {group[d] for n in ms for d in edges[n]} - {g} for g, ms in members.items()}
-    indeg = {g: 0 for g in members}
-    for targets in g_edges.values():
-        for t in targets:
-            indeg[t] += 1
-    order: list[str] = []
-    ready = sorted((g for g, d in indeg.items() if d == 0), key=decl.__getitem__)
-    while ready:
-        g = ready.pop(0)
-        order.extend(members[g])
-        for t in g_edges[g]:
-            indeg[t] -= 1
-            if indeg[t] == 0:
-                ready.append(t)
-        ready.sort(key=decl.__getitem__)
-    return order
-
-
-# ------------------------------------------------------------------------------------ execution
 class _Wiring:
     """Per-component buffers: connected inputs, published outputs, links from the sources."""
 
@@ -655,105 +420,3 @@ def n_steps_for(start: float, stop: float, step: float) -> int:
     n = (stop - start) / step
     r = round(n)
     return int(r) if abs(n - r) < 1e-6 else math.ceil(n)
-
-
-# ------------------------------------------------------------------------------------ algorithms
-class Algorithm:
-    """Base: `setup(execution)` computes `order`; `step(k)` advances every due component."""
-
-    name = "algorithm"
-
-    def __init__(self) -> None:
-        self.order: list[str] = []
-        self.execution: Execution | None = None
-
-    def setup(self, execution: Execution) -> None:
-        self.execution = execution
-        self.order = [s.name for s in execution.slaves]
-        self._plan(execution)
-
-    def _plan(self, execution: Execution) -> None:
-        ex = execution
-        self._entries = [(name, ex.wiring[name].slave, ex.wiring[name].decimation) for name in self.order]
-
-    def step(self, k: int) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-
-class Jacobi(Algorithm):
-    """Every due component steps on the values published at t_k; then the finished ones publish."""
-
-    name = "jacobi"
-
-    def step(self, k: int) -> None:
-        ex = self.execution
-        t = ex.start_time + k * ex.step_size
-        h = ex.step_size
-        pull, publish = ex.pull, ex.publish
-        for name, slave, n in self._entries:
-            if k % n == 0:
-                pull(name)
-                slave.do_step(t, n * h)
-        for name, _slave, n in self._entries:
-            if (k + 1) % n == 0:
-                publish(name)
-
-
-class GaussSeidel(Algorithm):
-    """Components step in the Gauss-Seidel order, each on the newest published values."""
-
-    name = "gauss-seidel"
-
-    def setup(self, execution: Execution) -> None:
-        self.execution = execution
-        self.order = gauss_seidel_order(execution.slaves, execution.connections)
-        self._plan(execution)
-
-    def step(self, k: int) -> None:
-        ex = self.execution
-        t = ex.start_time + k * ex.step_size
-        h = ex.step_size
-        pull, publish = ex.pull, ex.publish
-        for name, slave, n in self._entries:
-            if n == 1:
-                pull(name)
-                slave.do_step(t, h)
-                publish(name)
-                continue
-            if k % n == 0:
-                pull(name)
-                slave.do_step(t, n * h)
-            if (k + 1) % n == 0:
-                publish(name)
-
-
-ALGORITHMS: dict[str, type[Algorithm]] = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
-
-
-# ------------------------------------------------------------------------------------ manipulators
-@dataclass
-class InputOverride:
-    """Manipulator: set `component.variable` to `value` from `t_start` (until `t_end`, if given)."""
-
-    component: str
-    variable: str
-    value: float
-    t_start: float
-    t_end: float | None = None
-
-    def attach(self, execution: Execution) -> None:
-        self._ex = execution
-        self._active = False
-        h = execution.step_size
-        self._k_start = math.ceil((self.t_start - execution.start_time) / h - 1e-9)
-        self._k_end = (
-            None if self.t_end is None else math.ceil((self.t_end - execution.start_time) / h - 1e-9)
-        )
-
-    def step_commencing(self, k: int, t: float) -> None:
-        on = k >= self._k_start and (self._k_end is None or k < self._k_end)
-        if on and not self._active:
-            self._ex.override(self.component, self.variable, self.value)
-        elif not on and self._active:
-            self._ex.release(self.component, self.variable)
-        self._active = on

@@ -1,0 +1,124 @@
+"""The co-simulation algorithms: how a base step advances the components and moves values.
+
+An `Algorithm` is set up by the execution (`setup(execution)`: it computes `order`) and then
+advances every due component in `step(k)`, from t_k to t_{k+1}. It moves values with two
+operations: "pull" sets the connected inputs of a component (its `Coupling` decides from what),
+"publish" (`Execution.publish`) reads the component's outputs into its published buffers.
+
+* Jacobi: for every due component in declaration order: pull, do_step; then publish every
+  component whose step ends at t_{k+1}. Every component steps on the values of t_k.
+* Gauss-Seidel: for each component in the Gauss-Seidel order (`harness.master.graph`): if due,
+  pull and do_step; if its step ends at t_{k+1}, publish. A component later in the order sees the
+  t_{k+1} outputs of the earlier ones.
+
+A component with decimation N steps at base steps k with k % N == 0, from t_k over N*h, and
+publishes at the end of its step, i.e. during base step k with (k + 1) % N == 0.
+
+Coupling: what an input receives when it is pulled. `ZeroOrderHold` (the only one today, the
+default) copies the published source outputs, then the manipulators' overrides
+(`Execution.pull`). Another coupling (input extrapolation or interpolation) is a new `Coupling`
+subclass here whose `bind` returns its own pull function; it may keep a history of published
+values and read the current base step from `execution.k` (equal to k during `step(k)`). The
+algorithms take it as `coupling=`; the execution and the other files need no change.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from harness.master.graph import gauss_seidel_order
+
+if TYPE_CHECKING:
+    from harness.master.execution import Execution
+
+
+class Coupling:
+    """How inputs are set from the published outputs; `bind` returns pull(component name)."""
+
+    name = "coupling"
+
+    def bind(self, execution: Execution) -> Callable[[str], None]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class ZeroOrderHold(Coupling):
+    """Inputs hold the last published outputs (then the overrides): `Execution.pull` itself."""
+
+    name = "zero-order-hold"
+
+    def bind(self, execution: Execution) -> Callable[[str], None]:
+        return execution.pull
+
+
+class Algorithm:
+    """Base: `setup(execution)` computes `order`; `step(k)` advances every due component."""
+
+    name = "algorithm"
+
+    def __init__(self, coupling: Coupling | None = None) -> None:
+        self.order: list[str] = []
+        self.execution: Execution | None = None
+        self.coupling = coupling or ZeroOrderHold()
+
+    def setup(self, execution: Execution) -> None:
+        self.execution = execution
+        self.order = self._order(execution)
+        self._pull = self.coupling.bind(execution)
+        ex = execution
+        self._entries = [(name, ex.wiring[name].slave, ex.wiring[name].decimation) for name in self.order]
+
+    def _order(self, execution: Execution) -> list[str]:
+        """The stepping order: declaration order."""
+        return [s.name for s in execution.slaves]
+
+    def step(self, k: int) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class Jacobi(Algorithm):
+    """Every due component steps on the values published at t_k; then the finished ones publish."""
+
+    name = "jacobi"
+
+    def step(self, k: int) -> None:
+        ex = self.execution
+        t = ex.start_time + k * ex.step_size
+        h = ex.step_size
+        pull, publish = self._pull, ex.publish
+        for name, slave, n in self._entries:
+            if k % n == 0:
+                pull(name)
+                slave.do_step(t, n * h)
+        for name, _slave, n in self._entries:
+            if (k + 1) % n == 0:
+                publish(name)
+
+
+class GaussSeidel(Algorithm):
+    """Components step in the Gauss-Seidel order, each on the newest published values."""
+
+    name = "gauss-seidel"
+
+    def _order(self, execution: Execution) -> list[str]:
+        return gauss_seidel_order(execution.slaves, execution.connections)
+
+    def step(self, k: int) -> None:
+        ex = self.execution
+        t = ex.start_time + k * ex.step_size
+        h = ex.step_size
+        pull, publish = self._pull, ex.publish
+        for name, slave, n in self._entries:
+            if n == 1:
+                pull(name)
+                slave.do_step(t, h)
+                publish(name)
+                continue
+            if k % n == 0:
+                pull(name)
+                slave.do_step(t, n * h)
+            if (k + 1) % n == 0:
+                publish(name)
+
+
+ALGORITHMS: dict[str, type[Algorithm]] = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
