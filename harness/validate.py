@@ -26,9 +26,9 @@ from harness.ssp import (
     ComponentDecl,
     ExtractionBudget,
     Scenario,
-    _resolve_source,
     binding_parameters,
     is_file,
+    resolve_source,
     safe_extract,
 )
 
@@ -70,7 +70,7 @@ def load_models(
         src = comp.source
         if src in loaded.models or src in failed:
             continue
-        path = _resolve_source(scenario.root, src)
+        path = resolve_source(scenario.root, src)
         if path is None or not src:
             problems.append(
                 Problem(scenario.ssd_file, _where(comp), f"source {src!r} is not a path inside the archive")
