@@ -16,12 +16,12 @@ from harness.guards import PlausibilityGuard, stroke_rules
 from harness.master import (
     ALGORITHMS,
     NUMERIC,
-    Connection,
     Execution,
     InputOverride,
     gauss_seidel_order,
     n_steps_for,
 )
+from harness.master.connections import CheckedConnections
 from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
 from harness.recorder import CsvRecorder
 from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
@@ -91,7 +91,7 @@ class Prepared:
     path: Path
     scenario: Scenario
     loaded: LoadedModels
-    connections: list[Connection]
+    connections: CheckedConnections
     parameters: dict[str, list[tuple[str, object]]]
     decimation: dict[str, int]
     start: float

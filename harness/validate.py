@@ -21,9 +21,11 @@ from pathlib import Path
 from harness.binary_check import check_binary
 from harness.errors import HarnessError, Problem
 from harness.fmu import ModelInfo, read_model
-from harness.master import NUMERIC, Connection, VarInfo, describe_loop, find_algebraic_loops
+from harness.master import Connection, VarInfo, describe_loop, find_algebraic_loops
+from harness.master.connections import CheckedConnections, End, check_links
 from harness.ssp import (
     ComponentDecl,
+    ConnectionDecl,
     ExtractionBudget,
     Scenario,
     binding_parameters,
@@ -138,69 +140,41 @@ def check_connectors(scenario: Scenario, loaded: LoadedModels) -> list[Problem]:
     return problems
 
 
-def check_connections(scenario: Scenario, loaded: LoadedModels) -> tuple[list[Connection], list[Problem]]:
-    """Connections: existing declared connectors, output -> input, same type and unit, fed once."""
-    problems: list[Problem] = []
-    good: list[Connection] = []
-    fed: dict[tuple[str, str], int] = {}
+def check_connections(
+    scenario: Scenario, loaded: LoadedModels
+) -> tuple[CheckedConnections, list[Problem]]:
+    """Connections: existing declared connectors, output -> input, same type and unit, fed once
+    (the rules of `harness.master.connections`, the one check the execution relies on)."""
     f = scenario.ssd_file
-    for c in scenario.connections:
-        where = f"Connection {c} (line {c.line})"
-        ends = []
-        for element, connector, kind in (
-            (c.start_element, c.start_connector, "output"),
-            (c.end_element, c.end_connector, "input"),
-        ):
-            comp = scenario.components.get(element)
-            if comp is None:
-                problems.append(Problem(f, where, f"unknown component {element!r}"))
-                ends.append(None)
-                continue
-            con = comp.connectors.get(connector)
-            model = loaded.models.get(comp.source)
-            info = model.variables.get(connector) if model else None
-            if con is None:
-                problems.append(Problem(f, where, f"component {element} declares no connector {connector!r}"))
-                ends.append(None)
-                continue
-            if model is not None and info is None:
-                ends.append(None)  # reported by check_connectors
-                continue
-            actual = info.causality if info is not None else con.kind
-            if actual != kind:
-                problems.append(Problem(f, where, f"{element}.{connector} is {actual}, expected an {kind}"))
-                ends.append(None)
-                continue
-            ends.append(
-                (comp, con.type or (info.type if info else None), _unit_of(comp, connector, info), info)
-            )
-        if None in ends:
-            continue
-        (_, t_start, u_start, i_start), (_, t_end, u_end, _) = ends
-        if t_start != t_end:
-            problems.append(Problem(f, where, f"type mismatch: {t_start} -> {t_end}"))
-            continue
-        if t_start not in NUMERIC:
-            problems.append(Problem(f, where, f"type {t_start} connections are not supported"))
-            continue
-        if (u_start or "") != (u_end or ""):
-            problems.append(Problem(f, where, f"unit mismatch: {u_start or 'none'} -> {u_end or 'none'}"))
-            continue
-        key = (c.end_element, c.end_connector)
-        if key in fed:
-            problems.append(
-                Problem(
-                    f,
-                    where,
-                    f"input {c.end_element}.{c.end_connector} is fed twice "
-                    f"(also by the connection at line {fed[key]})",
-                )
-            )
-            continue
-        fed[key] = c.line
-        if i_start is not None:
-            good.append(Connection(c.start_element, c.start_connector, c.end_element, c.end_connector))
-    return good, problems
+
+    def resolve(c: ConnectionDecl, element: str, connector: str) -> End | str | None:
+        comp = scenario.components.get(element)
+        if comp is None:
+            return f"unknown component {element!r}"
+        con = comp.connectors.get(connector)
+        if con is None:
+            return f"component {element} declares no connector {connector!r}"
+        model = loaded.models.get(comp.source)
+        info = model.variables.get(connector) if model else None
+        if model is not None and info is None:
+            return None  # reported by check_connectors
+        causality = info.causality if info is not None else con.kind
+        kind = con.type or (info.type if info else None)
+        return End(f"{element}.{connector}", causality, kind, _unit_of(comp, connector, info))
+
+    good, found = check_links(
+        scenario.connections,
+        lambda c: ((c.start_element, c.start_connector), (c.end_element, c.end_connector)),
+        resolve,
+        lambda c: f"the connection at line {c.line}",
+    )
+    problems = [Problem(f, f"Connection {c} (line {c.line})", why) for c, why in found]
+    checked = CheckedConnections(
+        Connection(c.start_element, c.start_connector, c.end_element, c.end_connector)
+        for c in good
+        if loaded.models.get(scenario.components[c.start_element].source) is not None
+    )
+    return checked, problems
 
 
 def coerce(value: object, info: VarInfo) -> float | int | bool | str:

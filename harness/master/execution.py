@@ -44,6 +44,7 @@ import numpy as np
 from harness import signals
 from harness.errors import HarnessError, StepFailedError
 from harness.master.algorithms import Algorithm, GaussSeidel
+from harness.master.connections import CheckedConnections, check_against_slaves
 from harness.master.protocols import NUMERIC, Connection, Manipulator, Observer, Slave, ValueBlock
 
 
@@ -80,7 +81,12 @@ class _Wiring:
 
 
 class Execution:
-    """Components + connections + a fixed base step; see the module docstring for the call order."""
+    """Components + connections + a fixed base step; see the module docstring for the call order.
+
+    `connections` are taken as they are when they are `CheckedConnections` (the validator's
+    result, `harness.validate.check_connections`); plain connections are checked against the
+    components first by the same rules (`harness.master.connections`).
+    """
 
     def __init__(
         self,
@@ -99,6 +105,8 @@ class Execution:
             raise HarnessError("duplicate component names", element="Elements")
         self.slaves = list(slaves)
         self.by_name = {s.name: s for s in slaves}
+        if not isinstance(connections, CheckedConnections):
+            connections = check_against_slaves(slaves, connections)
         self.connections = list(connections)
         self.step_size = float(step)
         self.start_time = float(start)
@@ -114,32 +122,8 @@ class Execution:
         self.k = 0
         self._watch: dict[str, list[str]] = {s.name: [] for s in slaves}
         self._built = False
-        self._check_connections()
 
     # ---------------------------------------------------------------- configuration
-    def _check_connections(self) -> None:
-        fed: dict[tuple[str, str], Connection] = {}
-        for c in self.connections:
-            for comp, var, causality in ((c.src, c.src_var, "output"), (c.dst, c.dst_var, "input")):
-                slave = self.by_name.get(comp)
-                if slave is None:
-                    raise HarnessError(f"connection {c}: unknown component {comp!r}", element="Connections")
-                info = slave.variables.get(var)
-                if info is None or info.causality != causality:
-                    raise HarnessError(
-                        f"connection {c}: {comp}.{var} is not an {causality}", element="Connections"
-                    )
-                if info.type not in NUMERIC:
-                    raise HarnessError(f"connection {c}: type {info.type} unsupported", element="Connections")
-            if self.by_name[c.src].variables[c.src_var].type != self.by_name[c.dst].variables[c.dst_var].type:
-                raise HarnessError(f"connection {c}: type mismatch", element="Connections")
-            if (c.dst, c.dst_var) in fed:
-                raise HarnessError(
-                    f"input {c.dst}.{c.dst_var} fed twice ({fed[c.dst, c.dst_var]} and {c})",
-                    element="Connections",
-                )
-            fed[c.dst, c.dst_var] = c
-
     def add_observer(self, observer: Observer) -> None:
         self.observers.append(observer)
 

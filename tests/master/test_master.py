@@ -217,7 +217,7 @@ def test_input_fed_twice_and_wrong_direction_are_refused():
     slaves = [counter("c1", log), counter("c2", log), gain("g", log)]
     with pytest.raises(HarnessError, match="fed twice"):
         Execution(slaves, [Connection("c1", "y", "g", "u"), Connection("c2", "y", "g", "u")], 0.1)
-    with pytest.raises(HarnessError, match="not an output"):
+    with pytest.raises(HarnessError, match="expected an output"):
         Execution(slaves, [Connection("g", "u", "c1", "y")], 0.1)
     with pytest.raises(HarnessError, match="unknown component"):
         Execution(slaves, [Connection("zz", "y", "g", "u")], 0.1)
