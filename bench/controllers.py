@@ -64,7 +64,7 @@ def law_figures() -> dict[str, float]:
 
 
 def main() -> int:
-    from harness.build import FMU_SOURCES, build_fmu
+    from buildtools.build import FMU_SOURCES, build_fmu
 
     figures = law_figures()
     with tempfile.TemporaryDirectory(prefix="bench_ctrl_") as tmp:

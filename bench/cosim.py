@@ -12,7 +12,7 @@ Per scenario, printed:
   FMU type, and the CSV recorder's sampling): the share of the wall time inside each FMU type,
   in the recorder, and in the master itself (the rest: value transfer, scheduling, observers'
   plumbing, Python loop);
-* the master's own cost per step with zero-cost components (`harness.overhead`), for reference;
+* the master's own cost per step with zero-cost components (`bench.overhead`), for reference;
 * libcosim (libcosimpy, in a subprocess) on the same archive at the same step: wall time of
   simulate_until (no observer);
 * the monolithic reference (studies.monolithic, Radau rtol 1e-9): integration wall time.
@@ -146,7 +146,7 @@ def run_libcosim(archive: Path, stop: float, step: float) -> tuple[float, float]
 
 
 def bench(name: str, archives: Path, stop: float | None, libcosim: bool, mono: bool) -> None:
-    from harness.overhead import measure
+    from bench.overhead import measure
 
     archive = archives / f"{name}.ssp"
     cold, _ = run_harness(archive, stop, instrument=False)
@@ -173,7 +173,7 @@ def bench(name: str, archives: Path, stop: float | None, libcosim: bool, mono: b
           f"(+ recorder: {100 * (master + buckets.get('(recorder)', 0.0)) / wall:.1f} %)")
     print(f"    {'all FMUs':18s} {100 * fmu_total / wall:5.1f} %")
     null = min(measure(5000, plain.algorithm, record=True) for _ in range(3))
-    print(f"  master with zero-cost components (harness.overhead, recorder on): {null * 1e6:.1f} us per step "
+    print(f"  master with zero-cost components (bench.overhead, recorder on): {null * 1e6:.1f} us per step "
           f"= {100 * null * plain.n_steps / plain.wall_time:.1f} % of the real run")
     if libcosim:
         res = run_libcosim(archive, sim_time, plain.step)

@@ -30,8 +30,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from harness.build import FMU_SOURCES, build_fmu  # noqa: E402
-from harness.host_env import host_environment  # noqa: E402
+from buildtools.build import FMU_SOURCES, build_fmu  # noqa: E402
+from buildtools.host_env import host_environment  # noqa: E402
 
 EMPTY_ENV = {"PATH": "/usr/bin:/bin"}
 ENDS = ("dlclose", "free", "terminate", "none")
@@ -67,7 +67,7 @@ def pythonfmu_only(source, dest: Path) -> Path:
     """The FMU as pythonfmu 0.7's builder alone makes it (its own binary)."""
     from pythonfmu.builder import FmuBuilder
 
-    from harness.fmi_export import copy_fmus_package
+    from buildtools.fmi_export import copy_fmus_package
 
     with tempfile.TemporaryDirectory() as tmp:
         package = copy_fmus_package(Path(tmp))

@@ -134,8 +134,8 @@ def model_figures() -> dict[str, dict[str, float]]:
 
 
 def main(startup: bool = True) -> int:
+    from buildtools.build import FMU_SOURCES, build_fmu
     from fmus.platform_dynamics import kernels
-    from harness.build import FMU_SOURCES, build_fmu
 
     figures = model_figures()
     inputs = _holding_inputs()

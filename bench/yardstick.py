@@ -22,7 +22,7 @@ YARDSTICK_SCRIPT = Path(__file__).resolve().parent / "yardstick" / "yardstick_fm
 
 def build_yardstick(dest_dir: Path | str) -> Path:
     """Build the trivial FMU `Yardstick.fmu` into `dest_dir` and return its path."""
-    from harness.fmi_export import build_python_fmu
+    from buildtools.fmi_export import build_python_fmu
 
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)

@@ -21,7 +21,7 @@ from harness.errors import say as _say
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from harness.build import build_all
+    from buildtools.build import build_all
 
     for path in build_all(only=set(args.only) if args.only else None):
         print(f"built {path}")
@@ -29,7 +29,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from harness.demo import run_platform_demo
+    from buildtools.demo import run_platform_demo
 
     return run_platform_demo()
 
@@ -79,7 +79,7 @@ def _print_summary(result) -> None:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from harness.compare import compare, format_table
+    from studies.compare import compare, format_table
 
     results = compare(
         args.archives, args.out_dir, step=args.step, algorithm=args.algorithm, interval=args.interval,
@@ -118,7 +118,7 @@ def _positive_float(text: str) -> float:
 
 
 def _cmd_env(args: argparse.Namespace) -> int:
-    from harness.host_env import format_shell, host_environment
+    from buildtools.host_env import format_shell, host_environment
 
     sys.stdout.write(format_shell(host_environment()))
     return 0

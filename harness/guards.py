@@ -69,7 +69,7 @@ class PlausibilityGuard:
     """Observer (attach it first): raises StepFailedError at the first implausible point.
 
     Per point: one concatenation of every published Real output, its sum (finite or not) and a range
-    test of each limb length (a few microseconds, `python -m harness.overhead --guard`)."""
+    test of each limb length (a few microseconds, `python bench/overhead.py --guard`)."""
 
     def __init__(self, rules: Sequence[StrokeRule] = ()) -> None:
         self.rules = list(rules)

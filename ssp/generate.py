@@ -12,7 +12,7 @@ libcosim applies only the first ParameterBinding of a component, so every compon
 .ssv; files are shared where the values are the same (one `actuator_*.ssv` for all six actuators,
 one setpoint file for all scenarios). Ecos applies only the parameter sets of one name (its
 `--parameterSet`), so every .ssv has the same ParameterSet name, `scenario`
-(harness.ssp_write.PARAMETER_SET_NAME). The geometry appears in the platform's and in the
+(buildtools.ssp_write.PARAMETER_SET_NAME). The geometry appears in the platform's and in the
 controllers' files: the generator writes it from one source and a test checks the copies agree.
 """
 
@@ -25,6 +25,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from buildtools.ssp_write import PARAMETER_SET_NAME, SystemWriter, write_ssv
 from fmus.common.variables import Variable
 from fmus.controllers.linear_analysis import flow_feedforward_gain
 from fmus.controllers.tables import (
@@ -42,7 +43,6 @@ from fmus.environment.table import (
 from fmus.hydraulics.table import VARIABLES as ACTUATOR_VARIABLES
 from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
 from fmus.platform_dynamics.table import WRENCH_INPUTS as PLATFORM_WRENCH_INPUTS
-from harness.ssp_write import PARAMETER_SET_NAME, SystemWriter, write_ssv
 
 SSP_DIR = Path(__file__).resolve().parent
 N_LIMBS = 6

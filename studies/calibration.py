@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from buildtools.build import scenario_path
 from fmus.common.parameters import PlatformParameters
 from fmus.controllers.force_control import ForceGains
 from fmus.controllers.linear_analysis import (
@@ -47,7 +48,6 @@ from fmus.controllers.linear_analysis import (
     step_response,
 )
 from fmus.controllers.rate_control import RateGains
-from harness.build import scenario_path
 from harness.metrics import StepMetrics, step_metrics
 from studies.paper_set import OPEN, apply, fmu_sets, reference_values
 from studies.tuning import LADDER, edge_rung, gain_sets, growth_ratio

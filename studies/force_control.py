@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
+from buildtools.build import REPO_ROOT, scenario_path
 from fmus.controllers import linear_analysis as la
 from fmus.controllers.tables import force_settings
 from fmus.environment.contact import Push
 from fmus.environment.table import plane_contact, push_schedule
-from harness.build import REPO_ROOT, scenario_path
 from harness.run import RunOptions, run_scenario
 from studies.scenario_values import read_system
 

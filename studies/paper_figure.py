@@ -11,8 +11,8 @@ import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
-from harness.build import REPO_ROOT, scenario_path
-from harness.compare import compare, format_table
+from buildtools.build import REPO_ROOT, scenario_path
+from studies.compare import compare, format_table
 
 SCENARIOS = ("paper_step_rate", "paper_step_force", "paper_step_force_ff")
 STOP_TIME = 0.4  # s: both schemes settled; one time axis for all

@@ -38,6 +38,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from buildtools.build import scenario_path
 from fmus.controllers.force_control import ForceGains
 from fmus.controllers.gains import (
     DEFAULT_FORCE_GAINS,
@@ -48,7 +49,6 @@ from fmus.controllers.gains import (
 from fmus.controllers.linear_analysis import gain_margin, linear_model, scaled_gains
 from fmus.controllers.rate_control import RateGains
 from fmus.controllers.tables import AXES
-from harness.build import scenario_path
 from harness.run import RunOptions, run_scenario
 
 SCALES = (0.5, 0.5 * math.sqrt(2), 1.0, math.sqrt(2), 2.0)

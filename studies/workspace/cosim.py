@@ -217,7 +217,7 @@ def worst_rows(rows: Sequence[dict]) -> list[dict]:
 def rerun(rows: Sequence[dict], folder: Path, stop_time: float | None) -> list[tuple[dict, Path]]:
     """Run the given variants again with `harness run`, recording the pose; (row, trace CSV) pairs.
     A run that fails part-way keeps the rows up to the failure."""
-    from harness.build import scenario_path
+    from buildtools.build import scenario_path
     from harness.errors import HarnessError
     from harness.run import RunOptions, run_scenario
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.build import scenario_path
+from buildtools.build import scenario_path
 from harness.errors import HarnessError
 from studies.workspace import reach as ws
 from studies.workspace.cosim import SCENARIOS, merge, plan, write_spec

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.ssp_write import SystemWriter, write_ssv
+from buildtools.ssp_write import SystemWriter, write_ssv
 
 REPO = Path(__file__).resolve().parents[2]
 TOY_DIR = Path(__file__).resolve().parent / "toy_fmus"
@@ -20,7 +20,7 @@ TOYS = {"ToySource": "toy_source_fmu.py", "ToyGain": "toy_gain_fmu.py", "ToyLag"
 _BUILD = """
 import sys
 from pathlib import Path
-from harness.fmi_export import build_python_fmu
+from buildtools.fmi_export import build_python_fmu
 out, toys = Path(sys.argv[1]), Path(sys.argv[2])
 for pair in sys.argv[4:]:
     name, script = pair.split("=")
@@ -94,8 +94,8 @@ def chain_folder(tmp_path: Path, toy_fmus: Path) -> Callable[..., Path]:
 
 @pytest.fixture
 def chain_ssp(tmp_path: Path, toy_fmus: Path) -> Path:
-    """The chain packed with harness.ssp_pack into tmp_path/chain.ssp."""
-    from harness.ssp_pack import pack_scenario
+    """The chain packed with buildtools.ssp_pack into tmp_path/chain.ssp."""
+    from buildtools.ssp_pack import pack_scenario
 
     src = tmp_path / "src"
     src.mkdir()

@@ -15,8 +15,8 @@ from e2e_support import (
     write_parameters,
 )
 
+from buildtools.ssp_write import write_ssv
 from harness.recorder import read_csv
-from harness.ssp_write import write_ssv
 
 SSD = "SystemStructure.ssd"
 
@@ -251,8 +251,8 @@ def test_validate_exit_code_is_the_number_of_problems(tmp_path, toy_fmus):
 
 
 def test_pack_refuses_an_invalid_scenario(tmp_path, toy_fmus):
+    from buildtools.ssp_pack import pack_scenario
     from harness.errors import HarnessError
-    from harness.ssp_pack import pack_scenario
 
     src = tmp_path / "src"
     w = chain_system()

@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 from e2e_support import run_cli
 
-from harness.build import scenario_path
+from buildtools.build import scenario_path
+from buildtools.ssp_write import PARAMETER_SET_NAME
 from harness.recorder import read_csv
-from harness.ssp_write import PARAMETER_SET_NAME
 
 HERE = Path(__file__).resolve().parent
 POSE = [f"platform.{a}" for a in ("x", "y", "z", "alpha", "beta", "gamma")]

@@ -10,9 +10,9 @@ import sys
 import pytest
 from lxml import etree
 
-from harness.build import SSP_SOURCES
+from buildtools.build import SSP_SOURCES
+from buildtools.ssp_write import PARAMETER_SET_NAME
 from harness.ssp import NS
-from harness.ssp_write import PARAMETER_SET_NAME
 
 
 def _generator():

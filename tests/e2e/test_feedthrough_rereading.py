@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from rereading_master import AdapterInstance, FmpyInstance, network_from_folder, network_from_sources, run
 
-from harness.build import scenario_path
+from buildtools.build import scenario_path
 
 #: steps of each scenario's base step: past the feed-forward window (0.03 .. 0.08 s) and into the move
 STEPS = {"step_rate": 240, "step_force": 900, "step_force_ff": 900}

@@ -10,10 +10,10 @@ import math
 import numpy as np
 import pytest
 
+from buildtools.build import scenario_path
 from fmus.controllers import linear_analysis as la
 from fmus.controllers.tables import force_settings
 from fmus.environment.table import plane_contact, push_schedule
-from harness.build import scenario_path
 from harness.run import RunOptions, run_scenario
 from studies.scenario_values import read_system
 

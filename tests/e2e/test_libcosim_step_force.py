@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from e2e_support import run_cli
 
-from harness.build import scenario_path
+from buildtools.build import scenario_path
 from harness.recorder import read_csv
 
 HERE = Path(__file__).resolve().parent

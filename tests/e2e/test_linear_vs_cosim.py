@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from buildtools.build import scenario_path
 from fmus.controllers.gains import DEFAULT_FORCE_GAINS
 from fmus.controllers.linear_analysis import closed_loop_poles, linear_model
-from harness.build import scenario_path
 from harness.recorder import read_csv
 from harness.run import RunOptions, run_scenario
 

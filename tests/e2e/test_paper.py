@@ -13,15 +13,15 @@ import math
 import numpy as np
 import pytest
 
+from buildtools.build import scenario_path
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import jacobian_H
 from fmus.controllers.tables import force_settings
 from fmus.platform_dynamics.rigid_body import holding_forces
 from fmus.platform_dynamics.table import rigid_body_parameters
-from harness.build import scenario_path
-from harness.compare import compare
 from harness.errors import HarnessError
 from harness.run import RunOptions, run_scenario
+from studies.compare import compare
 from studies.scenario_values import read_system
 
 STEP = 0.002  # m: the paper's move, 140.0 -> 140.2 cm

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from buildtools.build import scenario_path
 from fmus.controllers.linear_analysis import gain_margin, linear_model, scaled_gains
-from harness.build import scenario_path
 from harness.recorder import read_csv
 from harness.run import RunOptions, run_scenario
 from studies.calibration import TARGET, TOLERANCE

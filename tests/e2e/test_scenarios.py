@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from e2e_support import run_cli
 
+from buildtools.build import SCENARIOS, SSP_SOURCES, scenario_path
 from fmus.common.geometry_table import GEOMETRY_NAMES
-from harness.build import SCENARIOS, SSP_SOURCES, scenario_path
 from harness.errors import Problem
 from harness.recorder import read_csv
 from harness.ssp import read_ssv

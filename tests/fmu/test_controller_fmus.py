@@ -8,9 +8,9 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from buildtools.build import FMU_SOURCES, build_fmu
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_H
 from fmus.common.parameters import REFERENCE
-from harness.build import FMU_SOURCES, build_fmu
 
 pytestmark = pytest.mark.fmu
 MODELS = ("Setpoint", "RateController", "ForceController")

@@ -9,7 +9,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from harness.build import FMU_SOURCES, build_fmu
+from buildtools.build import FMU_SOURCES, build_fmu
 
 pytestmark = pytest.mark.fmu
 MODELS = ("Environment", "WrenchSetpoint")

@@ -11,8 +11,8 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
+from buildtools.build import FMU_SOURCES, build_fmu
 from fmus.hydraulics.actuator import ActuatorParams
-from harness.build import FMU_SOURCES, build_fmu
 
 P = ActuatorParams()
 OUTPUTS = ["F", "F_meas", "p1", "p2", "xs", "Q1", "Q2"]

@@ -19,7 +19,7 @@ OUTPUTS = ["x", "y", "z", "alpha", "beta", "gamma", "vz", *(f"L[{i}]" for i in r
 
 @pytest.fixture(scope="session")
 def platform_fmu(tmp_path_factory):
-    from harness.build import FMU_SOURCES, build_fmu
+    from buildtools.build import FMU_SOURCES, build_fmu
 
     source = next(s for s in FMU_SOURCES if s.model_name == "PlatformDynamics")
     return str(build_fmu(source, build_dir=tmp_path_factory.mktemp("pd_build")))

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.build import FMU_SOURCES
+from buildtools.build import FMU_SOURCES
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
@@ -92,8 +92,8 @@ def threads_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def toy_fmu(tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
     """The toy FMU built as `harness build` builds every FMU, with its documentation page."""
-    from harness.fmi_export import build_python_fmu
-    from harness.fmu_postprocess import adapter_variables, add_documentation
+    from buildtools.fmi_export import build_python_fmu
+    from buildtools.fmu_postprocess import adapter_variables, add_documentation
 
     root = tmp_path_factory.mktemp("toy")
     fmu = build_python_fmu(TOY_SCRIPT, root / "ToyHost.fmu")
@@ -106,7 +106,7 @@ _real_cache: dict[str, BuiltFmu] = {}
 
 def real_fmu(name: str, tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
     """A real FMU built into the tmp dir as `harness build` builds it."""
-    from harness.build import FMU_SOURCES, build_fmu
+    from buildtools.build import FMU_SOURCES, build_fmu
 
     if name in _real_cache:
         return _real_cache[name]

@@ -166,7 +166,7 @@ def test_toy_matches_fmpy_an_analytic_answer_and_the_recorded_python(host_exe: P
 
     assert f"numpy={os.path.realpath(numpy.__file__)}" in result.stderr
     assert f"os={os.path.realpath(os.__file__)}" in result.stderr
-    from harness.fmi_export import libpython_path
+    from buildtools.fmi_export import libpython_path
 
     assert f"libpython={libpython_path()}" in result.stderr
     assert f"prefix={sys.base_prefix}" in result.stderr  # no site: the venv is a path, not a prefix

@@ -1,4 +1,4 @@
-"""harness/fmi_export.py: the archive an FMU build writes, and the import rewriting it relies on."""
+"""buildtools/fmi_export.py: the archive an FMU build writes, and the import rewriting it relies on."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import zipfile
 import pytest
 from host_support import BuiltFmu
 
+from buildtools.fmi_export import rewrite_imports
 from harness.errors import HarnessError
-from harness.fmi_export import rewrite_imports
 
 NAMES = {"fmus": "fmus_abc", "pythonfmu": "pythonfmu_abc"}
 

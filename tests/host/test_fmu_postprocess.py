@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 from host_support import BuiltFmu, real_fmu
 
+from buildtools.build import FMU_SOURCES
+from buildtools.fmu_postprocess import documentation_html, markdown_to_html, readme_images
+from buildtools.host_env import format_shell, host_environment
 from fmus.common.variables import Variable
-from harness.build import FMU_SOURCES
-from harness.fmu_postprocess import documentation_html, markdown_to_html, readme_images
-from harness.host_env import format_shell, host_environment
 
 
 def members(fmu: Path) -> dict[str, bytes]:

@@ -65,7 +65,7 @@ def test_two_builds_of_one_fmu_each_run_their_own_code(tmp_path: Path) -> None:
     imported the checkout's own `fmus` first, as harness does): each reports its own."""
     import shutil
 
-    from harness.fmi_export import build_python_fmu
+    from buildtools.fmi_export import build_python_fmu
 
     folders = []
     for marker in (1.0, 2.0):
@@ -99,7 +99,7 @@ def test_two_builds_of_one_fmu_each_run_their_own_code(tmp_path: Path) -> None:
 def test_a_later_extraction_serves_lazy_imports_after_the_first_is_deleted(tmp_path: Path) -> None:
     """fmpy extracts an FMU anew for each simulate_fmu and deletes the folder afterwards; the code
     stays imported. A module first imported in a later run must come from the later folder."""
-    from harness.fmi_export import build_python_fmu
+    from buildtools.fmi_export import build_python_fmu
 
     fmu = build_python_fmu(HERE / "marker_fmu.py", tmp_path / "Marker.fmu")
     code = """

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
+from buildtools.ssp_write import SystemWriter, write_ssv
 from harness.errors import HarnessError, ProblemsError
 from harness.ssp import parse_xml, read_scenario, safe_extract, schema_problems
-from harness.ssp_write import SystemWriter, write_ssv
 
 
 def _zip(path: Path, entries: dict[str, bytes]) -> Path:

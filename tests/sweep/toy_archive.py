@@ -79,7 +79,7 @@ SSD = """<?xml version="1.0" encoding="UTF-8"?>
 
 def build_toy_fmus(dest: Path) -> dict[str, Path]:
     """Build both toy FMUs (bundling the project's `fmus` package) into `dest`."""
-    from harness.fmi_export import build_python_fmu
+    from buildtools.fmi_export import build_python_fmu
 
     dest.mkdir(parents=True, exist_ok=True)
     return {name: build_python_fmu(script, dest / f"{name}.fmu") for name, script in TOY_SCRIPTS.items()}

@@ -2,10 +2,10 @@
 
 import pytest
 
+from buildtools.build import FMU_SOURCES
+from buildtools.fmu_postprocess import adapter_variables
+from buildtools.readme_tables import table_section, with_table
 from fmus.common.variables import markdown_table
-from harness.build import FMU_SOURCES
-from harness.fmu_postprocess import adapter_variables
-from harness.readme_tables import table_section, with_table
 
 
 @pytest.mark.parametrize("source", FMU_SOURCES, ids=lambda s: s.model_name)

@@ -9,7 +9,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 
 from harness.errors import HarnessError, ProblemsError
-from harness.ssp import NS, SSD_NAME, resolve_source, parse_xml, schema_problems
+from harness.ssp import NS, SSD_NAME, parse_xml, resolve_source, schema_problems
 
 FMU_PREFIX = "resources/"
 

@@ -1,6 +1,6 @@
 """Measure the master's own cost per base step with zero-cost components shaped like the platform.
 
-    python -m harness.overhead [--steps N] [--algorithm gauss-seidel|jacobi] [--record] [--guard]
+    python bench/overhead.py [--steps N] [--algorithm gauss-seidel|jacobi] [--record] [--guard]
 
 Nine null components (setpoint, controller, six actuators, platform) with the connections of the
 rate-control scheme; their blocks and do_step cost nothing, so the time per step is the master's

@@ -238,7 +238,7 @@ def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None
 
 def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE, project_root: Path = REPO_ROOT) -> None:
     """Rewrite the pythonfmu-built archive `fmu_path` in place for our export library."""
-    from harness.fmu_postprocess import model_identifier, replace_archive
+    from buildtools.fmu_postprocess import model_identifier, replace_archive
 
     fmu_path = Path(fmu_path)
     identifier = model_identifier(fmu_path)

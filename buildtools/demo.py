@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.build import BUILD_DIR, fmu_path
+from buildtools.build import BUILD_DIR, fmu_path
 
 HOLD_TIME = 0.5  # s: holding forces only
 STOP_TIME = 1.0  # s

@@ -42,7 +42,7 @@ def fmu_path(model_name: str, build_dir: Path = BUILD_DIR) -> Path:
 
 def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
     """Build one FMU; the whole `fmus` package is bundled so the FMU runs from the archive alone."""
-    from harness.fmi_export import build_python_fmu
+    from buildtools.fmi_export import build_python_fmu
 
     out_dir = build_dir / "fmus"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -51,7 +51,7 @@ def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
         if source.readme.exists():
             shutil.copy2(source.readme, docs / "README.md")
         path = build_python_fmu(source.script, fmu_path(source.model_name, build_dir), docs)
-    from harness.fmu_postprocess import adapter_variables, add_documentation
+    from buildtools.fmu_postprocess import adapter_variables, add_documentation
 
     if source.readme.exists():  # documentation/index.html with the variable table and README images
         add_documentation(path, source.readme, adapter_variables(source.script))
@@ -86,8 +86,8 @@ def stale_scenario_sources() -> list[str]:
 def build_scenarios(build_dir: Path = BUILD_DIR) -> list[Path]:
     """Pack every scenario of ssp/ with the FMUs it uses into build/ssp/<scenario>.ssp; refuses
     scenario sources that no longer match the FMU tables (their defaults would silently lose)."""
+    from buildtools.ssp_pack import pack_scenario
     from harness.errors import HarnessError
-    from harness.ssp_pack import pack_scenario
 
     stale = stale_scenario_sources()
     if stale:

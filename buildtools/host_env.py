@@ -33,7 +33,7 @@ def site_packages() -> Path:
 
 def host_environment() -> dict[str, str]:
     """The variables an embedding host sets to run our FMUs on this installation."""
-    from harness.fmi_export import libpython_path
+    from buildtools.fmi_export import libpython_path
 
     env = {"PYTHONHOME": str(Path(sys.base_prefix)), "PYTHONPATH": str(site_packages())}
     libpython = libpython_path()
