@@ -3,6 +3,7 @@
 * `protocols`: what the master talks to (`Slave`, `ValueBlock`, `VarInfo`, `Connection`,
   `Observer`, `Manipulator`);
 * `graph`: the dependency graph (direct feed-through, algebraic loops, the Gauss-Seidel order);
+* `connections`: the one connection check (`CheckedConnections`), shared with `harness.validate`;
 * `execution`: the `Execution` (components, connections, time t0 + k*h; the call order);
 * `algorithms`: `GaussSeidel`, `Jacobi` and the `Coupling` that sets inputs;
 * `observers`: what reads values (`ProgressBar`, the `CsvRecorder`);
@@ -10,6 +11,7 @@
 """
 
 from harness.master.algorithms import ALGORITHMS, Algorithm, Coupling, GaussSeidel, Jacobi, ZeroOrderHold
+from harness.master.connections import CheckedConnections, check_against_slaves
 from harness.master.execution import Execution, n_steps_for
 from harness.master.graph import describe_loop, find_algebraic_loops, gauss_seidel_order
 from harness.master.manipulators import InputOverride
@@ -20,6 +22,7 @@ __all__ = [
     "ALGORITHMS",
     "NUMERIC",
     "Algorithm",
+    "CheckedConnections",
     "Connection",
     "Coupling",
     "Execution",
@@ -33,6 +36,7 @@ __all__ = [
     "ValueBlock",
     "VarInfo",
     "ZeroOrderHold",
+    "check_against_slaves",
     "describe_loop",
     "find_algebraic_loops",
     "gauss_seidel_order",
