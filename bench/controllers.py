@@ -96,7 +96,7 @@ def main() -> int:
         for label, value in figures.items():
             print(f"{label:58s}{value:9.1f}")
         return 0
-    from harness.build import FMU_SOURCES, build_fmu
+    from buildtools.build import FMU_SOURCES, build_fmu
 
     with tempfile.TemporaryDirectory(prefix="bench_ctrl_") as tmp:
         yard = build_yardstick(tmp)

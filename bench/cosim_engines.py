@@ -100,6 +100,6 @@ def run_ecos(archive: Path, stop: float, step: float) -> EngineTime | str:
     why = _missing("ecospy", "tbb")
     if why:
         return why
-    from harness.ssp_write import PARAMETER_SET_NAME
+    from buildtools.ssp_write import PARAMETER_SET_NAME
 
     return _run(_ECOS, [str(archive), repr(stop), repr(step), PARAMETER_SET_NAME])

@@ -38,6 +38,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from buildtools.build import scenario_path
 from fmus.common.vocabulary import POSE as AXES
 from fmus.controllers.design.gains import (
     DEFAULT_FORCE_GAINS,
@@ -48,7 +49,6 @@ from fmus.controllers.design.gains import (
 from fmus.controllers.design.linear_analysis import gain_margin, linear_model_from_values, scaled_gains
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
-from harness.build import scenario_path
 from harness.run import RunOptions, run_scenario
 
 SCALES = (0.5, 0.5 * math.sqrt(2), 1.0, math.sqrt(2), 2.0)

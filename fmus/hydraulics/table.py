@@ -1,7 +1,7 @@
 """Declared variable table of the HydraulicActuator FMU (pure: no FMI imports).
 
 The single source of the FMU's variables, units, start values, feed-through (`depends_on`) and
-of the variable table in fmus/hydraulics/README.md (see `harness.readme_tables`).
+of the variable table in fmus/hydraulics/README.md (see `buildtools.readme_tables`).
 """
 
 from __future__ import annotations

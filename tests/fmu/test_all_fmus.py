@@ -14,7 +14,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from harness.build import FMU_SOURCES, build_fmu
+from buildtools.build import FMU_SOURCES, build_fmu
 
 H = 1e-3
 
@@ -118,7 +118,7 @@ _NOT_MODEL_CODE = ("design/", "reference/", "export/", "plot", "linear_analysis"
 def test_archive_bundles_only_common_and_its_own_model_code(fmu):
     """The bundled `fmus` package holds fmus/common and the modules the adapter imports (transitively),
     nothing else: the same files as `bundled_sources`, and none of the non-model code."""
-    from harness.fmi_export import REPO_ROOT, bundled_sources
+    from buildtools.fmi_export import REPO_ROOT, bundled_sources
 
     name, path = fmu
     source = next(s for s in FMU_SOURCES if s.model_name == name)
@@ -138,8 +138,8 @@ def test_archive_bundles_only_common_and_its_own_model_code(fmu):
 
 def test_a_model_module_importing_design_code_is_refused(tmp_path):
     """The rule cannot silently drop a module the model needs: importing a non-model folder fails."""
+    from buildtools.fmi_export import bundled_sources
     from harness.errors import HarnessError
-    from harness.fmi_export import bundled_sources
 
     script = tmp_path / "bad_fmu.py"
     script.write_text("from fmus.controllers.design.gains import DEFAULT_RATE_GAINS\n")

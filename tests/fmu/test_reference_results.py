@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from buildtools.build import FMU_SOURCES, build_fmu
 from fmus.common import vocabulary as vocab
 from fmus.reference import results
-from harness.build import FMU_SOURCES, build_fmu
 
 MODELS = [m.name for m in vocab.MODELS]
 

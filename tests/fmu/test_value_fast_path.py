@@ -12,7 +12,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from harness.build import FMU_SOURCES, build_fmu
+from buildtools.build import FMU_SOURCES, build_fmu
 
 OUTPUTS = ["F", "F_meas", "p1", "p2", "xs", "Q1", "Q2"]
 
