@@ -41,7 +41,7 @@ from __future__ import annotations
 import csv
 import time as _time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -49,8 +49,26 @@ from scipy.integrate import solve_ivp
 
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import jacobian_H
-from fmus.common.vocabulary import DESIRED, N_LIMBS, POSE, TWIST
-from fmus.controllers.force_controller.force_control import force_control, pose_twist_from_limbs
+from fmus.common.vocabulary import (
+    ACTUATOR_OUTPUTS,
+    COMMANDED_WRENCH,
+    COND_H,
+    DESIRED,
+    DESIRED_LIMB_FORCE,
+    ENVIRONMENT_WRENCH,
+    FEEDFORWARD,
+    HOLDING_FORCE,
+    N_LIMBS,
+    NORMAL_FORCE,
+    PLATFORM_LIMB_OUTPUTS,
+    POSE,
+    RATE_CONTROLLER_OUTPUTS,
+    SPOOL_COMMAND,
+    TWIST,
+    column,
+    limb,
+)
+from fmus.controllers.force_controller.force_control import ForceControlLaw
 from fmus.controllers.rate_controller.rate_control import desired_limbs, valve_currents
 from fmus.controllers.setpoint.setpoint import SINE, SMOOTH, STEP, setpoint
 from fmus.controllers.tables import force_settings, rate_gains, setpoint_parameters
@@ -70,7 +88,6 @@ from fmus.platform_dynamics.rigid_body import RigidBodyModel
 from fmus.platform_dynamics.table import initial_pose, rigid_body_parameters
 from studies.scenario_values import SystemSpec, read_system
 
-WRENCH_INPUTS = ("f_d_x", "f_d_y", "f_d_z", "m_d_alpha", "m_d_beta", "m_d_gamma")
 #: evaluation times inside a piece are kept this far from its end, so a step profile (which counts
 #: as reached 1 ns before t_start) is seen on the right side of the breakpoint
 _EDGE = 1e-8
@@ -119,8 +136,16 @@ class MonolithicModel:
         else:
             self.force_gains, self.limits, self.options = force_settings(cv)
             self.gravity_ff = self.options.gravity_ff
-            self.force_mode = np.asarray(self.options.force_mode, dtype=bool)
-            self.wrench_d = np.array([float(cv[n]) for n in WRENCH_INPUTS])
+            self.wrench_d = np.array([float(cv[n]) for n in COMMANDED_WRENCH])
+            # the FMU's law object; the weight estimate is taken here in continuous time (the state's
+            # integral), so the law runs without its sampled estimator and is handed w_ff each time
+            self.law = ForceControlLaw(
+                self.controller_geometry,
+                self.force_gains,
+                self.limits,
+                replace(self.options, gravity_ff=False),
+                self.pose0,
+            )
             point = self.options.t_ff_end == self.options.t_ff_start == spec.start_time
             if self.gravity_ff and not (self.options.t_ff_end > self.options.t_ff_start or point):
                 raise ValueError(
@@ -250,13 +275,12 @@ class MonolithicModel:
             cmd_i, cmd_x = current, np.zeros(N_LIMBS)
             out.update(i=current, L_d=L_d, Ldot_d=Ldot_d)
         else:
-            if self.options.pose_from_fk:
-                pose_m, twist_m = pose_twist_from_limbs(self.controller_geometry, L, Ldot, pose, self.limits)
-            else:
-                pose_m, twist_m = pose, twist
+            # continuous time has no previous sample: the exact pose seeds forward kinematics
+            self.law.seed_pose = pose
             w_ff = np.zeros(6)
             if self.gravity_ff:
                 if piece is None or piece.ff_window or piece.ff_active:
+                    pose_m, _ = self.law.measured_pose_twist(pose, twist, L, Ldot, move_seed=False)
                     H = jacobian_H(self.controller_geometry, pose_m)
                 if piece is not None and piece.ff_window:
                     ydot[self.i_int :] = H @ F_meas
@@ -266,20 +290,8 @@ class MonolithicModel:
             wrench_d = self.wrench_d
             if self.command is not None:
                 wrench_d = commanded_wrench(*self.command, self._inside(t, piece))
-            law = force_control(
-                self.controller_geometry,
-                self.force_gains,
-                self.limits,
-                pose_d,
-                twist_d,
-                pose_m,
-                twist_m,
-                F_meas,
-                w_ff,
-                self.force_mode,
-                wrench_d,
-                Ldot,
-            )
+            self.law.w_ff = w_ff
+            law = self.law.evaluate(t, pose_d, twist_d, pose, twist, F_meas, L, Ldot, wrench_d, sample=False)
             cmd_i, cmd_x = np.zeros(N_LIMBS), law.xs
             out.update(xs_cmd=law.xs, F_des=law.F_des, cond_H=np.array(law.cond_H), w_ff=w_ff)
         F = np.empty(N_LIMBS)
@@ -437,37 +449,37 @@ class MonolithicResult:
         cols: dict[str, np.ndarray] = {"time": self.time}
         desired = np.hstack([s["pose_d"], s["twist_d"]])
         for j, name in enumerate(DESIRED):
-            cols[f"{spec.setpoint}.{name}"] = desired[:, j]
+            cols[column(spec.setpoint, name)] = desired[:, j]
         c = spec.controller
         if spec.scheme == "rate":
-            for var in ("i", "L_d", "Ldot_d"):
+            for var in RATE_CONTROLLER_OUTPUTS:
                 for k in range(N_LIMBS):
-                    cols[f"{c}.{var}[{k + 1}]"] = s[var][:, k]
+                    cols[column(c, limb(var, k + 1))] = s[var][:, k]
         else:
-            for var, key in (("xs", "xs_cmd"), ("F_des", "F_des")):
+            for var, key in ((SPOOL_COMMAND, "xs_cmd"), (DESIRED_LIMB_FORCE, "F_des")):
                 for k in range(N_LIMBS):
-                    cols[f"{c}.{var}[{k + 1}]"] = s[key][:, k]
-            cols[f"{c}.cond_H"] = s["cond_H"]
-            for j, a in enumerate(POSE):
-                cols[f"{c}.ff_{a}"] = s["w_ff"][:, j]
+                    cols[column(c, limb(var, k + 1))] = s[key][:, k]
+            cols[column(c, COND_H)] = s["cond_H"]
+            for j, name in enumerate(FEEDFORWARD):
+                cols[column(c, name)] = s["w_ff"][:, j]
         for k, a in enumerate(spec.actuators):
-            for var in ("F", "F_meas", "p1", "p2", "xs", "Q2", "Q1"):
-                cols[f"{a}.{var}"] = s[var][:, k]
+            for var in ACTUATOR_OUTPUTS:
+                cols[column(a, var)] = s[var][:, k]
         p = spec.platform
         for j, a in enumerate(POSE):
-            cols[f"{p}.{a}"] = s["pose"][:, j]
+            cols[column(p, a)] = s["pose"][:, j]
         for j, a in enumerate(TWIST):
-            cols[f"{p}.{a}"] = s["twist"][:, j]
-        for var in ("L", "Ldot"):
+            cols[column(p, a)] = s["twist"][:, j]
+        for var in PLATFORM_LIMB_OUTPUTS:
             for k in range(N_LIMBS):
-                cols[f"{p}.{var}[{k + 1}]"] = s[var][:, k]
+                cols[column(p, limb(var, k + 1))] = s[var][:, k]
         hold = self.model.holding_forces()
         for k in range(N_LIMBS):
-            cols[f"{p}.F_hold[{k + 1}]"] = np.full(len(self.time), hold[k])
+            cols[column(p, limb(HOLDING_FORCE, k + 1))] = np.full(len(self.time), hold[k])
         if spec.environment is not None:
-            for j, name in enumerate(("f_x", "f_y", "f_z", "m_x", "m_y", "m_z")):
-                cols[f"{spec.environment}.{name}"] = s["f_ext"][:, j]
-            cols[f"{spec.environment}.normal_force"] = s["normal_force"]
+            for j, name in enumerate(ENVIRONMENT_WRENCH):
+                cols[column(spec.environment, name)] = s["f_ext"][:, j]
+            cols[column(spec.environment, NORMAL_FORCE)] = s["normal_force"]
         return cols
 
     def write_csv(self, path: Path | str) -> Path:

@@ -38,6 +38,36 @@ WRENCH_UNITS = ("N", "N", "N", "N.m", "N.m", "N.m")
 COMMANDED_WRENCH = ("f_d_x", "f_d_y", "f_d_z", "m_d_alpha", "m_d_beta", "m_d_gamma")
 
 
+#: the Environment's normal contact force (N, >= 0)
+NORMAL_FORCE = "normal_force"
+#: the ForceController's weight estimate per pose axis (`ff_x` .. `ff_gamma`)
+FEEDFORWARD = tuple(f"ff_{a}" for a in POSE)
+#: the ForceController's condition number of H at the measured pose
+COND_H = "cond_H"
+
+# per-limb signals (each `<name>[k]` on the platform and the controllers, plain `<name>` on actuator k)
+LIMB_LENGTH, LIMB_RATE, LIMB_FORCE, HOLDING_FORCE = "L", "Ldot", "F", "F_hold"
+MEASURED_FORCE = "F_meas"
+VALVE_CURRENT, SPOOL_COMMAND = "i", "xs"  # RateController output / ForceController output
+DESIRED_LIMB_LENGTH, DESIRED_LIMB_RATE = "L_d", "Ldot_d"  # RateController outputs
+DESIRED_LIMB_FORCE = "F_des"  # ForceController output
+#: the RateController's per-limb outputs
+RATE_CONTROLLER_OUTPUTS = (VALVE_CURRENT, DESIRED_LIMB_LENGTH, DESIRED_LIMB_RATE)
+#: the ForceController's per-limb outputs
+FORCE_CONTROLLER_OUTPUTS = (SPOOL_COMMAND, DESIRED_LIMB_FORCE)
+#: the PlatformDynamics' per-limb outputs (besides the pose, the twist and F_hold)
+PLATFORM_LIMB_OUTPUTS = (LIMB_LENGTH, LIMB_RATE)
+#: a HydraulicActuator's outputs: force, measured force, chamber pressures, spool position, flows
+ACTUATOR_OUTPUTS = (LIMB_FORCE, MEASURED_FORCE, "p1", "p2", "xs", "Q2", "Q1")
+#: the actuator's chamber pressures
+CHAMBER_PRESSURES = ("p1", "p2")
+
+
+def column(component: str, variable: str) -> str:
+    """The recorder's column name of `component.variable`: `platform.z`."""
+    return f"{component}.{variable}"
+
+
 def limb(name: str, k: int) -> str:
     """The variable name of limb k's signal `name`: `L[3]`."""
     return f"{name}[{k}]"
