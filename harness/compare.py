@@ -11,13 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.vocabulary import DESIRED, DESIRED_POSE, PLATFORM, POSE, POSE_UNITS, SETPOINT, column
 from harness.metrics import PoseStepMetrics
+from harness.plot import DASHED, Line, Panel, draw_panel, pyplot, save_figure
 from harness.recorder import read_csv
 from harness.run import RunOptions, run_scenario
 
 #: What each comparison run records: the platform pose and the setpoint (small CSVs).
-RECORDED = ("platform.x", "platform.y", "platform.z", "platform.alpha", "platform.beta", "platform.gamma",
-            "setpoint.*_d")
+RECORDED = (*(column(PLATFORM, a) for a in POSE), *(column(SETPOINT, d) for d in DESIRED))
 TABLE_COLUMNS = ("scenario", "settling_time_s", "rise_time_s", "overshoot_pct", "steady_state_error_m",
                  "peak_dev_x_m", "peak_dev_y_m", "int_dev_x_m_s", "int_dev_y_m_s", "wall_time_s",
                  "real_time_factor", "settling_time_5pct_s", "time_to_98pct_s")
@@ -118,34 +119,30 @@ def format_table(results: Sequence[SchemeResult]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def comparison_panels(data: Sequence[str]) -> list[Panel]:
+    """x and y as deviations from their initial value and z against its setpoint (one column of
+    the comparison figure), from the recorded columns."""
+    x, y, z = (column(PLATFORM, a) for a in POSE[:3])
+    z_d = column(SETPOINT, DESIRED_POSE[2])
+    panels = [Panel(f"{a}", f"{a} - {a}(0)", POSE_UNITS[j], [Line(c, None, deviation=True)])
+              for j, (a, c) in enumerate(((POSE[0], x), (POSE[1], y)))]
+    zp = Panel(POSE[2], POSE[2], POSE_UNITS[2], [Line(z, "response")], by_range=True)
+    if z_d in data:
+        zp.lines.append(Line(z_d, "setpoint", DASHED))
+    return [*panels, zp]
+
+
 def plot_comparison(results: Sequence[SchemeResult], path: Path, share_time: bool = False) -> Path:
-    """x and y (um, from their initial value) and z (mm) against time, one column per scenario
-    (`share_time`: one time axis for all columns)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """x and y (from their initial value) and z against time, one column per scenario (`share_time`:
+    one time axis for all columns); drawn by harness.plot (units scaled and stated per panel)."""
+    plt = pyplot()
     fig, axes = plt.subplots(3, len(results), figsize=(4.2 * len(results), 7.5),
                              sharex="all" if share_time else "col", squeeze=False)
     for col, r in enumerate(results):
         data = {k: np.asarray(v) for k, v in read_csv(r.csv).items()}
-        t = data["time"]
-        for row, (axis, scale, unit) in enumerate((("x", 1e6, "um"), ("y", 1e6, "um"), ("z", 1e3, "mm"))):
-            ax = axes[row][col]
-            y = data[f"platform.{axis}"]
-            if axis == "z":
-                ax.plot(t, scale * y, label="platform.z")
-                if "setpoint.z_d" in data:
-                    ax.plot(t, scale * data["setpoint.z_d"], "--", lw=0.8, label="setpoint")
-                ax.legend(fontsize=7, loc="lower right")
-            else:
-                ax.plot(t, scale * (y - y[0]))
-            ax.set_ylabel(f"{axis} ({unit})" if axis == "z" else f"{axis} - {axis}(0) ({unit})")
-            ax.grid(alpha=0.3)
-        axes[0][col].set_title(r.name)
+        for row, panel in enumerate(comparison_panels(list(data))):
+            draw_panel(axes[row][col], data["time"], data, panel)
+            axes[row][col].set_title(r.name if row == 0 else "", fontsize=9)
         axes[-1][col].set_xlabel("time (s)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -82,6 +82,7 @@ class RunResult:
     real_time_factor: float
     metrics: PoseStepMetrics | None = None
     plot: Path | None = None
+    units: dict[str, str | None] | None = None  # column -> modelDescription unit
 
 
 @dataclass
@@ -473,10 +474,11 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
     )
     if written is not None and recorder.rows >= 2:
         result.metrics = _metrics_from_csv(written, recorder.columns)
-    if options.plot is not None and written is not None and recorder.rows >= 1:
-        from harness.plot import plot_csv
+    from harness.plot import column_units, plot_csv
 
-        result.plot = plot_csv(written, Path(options.plot), result.metrics)
+    result.units = column_units(prep)
+    if options.plot is not None and written is not None and recorder.rows >= 1:
+        result.plot = plot_csv(written, Path(options.plot), result.metrics, result.units, path.name)
     if outcome.error is not None:
         outcome.error.result = result  # type: ignore[attr-defined]
         raise outcome.error
