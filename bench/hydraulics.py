@@ -21,6 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from scipy.integrate import solve_ivp  # noqa: E402
 from yardstick import build_yardstick, time_round_trips  # noqa: E402
 
+from fmus.common.vocabulary import ACTUATOR_OUTPUTS  # noqa: E402
 from fmus.hydraulics.actuator import (  # noqa: E402
     ActuatorInputs,
     ActuatorParams,
@@ -31,7 +32,7 @@ from fmus.hydraulics.actuator import (  # noqa: E402
 )
 from harness.build import FMU_SOURCES, build_fmu  # noqa: E402
 
-OUTPUTS = ["F", "F_meas", "p1", "p2", "xs", "Q1", "Q2"]
+OUTPUTS = list(ACTUATOR_OUTPUTS)
 TARGET_ROUND_TRIPS = 10.0
 
 

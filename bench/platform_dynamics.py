@@ -32,9 +32,10 @@ sys.path.insert(0, str(BENCH_DIR))
 
 from yardstick import build_yardstick, time_round_trips  # noqa: E402
 
+from fmus.common.vocabulary import LIMB_FORCE, PLATFORM_LIMB_OUTPUTS, STATE, limb_names  # noqa: E402
+
 TARGET_ROUND_TRIPS = 30
-OUTPUTS = ["x", "y", "z", "alpha", "beta", "gamma", "vx", "vy", "vz", "wx", "wy", "wz",
-           *(f"L[{i}]" for i in range(1, 7)), *(f"Ldot[{i}]" for i in range(1, 7))]
+OUTPUTS = [*STATE, *(n for var in PLATFORM_LIMB_OUTPUTS for n in limb_names(var))]
 
 
 def best_us(func, number: int, repeat: int = 5) -> float:
@@ -47,7 +48,7 @@ def _holding_inputs() -> dict[str, float]:
     from fmus.platform_dynamics.rigid_body import holding_forces
 
     forces = holding_forces(Geometry.reference(), REFERENCE, np.array(REFERENCE.nominal_pose))
-    return {f"F[{i + 1}]": float(f) for i, f in enumerate(forces)}
+    return {n: float(f) for n, f in zip(limb_names(LIMB_FORCE), forces, strict=True)}
 
 
 # ------------------------------------------------------------------ child modes (fresh interpreter)

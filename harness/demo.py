@@ -12,18 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.vocabulary import LIMB_FORCE, PLATFORM_LIMB_OUTPUTS, POSE, STATE, limb_names
 from harness.build import BUILD_DIR, fmu_path
 
 HOLD_TIME = 0.5  # s: holding forces only
 STOP_TIME = 1.0  # s
 STEP = 1e-3  # s: communication step
 EXTRA = 0.02  # relative force increase after HOLD_TIME
-COLUMNS = ["x", "y", "z", "alpha", "beta", "gamma", "vx", "vy", "vz", "wx", "wy", "wz",
-           *(f"L[{i}]" for i in range(1, 7)), *(f"Ldot[{i}]" for i in range(1, 7))]
+COLUMNS = [*STATE, *(n for var in PLATFORM_LIMB_OUTPUTS for n in limb_names(var))]
 
 
 def _input_table(forces: np.ndarray) -> np.ndarray:
-    dtype = [("time", np.float64)] + [(f"F[{i + 1}]", np.float64) for i in range(6)]
+    dtype = [("time", np.float64)] + [(n, np.float64) for n in limb_names(LIMB_FORCE)]
     rows = [
         (0.0, *forces),
         (HOLD_TIME, *forces),  # fmpy: two rows at one time make a step in the input
@@ -70,7 +70,7 @@ def run_platform_demo(build_dir: Path = BUILD_DIR) -> int:
 
     t = result["time"]
     hold = t <= HOLD_TIME
-    drift = max(float(np.max(np.abs(result[n][hold] - nominal[k]))) for k, n in enumerate(COLUMNS[:6]))
+    drift = max(float(np.max(np.abs(result[n][hold] - nominal[k]))) for k, n in enumerate(POSE))
     a_z = model.accelerations(nominal, np.zeros(6), forces * (1.0 + EXTRA))[2]
     print(f"PlatformDynamics demo: {len(t) - 1} steps of {STEP:g} s under fmpy")
     print(f"  holding forces F = {forces.min():.2f} .. {forces.max():.2f} N (limb weight included)")
@@ -96,8 +96,8 @@ def _plot(result: np.ndarray, png_path: Path) -> None:
     axes[0].set_ylabel("CoM position (mm)")
     axes[1].plot(t, result["vz"], label="vz")
     axes[1].set_ylabel("velocity (m/s)")
-    for i in range(1, 7):
-        axes[2].plot(t, result[f"L[{i}]"], label=f"L[{i}]")
+    for k, name in enumerate(limb_names(PLATFORM_LIMB_OUTPUTS[0]), start=1):
+        axes[2].plot(t, result[name], label=f"limb {k}")
     axes[2].set_ylabel("limb length (m)")
     axes[2].set_xlabel("time (s)")
     for ax in axes:

@@ -19,12 +19,20 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.vocabulary import (
+    ACTUATOR_OUTPUTS,
+    ACTUATORS,
+    CONTROLLER,
+    LIMB_LENGTH,
+    PLATFORM,
+    SETPOINT,
+    STATE,
+    limb,
+    scheme_connections,
+)
 from harness.guards import PlausibilityGuard, StrokeRule
 from harness.master import ALGORITHMS, Connection, Execution, VarInfo
 from harness.recorder import CsvRecorder
-
-POSE = ("x", "y", "z", "alpha", "beta", "gamma")
-TWIST = ("vx", "vy", "vz", "wx", "wy", "wz")
 
 
 class _NullBlock:
@@ -76,27 +84,19 @@ class NullSlave:
 
 
 def platform_like() -> tuple[list[NullSlave], list[Connection]]:
-    """The rate-control scheme's shape: 9 components, 108 connections."""
-    sp_out = [f"{a}_d" for a in (*POSE, *TWIST)]
-    limbs = [f"L[{i}]" for i in range(1, 7)] + [f"Ldot[{i}]" for i in range(1, 7)]
-    pf_out = [*POSE, *TWIST, *limbs]
-    ctrl_in = [*sp_out, *(f"{a}_m" for a in (*POSE, *TWIST))]
-    slaves = [
-        NullSlave("setpoint", [], sp_out, False),
-        NullSlave("controller", ctrl_in, [f"i[{i}]" for i in range(1, 7)], True),
-    ]
-    act_out = ["F", "F_meas", "p1", "p2", "xs", "Q1", "Q2"]
-    slaves += [NullSlave(f"actuator{i}", ["i", "xs_cmd", "L", "Ldot"], act_out, False) for i in range(1, 7)]
-    slaves.append(NullSlave("platform", [f"F[{i}]" for i in range(1, 7)], pf_out, False))
-    conns = [Connection("setpoint", n, "controller", n) for n in sp_out]
-    conns += [Connection("platform", a, "controller", f"{a}_m") for a in (*POSE, *TWIST)]
-    for i in range(1, 7):
-        conns += [
-            Connection("controller", f"i[{i}]", f"actuator{i}", "i"),
-            Connection("platform", f"L[{i}]", f"actuator{i}", "L"),
-            Connection("platform", f"Ldot[{i}]", f"actuator{i}", "Ldot"),
-            Connection(f"actuator{i}", "F", "platform", f"F[{i}]"),
-        ]
+    """The rate-control scheme's shape (vocabulary.scheme_connections): 9 components, each with the
+    inputs and outputs its connections name (the actuators and the platform with all their outputs)."""
+    wiring = scheme_connections("rate", with_equilibrium_start=False)
+    conns = [Connection(*c) for c in wiring]
+    outputs: dict[str, list[str]] = {SETPOINT: [], CONTROLLER: [], PLATFORM: [*STATE]}
+    outputs.update({a: list(ACTUATOR_OUTPUTS) for a in ACTUATORS})
+    inputs: dict[str, list[str]] = {name: [] for name in outputs}
+    for c in wiring:
+        if c.src_var not in outputs[c.src]:
+            outputs[c.src].append(c.src_var)
+        if c.dst_var not in inputs[c.dst]:
+            inputs[c.dst].append(c.dst_var)
+    slaves = [NullSlave(name, inputs[name], outputs[name], name == CONTROLLER) for name in outputs]
     return slaves, conns
 
 
@@ -106,7 +106,8 @@ def measure(n_steps: int, algorithm: str, record: bool, guard: bool = False) -> 
     ex = Execution(slaves, conns, 1e-4, 0.0, ALGORITHMS[algorithm]())
     if guard:
         limits = (-1.0, 1.0)
-        rules = [StrokeRule(f"actuator{i}", "platform", f"L[{i}]", *limits, limits) for i in range(1, 7)]
+        rules = [StrokeRule(a, PLATFORM, limb(LIMB_LENGTH, k), *limits, limits)
+                 for k, a in enumerate(ACTUATORS, start=1)]
         ex.add_observer(PlausibilityGuard(rules))
     with tempfile.TemporaryDirectory() as tmp:
         if record:
