@@ -29,8 +29,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-POSE_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
-AXIS_UNITS = {"x": "m", "y": "m", "z": "m", "alpha": "rad", "beta": "rad", "gamma": "rad"}
+from fmus.common.vocabulary import POSE, POSE_UNITS
+
+POSE_AXES = POSE  # the pose axes, from the vocabulary
+AXIS_UNITS = dict(zip(POSE, POSE_UNITS, strict=True))
 #: Names tried for the setpoint of axis `a` (component `setpoint`), in this order.
 SETPOINT_PATTERNS = ("{a}", "{a}_d", "{a}_ref", "{a}_cmd", "{a}_des")
 

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.vocabulary import POSE
 from harness.errors import HarnessError
 from harness.run import RunOptions, run_scenario
 from studies.monolithic import MonolithicModel, MonolithicResult
@@ -41,7 +42,7 @@ SCENARIOS = ("step_rate", "step_force", "step_force_ff")
 STUDY_STOP = {"step_rate": 0.6, "step_force": None, "step_force_ff": None}
 #: 1 % of the paper's 2 mm move
 Z_TOLERANCE = 20e-6
-AXES = ("x", "y", "z")
+AXES = POSE[:3]  # the positions x, y, z
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,18 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.vocabulary import (
+    COMMANDED_WRENCH,
+    CONTROLLER,
+    DESIRED,
+    ENVIRONMENT,
+    FORCE_COMMAND,
+    NORMAL_FORCE,
+    PLATFORM,
+    POSE,
+    SETPOINT,
+    column,
+)
 from fmus.controllers.design import linear_analysis as la
 from fmus.controllers.tables import force_settings
 from fmus.environment.contact import Push
@@ -29,6 +41,12 @@ from fmus.environment.table import plane_contact, push_schedule
 from harness.build import REPO_ROOT, scenario_path
 from harness.run import RunOptions, run_scenario
 from studies.scenario_values import read_system
+
+#: the recorded columns the study reads
+NORMAL = column(ENVIRONMENT, NORMAL_FORCE)
+F_D_Z = column(FORCE_COMMAND, COMMANDED_WRENCH[2])
+X, Y, Z = (column(PLATFORM, a) for a in POSE[:3])
+DESIRED_COLUMNS = tuple(column(SETPOINT, d) for d in DESIRED)
 
 FIGURES = REPO_ROOT / "docs" / "figures"
 #: the last 50 ms of a run: stable = the normal force has settled there
@@ -47,7 +65,7 @@ def contact_metrics(cols: Mapping[str, np.ndarray], command: float,
     """Force tracking of a press: rise (10-90 % of the command, from first touch), overshoot (fraction),
     steady-state error and peak-to-peak over the last 50 ms (N), the fraction of that window without
     contact, the largest |x|, |y| (m), and `stable` (1 if the force has settled within the band)."""
-    t, force = cols["time"], cols["environment.normal_force"]
+    t, force = cols["time"], cols[NORMAL]
     late = t >= t[-1] - LATE
     touched = np.nonzero(force > 0.1 * command)[0]
     reached = np.nonzero(force >= 0.9 * command)[0]
@@ -60,8 +78,8 @@ def contact_metrics(cols: Mapping[str, np.ndarray], command: float,
         "steady_state_error": float(np.mean(force[late]) - command),
         "force_ptp": ptp,
         "contact_lost": lost,
-        "peak_x": float(np.max(np.abs(cols["platform.x"]))),
-        "peak_y": float(np.max(np.abs(cols["platform.y"]))),
+        "peak_x": float(np.max(np.abs(cols[X]))),
+        "peak_y": float(np.max(np.abs(cols[Y]))),
         "stable": float(ptp < settle_band * command and lost == 0.0),
     }
 
@@ -69,7 +87,7 @@ def contact_metrics(cols: Mapping[str, np.ndarray], command: float,
 def predicted_radius(archive: Path, sets: Sequence[str]) -> float:
     """The sampled-data linear model's spectral radius for the archive with overrides (> 1: unstable)."""
     system = read_system(archive, sets)
-    c = plane_contact(system.values["environment"])
+    c = plane_contact(system.values[ENVIRONMENT])
     gains, _, options = force_settings(system.values["controller"])
     lin = la.plane_contact_linearisation(c.stiffness, c.damping, np.array(c.normal), np.array(c.tool))
     return la.contact_spectral_radius(la.linear_model(), gains, lin, system.step_size,
@@ -94,9 +112,9 @@ def contact_map(out: Path) -> list[dict[str, object]]:
     command = float(read_system(archive).values["force_command"]["f_d_z_hold"])
     rows = []
     for r in _rows(out):
-        k, kv = float(r["environment.stiffness"]), float(r["controller.Kv_z"])
+        k, kv = float(r[column(ENVIRONMENT, "stiffness")]), float(r[column(CONTROLLER, "Kv_z")])
         cols = read_csv(out / "traces" / f"{r['scenario']}_{r['key']}.csv")
-        sets = [f"environment.stiffness={k!r}", f"controller.Kv_z={kv!r}"]
+        sets = [f"{ENVIRONMENT}.stiffness={k!r}", f"{CONTROLLER}.Kv_z={kv!r}"]
         rows.append({"stiffness": k, "Kv_z": kv, **contact_metrics(cols, command),
                      "predicted_radius": predicted_radius(archive, sets)})
     rows.sort(key=lambda r: (r["Kv_z"], r["stiffness"]))
@@ -156,7 +174,7 @@ def emulation_error(cols: Mapping[str, np.ndarray], push: Push, mass: float) -> 
     ideal = ideal_displacement(t, push, mass)
     out: dict[str, float] = {}
     for axis, k in (("x", 0), ("z", 2)):
-        moved = cols[f"platform.{axis}"] - cols[f"platform.{axis}"][i0]
+        moved = cols[column(PLATFORM, axis)] - cols[column(PLATFORM, axis)][i0]
         target = ideal * push.direction[k]
         out[f"ratio_{axis}"] = float(moved[-1] / target[-1]) if target[-1] else math.nan
         out[f"max_error_{axis}"] = float(np.max(np.abs(moved[i0:] - target[i0:])))
@@ -166,10 +184,10 @@ def emulation_error(cols: Mapping[str, np.ndarray], push: Push, mass: float) -> 
 def reduced_gravity_study(out: Path) -> list[dict[str, object]]:
     """The emulation error of every variant of a reduced_gravity sweep; CSV."""
     system = read_system(scenario_path("reduced_gravity"))
-    env = system.values["environment"]
+    env = system.values[ENVIRONMENT]
     rows = []
     for r in _rows(out):
-        force, mass = float(r["environment.push_force"]), float(r["platform.top_mass"])
+        force, mass = float(r[column(ENVIRONMENT, "push_force")]), float(r[column(PLATFORM, "top_mass")])
         push = push_schedule({**env, "push_force": force})
         cols = read_csv(out / "traces" / f"{r['scenario']}_{r['key']}.csv")
         rows.append({"push_force": force, "top_mass": mass, **emulation_error(cols, push, mass)})
@@ -182,7 +200,7 @@ def reduced_gravity_study(out: Path) -> list[dict[str, object]]:
 def _run(name: str, folder: Path, variables: Sequence[str],
          sets: Sequence[str] = ()) -> dict[str, np.ndarray]:
     result = run_scenario(scenario_path(name), RunOptions(output=folder / f"{name}.csv", progress=False,
-                                                          variables=[*variables, "setpoint.*_d"],
+                                                          variables=[*variables, *DESIRED_COLUMNS],
                                                           sets=list(sets), interval=5e-4))
     return read_csv(result.output)
 
@@ -196,26 +214,26 @@ def figures(path: Path = FIGURES / "force_control.png") -> Path:
 
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        contact_vars = ["environment.normal_force", "force_command.f_d_z", "platform.x", "platform.y"]
+        contact_vars = [NORMAL, F_D_Z, X, Y]
         cf = _run("contact_force", folder, contact_vars)
-        cr = _run("contact_rate", folder, ["environment.normal_force"])
-        cr_stiff = _run("contact_rate", folder, ["environment.normal_force"], ["environment.stiffness=3e7"])
-        rg = _run("reduced_gravity", folder, ["platform.x", "platform.z"])
-        rr = _run("reduced_gravity_rate", folder, ["platform.x", "platform.z"])
+        cr = _run("contact_rate", folder, [NORMAL])
+        cr_stiff = _run("contact_rate", folder, [NORMAL], [f"{ENVIRONMENT}.stiffness=3e7"])
+        rg = _run("reduced_gravity", folder, [X, Z])
+        rr = _run("reduced_gravity_rate", folder, [X, Z])
     system = read_system(scenario_path("reduced_gravity"))
-    push = push_schedule(system.values["environment"])
-    mass = float(system.values["platform"]["top_mass"])
+    push = push_schedule(system.values[ENVIRONMENT])
+    mass = float(system.values[PLATFORM]["top_mass"])
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     ax = axes[0]
-    ax.plot(cf["time"], cf["force_command.f_d_z"], "k--", label="command f_d_z")
-    ax.plot(cf["time"], cf["environment.normal_force"], label="contact_force (force scheme)")
-    ax.plot(cr["time"], cr["environment.normal_force"], label="contact_rate, k = 1e7 (as assumed)")
-    ax.plot(cr_stiff["time"], cr_stiff["environment.normal_force"], label="contact_rate, k = 3e7")
+    ax.plot(cf["time"], cf[F_D_Z], "k--", label="command f_d_z")
+    ax.plot(cf["time"], cf[NORMAL], label="contact_force (force scheme)")
+    ax.plot(cr["time"], cr[NORMAL], label="contact_rate, k = 1e7 (as assumed)")
+    ax.plot(cr_stiff["time"], cr_stiff[NORMAL], label="contact_rate, k = 3e7")
     ax.set(xlabel="t (s)", ylabel="normal force (N)", title="pressing 2 kN on a 1e7 N/m surface")
     ax.legend(fontsize=7)
     ax = axes[1]
-    ax.plot(cf["time"], 1e6 * cf["platform.x"], label="x")
-    ax.plot(cf["time"], 1e6 * cf["platform.y"], label="y")
+    ax.plot(cf["time"], 1e6 * cf[X], label="x")
+    ax.plot(cf["time"], 1e6 * cf[Y], label="y")
     ax.set(xlabel="t (s)", ylabel="position error (um)", title="contact_force: lateral errors")
     ax.legend(fontsize=7)
     ax = axes[2]
@@ -223,10 +241,10 @@ def figures(path: Path = FIGURES / "force_control.png") -> Path:
     ideal = ideal_displacement(t, push, mass)
     i0 = int(np.searchsorted(t, push.start))
     for axis, k, colour in (("x", 0, "C0"), ("z", 2, "C1")):
-        moved = rg[f"platform.{axis}"] - rg[f"platform.{axis}"][i0]
+        moved = rg[column(PLATFORM, axis)] - rg[column(PLATFORM, axis)][i0]
         ax.plot(t, 1e3 * moved, colour, label=f"{axis} emulated")
         ax.plot(t, 1e3 * ideal * push.direction[k], colour + "--", label=f"{axis} ideal free payload")
-        ax.plot(rr["time"], 1e3 * (rr[f"platform.{axis}"] - rr[f"platform.{axis}"][0]), colour + ":",
+        ax.plot(rr["time"], 1e3 * (rr[column(PLATFORM, axis)] - rr[column(PLATFORM, axis)][0]), colour + ":",
                 label=f"{axis} rate scheme")
     ax.set(xlabel="t (s)", ylabel="displacement (mm)",
            title=f"zero g, {push.magnitude:g} N push, {mass:g} kg")
@@ -245,10 +263,10 @@ def reference_comparison() -> dict[str, dict[str, float]]:
 
     archive = scenario_path("reduced_gravity")
     system = read_system(archive)
-    push = push_schedule(system.values["environment"])
-    mass = float(system.values["platform"]["top_mass"])
+    push = push_schedule(system.values[ENVIRONMENT])
+    mass = float(system.values[PLATFORM]["top_mass"])
     with tempfile.TemporaryDirectory() as tmp:
-        cosim = _run("reduced_gravity", Path(tmp), ["platform.x", "platform.z"])
+        cosim = _run("reduced_gravity", Path(tmp), [X, Z])
     reference = monolithic(archive, rtol=1e-7, interval=5e-4).columns()
     return {"cosim": emulation_error(cosim, push, mass), "monolithic": emulation_error(reference, push, mass)}
 

@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
 from fmus.common.parameters import REFERENCE, PlatformParameters
+from fmus.common.vocabulary import PLATFORM, actuator
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
 
@@ -165,8 +166,8 @@ def component_values(p: PlatformParameters) -> dict[str, dict[str, float]]:
 def fmu_sets(p: PlatformParameters, n_limbs: int = 6) -> list[str]:
     """`--set` overrides that make a reference scenario archive run with parameter set `p`."""
     values = component_values(p)
-    sets = [f"actuator{k}.{n}={v!r}" for k in range(1, n_limbs + 1) for n, v in values["actuator"].items()]
-    return sets + [f"platform.{n}={v!r}" for n, v in values["platform"].items()]
+    sets = [f"{actuator(k)}.{n}={v!r}" for k in range(1, n_limbs + 1) for n, v in values["actuator"].items()]
+    return sets + [f"{PLATFORM}.{n}={v!r}" for n, v in values["platform"].items()]
 
 
 # --------------------------------------------------------------------------- the calibrated set

@@ -38,6 +38,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from fmus.common.vocabulary import PLATFORM, TWIST, column
 from fmus.controllers.design.gains import (
     DEFAULT_FORCE_GAINS,
     DEFAULT_RATE_GAINS,
@@ -57,7 +58,7 @@ MAX_OVERSHOOT = 0.10
 SCENARIO = {"rate": "step_rate", "force": "step_force_ff"}
 LADDER = math.sqrt(2.0)  # one ladder for both procedures
 #: recorded for the stability check of the paper's rule: the platform twist
-TWIST_COLUMNS = ("platform.vx", "platform.vy", "platform.vz", "platform.wx", "platform.wy", "platform.wz")
+TWIST_COLUMNS = tuple(column(PLATFORM, v) for v in TWIST)
 ARM = 0.5  # m: angular velocity times the top joint radius, so both parts of the twist are m/s
 
 

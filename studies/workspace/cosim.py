@@ -19,6 +19,7 @@ import numpy as np
 
 from fmus.common.kinematics import Geometry
 from fmus.common.parameters import REFERENCE
+from fmus.common.vocabulary import PLATFORM, POSE, column
 from fmus.controllers.design.linear_analysis import closed_loop_poles, gain_margin, linear_model
 from harness.metrics import POSE_AXES
 from studies.workspace.linear import SCHEMES, holding_forces, linear_response
@@ -227,7 +228,7 @@ def rerun(rows: Sequence[dict], folder: Path, stop_time: float | None) -> list[t
         path = folder / f"{r['scenario']}_{r['variant']}.csv"
         if not path.is_file():
             opts = RunOptions(stop_time=stop_time, output=path, progress=False, interval=1e-3,
-                              variables=["platform.x", "platform.y", "platform.z"], sets=variant_sets(r))
+                              variables=[column(PLATFORM, a) for a in POSE[:3]], sets=variant_sets(r))
             with contextlib.suppress(HarnessError):  # a failed run's partial trace is the finding
                 run_scenario(scenario_path(r["scenario"]), opts)
         if path.is_file():

@@ -23,13 +23,14 @@ import numpy as np
 
 from fmus.common.kinematics import Geometry
 from fmus.common.parameters import REFERENCE, PlatformParameters
+from fmus.common.vocabulary import POSE
 
 JOINT_LIMIT_DEG = 40.0
 COND_LIMIT = 20.0
 #: The sampling box of the Monte-Carlo volume (it contains the workspace: tested).
 BOX_LOW = np.array([-0.75, -0.75, 1.0, -0.8, -0.8, -1.35])
 BOX_HIGH = np.array([0.75, 0.75, 1.85, 0.8, 0.8, 1.35])
-POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
+POSE_NAMES = POSE
 
 
 def rotations(poses: np.ndarray) -> np.ndarray:
