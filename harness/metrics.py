@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fmus.common.vocabulary import POSE, POSE_UNITS
+from fmus.common.vocabulary import PLATFORM, POSE, POSE_UNITS, SETPOINT
 
 POSE_AXES = POSE  # the pose axes, from the vocabulary
 AXIS_UNITS = dict(zip(POSE, POSE_UNITS, strict=True))
@@ -157,15 +157,15 @@ def _setpoint_column(columns: Mapping[str, np.ndarray], axis: str, component: st
     return None
 
 
-def is_pose_column(name: str, platform: str = "platform", setpoint: str = "setpoint") -> bool:
+def is_pose_column(name: str, platform: str = PLATFORM, setpoint: str = SETPOINT) -> bool:
     """The columns `pose_step_metrics` reads: time and those of the platform and the setpoint."""
     return name == "time" or name.startswith((f"{platform}.", f"{setpoint}."))
 
 
 def pose_step_metrics(
     columns: Mapping[str, Sequence[float] | np.ndarray],
-    platform: str = "platform",
-    setpoint: str = "setpoint",
+    platform: str = PLATFORM,
+    setpoint: str = SETPOINT,
     band: float = 0.02,
     window: float = 0.3,
 ) -> PoseStepMetrics | None:

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from fmus.common.vocabulary import PLATFORM, SETPOINT
 from harness.errors import HarnessError
 from harness.metrics import POSE_AXES as METRIC_AXES
 from harness.metrics import is_pose_column, pose_step_metrics
@@ -219,7 +220,7 @@ def execute(prep: Any, task: VariantTask) -> tuple[dict[str, Any], bytes | None]
     from harness.run import simulate_prepared
 
     wanted = prep.variables if task.trace else [
-        (c, v) for c, v in prep.variables if c in ("platform", "setpoint")]
+        (c, v) for c, v in prep.variables if c in (PLATFORM, SETPOINT)]
     rec = _ArrayRecorder(list(wanted), n_steps_for(prep.start, task.stop_time, task.step))
     outcome = simulate_prepared(
         prep, task.step, task.stop_time, task.algorithm, [rec], overrides=task.overrides
