@@ -14,7 +14,9 @@ apart. The right-hand side calls the pure models directly:
   desired wrench (the co-simulation holds both over a step; the contact's edges are not breakpoints,
   the push's and the command's are);
 * controller, a static law evaluated at t (continuous time; the co-simulation's zero-order hold
-  converges to it as h -> 0): `rate_control(...)` -> i, or `force_control(...)` -> xs_cmd.
+  converges to it as h -> 0): `rate_control(...)` -> i, or the FMU's own law object
+  `ForceControlLaw.evaluate(..., sample=False)` -> xs_cmd (its weight estimate handed in from the
+  continuous-time integral below, its forward-kinematics seed the exact pose).
 
 State y = [pose (6); twist (6); (p1, p2, xs, vs) x 6 limbs; (force scheme with gravity_ff) the
 integral of the measured wrench H F_meas over [t_ff_start, t_ff_end] (6)]. The feed-forward wrench
