@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp  # noqa: E402
 from yardstick import build_yardstick, time_round_trips  # noqa: E402
 
 from buildtools.build import FMU_SOURCES, build_fmu  # noqa: E402
+from fmus.common.vocabulary import ACTUATOR_OUTPUTS  # noqa: E402
 from fmus.hydraulics.actuator import (  # noqa: E402
     ActuatorInputs,
     ActuatorParams,
@@ -31,7 +32,7 @@ from fmus.hydraulics.actuator import (  # noqa: E402
     initial_state,
 )
 
-OUTPUTS = ["F", "F_meas", "p1", "p2", "xs", "Q1", "Q2"]
+OUTPUTS = list(ACTUATOR_OUTPUTS)
 TARGET_ROUND_TRIPS = 10.0
 
 

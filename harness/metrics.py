@@ -29,8 +29,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-POSE_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
-AXIS_UNITS = {"x": "m", "y": "m", "z": "m", "alpha": "rad", "beta": "rad", "gamma": "rad"}
+from fmus.common.vocabulary import PLATFORM, POSE, POSE_UNITS, SETPOINT
+
+POSE_AXES = POSE  # the pose axes, from the vocabulary
+AXIS_UNITS = dict(zip(POSE, POSE_UNITS, strict=True))
 #: Names tried for the setpoint of axis `a` (component `setpoint`), in this order.
 SETPOINT_PATTERNS = ("{a}", "{a}_d", "{a}_ref", "{a}_cmd", "{a}_des")
 
@@ -155,15 +157,15 @@ def _setpoint_column(columns: Mapping[str, np.ndarray], axis: str, component: st
     return None
 
 
-def is_pose_column(name: str, platform: str = "platform", setpoint: str = "setpoint") -> bool:
+def is_pose_column(name: str, platform: str = PLATFORM, setpoint: str = SETPOINT) -> bool:
     """The columns `pose_step_metrics` reads: time and those of the platform and the setpoint."""
     return name == "time" or name.startswith((f"{platform}.", f"{setpoint}."))
 
 
 def pose_step_metrics(
     columns: Mapping[str, Sequence[float] | np.ndarray],
-    platform: str = "platform",
-    setpoint: str = "setpoint",
+    platform: str = PLATFORM,
+    setpoint: str = SETPOINT,
     band: float = 0.02,
     window: float = 0.3,
 ) -> PoseStepMetrics | None:
