@@ -1,0 +1,198 @@
+"""Input couplings: what value a connected Real input holds over a communication step.
+
+An FMI 2.0 input set before `fmi2DoStep` is constant over the step. The zero-order hold (today's
+coupling, `harness.master.algorithms.ZeroOrderHold`) sets it to the newest published output: for a
+source not yet stepped that is y_k, a first-order (O(h)) coupling error. The couplings here set it to
+the constant that best matches the source over the coming step [t_k, t_k + h] -- its average,
+estimated from a polynomial through the recent published values (Lagrange, then integrated over the
+step):
+
+* a source not yet stepped (Jacobi; Gauss-Seidel links to a component earlier in the order, and
+  self-links): nodes y_k, y_{k-1}, ... (extrapolation, the Adams-Bashforth weights);
+  order 1 ("midpoint"): y_k + (y_k - y_{k-1}) / 2, the value at the middle of the step;
+* a source already at t_{k+1} (Gauss-Seidel, source earlier in the order): nodes y_{k+1}, y_k, ...
+  (interpolation, the Adams-Moulton weights); order 1: (y_k + y_{k+1}) / 2.
+
+Both reproduce a polynomial of their order exactly (a ramp's average is its midpoint value); the
+coupling error becomes O(h^(order+1)) for smooth signals. `limited` holds a value instead (y_k)
+where the newest difference jumps: sign change or more than `JUMP_RATIO` times the previous one
+(a setpoint step, contact onset); without it an extrapolated step overshoots by half the jump.
+
+Only Real links between components stepping at the base step are extrapolated; Integer/Boolean
+links and links from or to a decimated component keep the zero-order hold. The first steps use
+the values available (order drops to what the history allows). Initialisation (fixed-point
+propagation) always uses plain values (`Execution.pull`). Overrides (scenario events) still win.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from functools import cache
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from harness.master.algorithms import Coupling, GaussSeidel, ZeroOrderHold
+
+if TYPE_CHECKING:
+    from harness.master.execution import Execution
+
+#: a newest difference larger than this many times the previous one is taken as a jump
+JUMP_RATIO = 4.0
+
+
+@cache
+def average_weights(nodes: tuple[int, ...]) -> tuple[float, ...]:
+    """Weights w_i with sum_i w_i y(t_k + n_i h) = the average over [t_k, t_k + h] of the polynomial
+    through the nodes n_i (in steps, relative to t_k); exact in rational arithmetic."""
+    weights = []
+    for i, ni in enumerate(nodes):
+        # Lagrange basis l_i(s) = prod_{j != i} (s - n_j) / (n_i - n_j) as coefficients, then int_0^1
+        coeffs = [Fraction(1)]
+        denom = Fraction(1)
+        for j, nj in enumerate(nodes):
+            if j == i:
+                continue
+            coeffs = [Fraction(0), *coeffs]  # times s
+            for p in range(len(coeffs) - 1):
+                coeffs[p] -= nj * coeffs[p + 1]
+            denom *= ni - nj
+        weights.append(float(sum(c / (p + 1) for p, c in enumerate(coeffs)) / denom))
+    return tuple(weights)
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """A coupling: polynomial `order` (0 = hold) and whether jumps are held (`limited`)."""
+
+    name: str
+    order: int
+    limited: bool = False
+
+    def ahead(self, available: int) -> tuple[float, ...]:
+        """Weights on y_k, y_{k-1}, ... for a source not yet stepped (`available` values known)."""
+        n = min(self.order, available - 1)
+        return average_weights(tuple(-i for i in range(n + 1)))
+
+    def behind(self, available: int) -> tuple[float, ...]:
+        """Weights on y_{k+1}, y_k, y_{k-1}, ... for a source already at t_{k+1} (`available`
+        values known up to y_k)."""
+        n = min(self.order, available)
+        return average_weights(tuple(1 - i for i in range(n + 1)))
+
+
+SCHEMES: dict[str, Scheme] = {
+    s.name: s
+    for s in (
+        Scheme("zoh", 0),
+        Scheme("midpoint", 1),
+        Scheme("midpoint-limited", 1, limited=True),
+        Scheme("quadratic", 2),
+        Scheme("quadratic-limited", 2, limited=True),
+    )
+}
+COUPLINGS = tuple(SCHEMES)
+DEFAULT_COUPLING = "zoh"
+
+
+def combine(values: Sequence[np.ndarray], weights: Sequence[float]) -> np.ndarray:
+    """sum_i weights[i] * values[i] (values newest first)."""
+    out = weights[0] * values[0]
+    for w, v in zip(weights[1:], values[1:], strict=False):
+        out = out + w * v
+    return out
+
+
+def jumped(newest: np.ndarray, previous: np.ndarray, ratio: float = JUMP_RATIO) -> np.ndarray:
+    """Where the newest difference is a jump: opposite sign to, or more than `ratio` times, the
+    previous difference (a start from rest counts: previous 0, newest not)."""
+    return (newest * previous < 0) | (np.abs(newest) > ratio * np.abs(previous))
+
+
+def coupled_value(scheme: Scheme, history: Sequence[np.ndarray], live: np.ndarray | None) -> np.ndarray:
+    """The input value over [t_k, t_{k+1}]: `history` = y_k, y_{k-1}, ... (newest first, at least
+    one); `live` = y_{k+1} when the source has already stepped, else None."""
+    if live is None:
+        values = list(history)
+        weights = scheme.ahead(len(values))
+    else:
+        values = [live, *history]
+        weights = scheme.behind(len(history))
+    out = combine(values, weights[: len(values)])
+    if scheme.limited and len(values) >= 3 and len(weights) > 1:
+        hold = history[0]
+        out = np.where(jumped(values[0] - values[1], values[1] - values[2]), hold, out)
+    return out
+
+
+class Extrapolation(Coupling):
+    """Inputs set to the step average of the source estimated by `scheme` (see the module text)."""
+
+    def __init__(self, scheme: Scheme) -> None:
+        self.scheme = scheme
+        self.name = scheme.name
+
+    def bind(self, execution: Execution) -> Callable[[str], None]:
+        ex = execution
+        depth = max(self.scheme.order, 1) + (1 if self.scheme.limited else 0)
+        position = {n: i for i, n in enumerate(ex.algorithm.order)}
+        sees_new = isinstance(ex.algorithm, GaussSeidel)
+        owner = {}
+        for name, w in ex.wiring.items():
+            block = w.out_blocks.get("Real")
+            if block is not None:
+                owner[id(block.values)] = name
+        history: dict[str, list[np.ndarray]] = {}  # source -> y_k, y_{k-1}, ... (newest first)
+        plans: dict[str, list[tuple]] = {}
+        for name, w in ex.wiring.items():
+            plan = []
+            for dst, d_idx, src, s_idx in w.links:
+                src_name = owner.get(id(src))
+                if src_name is None or w.decimation != 1 or ex.wiring[src_name].decimation != 1:
+                    plan.append((dst, d_idx, src, s_idx, None, False))
+                    continue
+                history.setdefault(src_name, [])
+                stepped = sees_new and position[src_name] < position[name]
+                plan.append((dst, d_idx, src, s_idx, src_name, stepped))
+            plans[name] = plan
+        sources = {n: ex.wiring[n].out_blocks["Real"].values for n in history}
+        scheme = self.scheme
+        state = {"k": -1}
+
+        def snapshot() -> None:
+            # first pull of base step k: every published value is still y_k
+            for n, arr in sources.items():
+                hist = history[n]
+                hist.insert(0, arr.copy())
+                del hist[depth + 1 :]
+
+        def pull(name: str) -> None:
+            if ex.k != state["k"]:
+                state["k"] = ex.k
+                snapshot()
+            w = ex.wiring[name]
+            for dst, d_idx, src, s_idx, src_name, stepped in plans[name]:
+                if src_name is None:
+                    dst[d_idx] = src[s_idx]
+                    continue
+                hist = [h[s_idx] for h in history[src_name]]
+                dst[d_idx] = coupled_value(scheme, hist, src[s_idx] if stepped else None)
+            # as Execution.pull: the overrides win over the connections, then the inputs are written
+            for arr, idx, value in w.overrides.values():
+                arr[idx] = value
+            for block in w.in_blocks.values():
+                block.write()
+            for block in w.extra_blocks.values():
+                block.write()
+
+        return pull
+
+
+def make_coupling(name: str) -> Coupling:
+    """The coupling named `name` (one of COUPLINGS); "zoh" is the master's own zero-order hold."""
+    if name not in SCHEMES:
+        raise ValueError(f"unknown coupling {name!r} (one of {', '.join(COUPLINGS)})")
+    scheme = SCHEMES[name]
+    return ZeroOrderHold() if scheme.order == 0 else Extrapolation(scheme)
