@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from harness.coupling import COUPLINGS, DEFAULT_COUPLING
 from harness.errors import say as _say
 
 
@@ -41,6 +42,7 @@ def _run_options(args: argparse.Namespace):
         stop_time=args.stop_time,
         step=args.step,
         algorithm=args.algorithm,
+        coupling=args.coupling,
         output=args.output,
         interval=args.interval,
         variables=_split(args.variables),
@@ -151,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-time", type=_positive_float, help="stop time in s (default: the archive's)")
     p.add_argument("--step", type=_positive_float, help="communication step in s (default: the archive's)")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--coupling", choices=COUPLINGS, default=DEFAULT_COUPLING,
+                   help="input coupling over a step: zoh holds the published values, midpoint/quadratic "
+                   "set their step average extrapolated from the last ones (-limited: not across jumps)")
     p.add_argument("--output", type=Path, help="CSV file (default: <archive>.csv next to the archive)")
     p.add_argument("--interval", type=_positive_float, help="output interval in s (a multiple of the step)")
     p.add_argument(

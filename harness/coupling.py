@@ -27,9 +27,9 @@ propagation) always uses plain values (`Execution.pull`). Overrides (scenario ev
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from functools import cache
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import cache
 from typing import TYPE_CHECKING
 
 import numpy as np

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness import signals
+from harness.coupling import COUPLINGS, make_coupling
 from harness.errors import HarnessError, Problem, ProblemsError, say
 from harness.guards import PlausibilityGuard, stroke_rules
 from harness.master import (
@@ -54,6 +55,8 @@ class RunOptions:
     stop_time: float | None = None
     step: float | None = None
     algorithm: str = "gauss-seidel"
+    #: input coupling (harness.coupling.COUPLINGS); "zoh" = hold the published values
+    coupling: str = "zoh"
     output: Path | None = None
     interval: float | None = None
     variables: Sequence[str] | None = None
@@ -212,6 +215,10 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
         problems.append(
             Problem("--algorithm", options.algorithm, f"unknown algorithm (one of {', '.join(ALGORITHMS)})")
         )
+    if options.coupling not in COUPLINGS:
+        problems.append(
+            Problem("--coupling", options.coupling, f"unknown coupling (one of {', '.join(COUPLINGS)})")
+        )
     if options.algorithm == "gauss-seidel":
         problems += check_loops(scenario, loaded, connections)
     variables, found = _select_variables(options.variables, scenario, loaded)
@@ -336,6 +343,7 @@ def simulate_prepared(
     observers: Sequence[object] = (),
     events: Sequence[InputOverride] = (),
     overrides: Sequence[tuple[str, str, object]] = (),
+    coupling: str = "zoh",
 ) -> Outcome:
     """Instantiate the components of a prepared archive, apply its parameters (then `overrides`,
     (component, parameter, value) triples), initialise, step to `stop_time` and terminate.
@@ -344,7 +352,7 @@ def simulate_prepared(
     runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
     """
     with signals.simulating():
-        return _simulate(prep, step, stop_time, algorithm, observers, events, overrides)
+        return _simulate(prep, step, stop_time, algorithm, observers, events, overrides, coupling)
 
 
 def _simulate(
@@ -355,6 +363,7 @@ def _simulate(
     observers: Sequence[object],
     events: Sequence[InputOverride],
     overrides: Sequence[tuple[str, str, object]],
+    coupling: str = "zoh",
 ) -> Outcome:
     from harness.fmu import FmuSlave
 
@@ -378,7 +387,7 @@ def _simulate(
         for s in slaves:
             s.free()
         raise
-    master = ALGORITHMS[algorithm]()
+    master = ALGORITHMS[algorithm](make_coupling(coupling))
     ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
     variables = {s.name: s.variables for s in slaves}
     ex.add_observer(PlausibilityGuard(stroke_rules(variables, parameters, prep.connections)))
@@ -449,7 +458,8 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
             observers.append(ProgressBar(n_steps))
         try:
             outcome = simulate_prepared(
-                prep, prep.step, prep.stop, options.algorithm, observers, options.events
+                prep, prep.step, prep.stop, options.algorithm, observers, options.events,
+                coupling=options.coupling,
             )
         except BaseException:
             recorder.discard()
