@@ -2,13 +2,15 @@
 
     python -m studies.accuracy [--archives build/ssp] [--out build/results] [--steps 1e-4 2e-4 ...]
                                [--scenarios step_force ...] [--algorithms jacobi ...] [--quick]
+                               [--couplings zoh midpoint ...]
 
 For each scenario (the paper's move) and master algorithm, every step h is run through
 `harness.run.run_scenario` (recording platform.x, y, z at every step) and compared at every
 communication point with the monolithic solution (dense output): max_t |q_cosim(t) - q_mono(t)|
 for q = x, y, z. Writes <out>/accuracy.csv and <out>/accuracy.png, prints the table and the largest
 step whose z error stays under the tolerance (1 % of the 2 mm step = 20 um) for that step and every
-smaller one.
+smaller one, with the wall time of that run (accuracy per wall second). `--couplings` adds the input
+coupling (`harness.coupling`) as a dimension: every (scenario, algorithm, coupling, step) is run.
 
 step_rate is run to 0.6 s instead of its 2.5 s stop time: its error peaks ~10 ms after the move
 (t = 0.1 s) and never grows again while it settles (checked against the full 2.5 s at 1e-4 s).
@@ -29,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.coupling import COUPLINGS, DEFAULT_COUPLING
 from harness.errors import HarnessError
 from harness.run import RunOptions, run_scenario
 from studies.monolithic import MonolithicModel, MonolithicResult
@@ -57,6 +60,12 @@ class AccuracyRow:
     err_z: float
     wall_time: float  # s of the co-simulation run
     status: str  # "ok" or the failure
+    coupling: str = DEFAULT_COUPLING
+
+    @property
+    def case(self) -> tuple[str, str, str]:
+        """(scenario, algorithm, coupling)."""
+        return (self.scenario, self.algorithm, self.coupling)
 
     @property
     def steps(self) -> int:
@@ -71,6 +80,7 @@ def cosim_error(
     stop_time: float | None = None,
     sets: Sequence[str] = (),
     scenario: str | None = None,
+    coupling: str = DEFAULT_COUPLING,
 ) -> AccuracyRow:
     """Run `archive` at `step` with `algorithm` and compare platform x, y, z with `reference`.
 
@@ -86,6 +96,7 @@ def cosim_error(
             stop_time=stop,
             step=step,
             algorithm=algorithm,
+            coupling=coupling,
             output=out,
             progress=False,
             variables=[f"{reference.model.spec.platform}.{a}" for a in AXES],
@@ -99,7 +110,8 @@ def cosim_error(
             status = f"failed: {str(err).splitlines()[0][:120]}"
         wall = _time.perf_counter() - wall0
         if status != "ok" or not out.exists():
-            return AccuracyRow(name, algorithm, step, stop, math.inf, math.inf, math.inf, wall, status)
+            inf = math.inf
+            return AccuracyRow(name, algorithm, step, stop, inf, inf, inf, wall, status, coupling)
         data = np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)
     t, q = data[:, 0], data[:, 1:4]
     ref = reference.state(t)[:, :3]
@@ -108,24 +120,32 @@ def cosim_error(
     if not np.all(np.isfinite(err)):
         err = np.full(3, math.inf)
         status = "non-finite result"
-    return AccuracyRow(name, algorithm, step, stop, *map(float, err), wall, status)
+    return AccuracyRow(name, algorithm, step, stop, *map(float, err), wall, status, coupling)
 
 
 def largest_step_within(
     rows: Iterable[AccuracyRow], tol: float = Z_TOLERANCE
 ) -> dict[tuple[str, str], float]:
     """(scenario, algorithm) -> the largest step h whose z error, and that of every smaller step
-    run, stays under `tol` (NaN when even the smallest step run misses it)."""
-    groups: dict[tuple[str, str], list[AccuracyRow]] = {}
+    run, stays under `tol` (NaN when even the smallest step run misses it). With several couplings
+    the key is (scenario, algorithm, coupling)."""
+    return {key: row.step if row else math.nan for key, row in best_rows(rows, tol).items()}
+
+
+def best_rows(rows: Iterable[AccuracyRow], tol: float = Z_TOLERANCE) -> dict[tuple, AccuracyRow | None]:
+    """Per case, the run at the largest step within `tol` (every smaller step too), or None."""
+    rows = list(rows)
+    several = len({r.coupling for r in rows}) > 1
+    groups: dict[tuple, list[AccuracyRow]] = {}
     for r in rows:
-        groups.setdefault((r.scenario, r.algorithm), []).append(r)
-    out = {}
+        groups.setdefault(r.case if several else r.case[:2], []).append(r)
+    out: dict[tuple, AccuracyRow | None] = {}
     for key, rs in groups.items():
-        best = math.nan
+        best = None
         for r in sorted(rs, key=lambda r: r.step):
             if not r.err_z < tol:
                 break
-            best = r.step
+            best = r
         out[key] = best
     return out
 
@@ -138,6 +158,7 @@ def run_study(
     stop_times: dict[str, float | None] | None = None,
     max_steps: int | None = None,
     log=print,
+    couplings: Sequence[str] = (DEFAULT_COUPLING,),
 ) -> tuple[list[AccuracyRow], dict[str, MonolithicResult]]:
     """Every (scenario, algorithm, step) run; runs longer than `max_steps` steps are skipped."""
     stop_times = {**STUDY_STOP, **(stop_times or {})}
@@ -146,11 +167,11 @@ def run_study(
     with tempfile.TemporaryDirectory(prefix="accuracy_archives_") as snap:
         for name in scenarios:  # a snapshot: a rebuild during the study cannot mix two versions
             shutil.copy2(archives / f"{name}.ssp", Path(snap) / f"{name}.ssp")
-        _study(Path(snap), scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs)
+        _study(Path(snap), scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs, couplings)
     return rows, refs
 
 
-def _study(archives, scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs) -> None:
+def _study(archives, scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs, couplings) -> None:
     for name in scenarios:
         archive = archives / f"{name}.ssp"
         model = MonolithicModel(read_system(archive))
@@ -160,16 +181,17 @@ def _study(archives, scenarios, algorithms, steps, stop_times, max_steps, log, r
         log(f"{name}: monolithic reference to {stop:g} s in {ref.wall_time:.1f} s "
             f"({ref.n_steps} Radau steps, {ref.n_rhs} RHS evaluations)")
         for alg in algorithms:
-            for h in sorted(steps):
-                n = int(round(stop / h))
-                if max_steps is not None and n > max_steps:
-                    log(f"  {alg:12s} h={h:.0e}: skipped ({n} steps > {max_steps})")
-                    continue
-                row = cosim_error(archive, ref, h, alg, stop, scenario=name)
-                rows.append(row)
-                log(f"  {alg:12s} h={h:.0e}: max|dz| {row.err_z * 1e6:10.4g} um, max|dx| "
-                    f"{row.err_x * 1e6:9.3g} um, max|dy| {row.err_y * 1e6:9.3g} um  "
-                    f"({row.wall_time:.1f} s wall{'' if row.status == 'ok' else ', ' + row.status})")
+            for coupling in couplings:
+                for h in sorted(steps):
+                    n = int(round(stop / h))
+                    if max_steps is not None and n > max_steps:
+                        log(f"  {alg:12s} {coupling:17s} h={h:.0e}: skipped ({n} steps > {max_steps})")
+                        continue
+                    row = cosim_error(archive, ref, h, alg, stop, scenario=name, coupling=coupling)
+                    rows.append(row)
+                    log(f"  {alg:12s} {coupling:17s} h={h:.0e}: max|dz| {row.err_z * 1e6:10.4g} um, max|dx| "
+                        f"{row.err_x * 1e6:9.3g} um, max|dy| {row.err_y * 1e6:9.3g} um  "
+                        f"({row.wall_time:.1f} s wall{'' if row.status == 'ok' else ', ' + row.status})")
 
 
 def write_csv(rows: Sequence[AccuracyRow], path: Path) -> Path:
@@ -177,36 +199,53 @@ def write_csv(rows: Sequence[AccuracyRow], path: Path) -> Path:
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["scenario", "algorithm", "step_s", "stop_time_s", "max_err_x_m", "max_err_y_m",
-                    "max_err_z_m", "cosim_wall_s", "status"])
+                    "max_err_z_m", "cosim_wall_s", "status", "coupling"])
         for r in rows:
             w.writerow([r.scenario, r.algorithm, repr(r.step), repr(r.stop_time), repr(r.err_x),
-                        repr(r.err_y), repr(r.err_z), f"{r.wall_time:.3f}", r.status])
+                        repr(r.err_y), repr(r.err_z), f"{r.wall_time:.3f}", r.status, r.coupling])
     return path
 
 
+def _case_key(rows: Sequence[AccuracyRow]):
+    """The grouping of the rows: (scenario, algorithm), with the coupling when several were run."""
+    several = len({r.coupling for r in rows}) > 1
+    return (lambda r: r.case) if several else (lambda r: r.case[:2])
+
+
+def _label(key: tuple) -> str:
+    s, a = key[:2]
+    return f"{s[:13]:>13} {a[:5]:>5}" + (f" {key[2][:12]:>12}" if len(key) > 2 else "")
+
+
 def format_table(rows: Sequence[AccuracyRow], tol: float = Z_TOLERANCE) -> str:
-    """The z error (um) per step (rows) and scenario/algorithm (columns), then x, y, and the verdict."""
-    keys = list(dict.fromkeys((r.scenario, r.algorithm) for r in rows))
+    """The z error (um) per step (rows) and scenario/algorithm[/coupling] (columns), then x, y, and the
+    verdict (with the wall time of the verdict's run)."""
+    key_of = _case_key(rows)
+    keys = list(dict.fromkeys(key_of(r) for r in rows))
     steps = sorted({r.step for r in rows})
-    by = {(r.scenario, r.algorithm, r.step): r for r in rows}
+    by = {(*key_of(r), r.step): r for r in rows}
+    width = max(len(_label(k)) for k in keys) if keys else 19
     lines = []
     for label, attr in (("max |z_cosim - z_mono| (um)", "err_z"), ("max |x| (um)", "err_x"),
                         ("max |y| (um)", "err_y")):
         lines.append(label)
-        lines.append(f"{'h (s)':>8} | " + " | ".join(f"{s[:13]:>13} {a[:5]:>5}" for s, a in keys))
+        lines.append(f"{'h (s)':>8} | " + " | ".join(_label(k) for k in keys))
         for h in steps:
             cells = []
-            for s, a in keys:
-                r = by.get((s, a, h))
+            for key in keys:
+                r = by.get((*key, h))
                 v = "-" if r is None else ("fail" if not math.isfinite(getattr(r, attr)) else
                                            f"{getattr(r, attr) * 1e6:.4g}")
-                cells.append(f"{v:>19}")
+                cells.append(f"{v:>{width}}")
             lines.append(f"{h:>8.0e} | " + " | ".join(cells))
         lines.append("")
-    best = largest_step_within(rows, tol)
+    best = best_rows(rows, tol)
     lines.append(f"largest step with max |dz| < {tol * 1e6:g} um (and every smaller step):")
-    for (s, a), h in best.items():
-        lines.append(f"  {s:14s} {a:12s} {'none' if math.isnan(h) else f'{h:g} s'}")
+    for key, r in best.items():
+        s, a = key[:2]
+        c = f" {key[2]:17s}" if len(key) > 2 else ""
+        verdict = "none" if r is None else f"{r.step:g} s ({r.err_z * 1e6:.3g} um, {r.wall_time:.1f} s wall)"
+        lines.append(f"  {s:14s} {a:12s}{c} {verdict}")
     return "\n".join(lines)
 
 
@@ -216,14 +255,14 @@ def plot(rows: Sequence[AccuracyRow], path: Path, tol: float = Z_TOLERANCE) -> P
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    keys = list(dict.fromkeys((r.scenario, r.algorithm) for r in rows))
+    key_of = _case_key(rows)
+    keys = list(dict.fromkeys(key_of(r) for r in rows))
     fig, ax = plt.subplots(figsize=(7.5, 5))
-    for s, a in keys:
-        rs = sorted((r for r in rows if (r.scenario, r.algorithm) == (s, a) and math.isfinite(r.err_z)),
-                    key=lambda r: r.step)
+    for key in keys:
+        rs = sorted((r for r in rows if key_of(r) == key and math.isfinite(r.err_z)), key=lambda r: r.step)
         if rs:
-            ax.loglog([r.step for r in rs], [r.err_z for r in rs], "o-" if a == "gauss-seidel" else "s--",
-                      label=f"{s}, {a}")
+            ax.loglog([r.step for r in rs], [r.err_z for r in rs],
+                      "o-" if key[1] == "gauss-seidel" else "s--", label=", ".join(key))
     steps = sorted({r.step for r in rows})
     if steps:
         ref = next((r for r in sorted(rows, key=lambda r: r.step) if math.isfinite(r.err_z)), None)
@@ -255,11 +294,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rate-stop-time", type=float, default=STUDY_STOP["step_rate"],
                         help="stop time of step_rate in the study (s)")
     parser.add_argument("--quick", action="store_true", help="steps >= 1e-4 s only")
+    parser.add_argument("--couplings", nargs="+", default=[DEFAULT_COUPLING], choices=COUPLINGS,
+                        help="input couplings to compare (harness.coupling)")
     args = parser.parse_args(argv)
     steps = [h for h in args.steps if h >= 1e-4] if args.quick else args.steps
     t0 = _time.perf_counter()
     rows, _ = run_study(args.archives, args.scenarios, args.algorithms, steps,
-                        {"step_rate": args.rate_stop_time}, args.max_steps)
+                        {"step_rate": args.rate_stop_time}, args.max_steps, couplings=args.couplings)
     csv_path = write_csv(rows, args.out / "accuracy.csv")
     png = plot(rows, args.out / "accuracy.png")
     print()
