@@ -15,8 +15,14 @@ step):
 
 Both reproduce a polynomial of their order exactly (a ramp's average is its midpoint value); the
 coupling error becomes O(h^(order+1)) for smooth signals. `limited` holds a value instead (y_k)
-where the newest difference jumps: sign change or more than `JUMP_RATIO` times the previous one
-(a setpoint step, contact onset); without it an extrapolated step overshoots by half the jump.
+where the newest difference jumps: more than `JUMP_RATIO` times the previous one (a setpoint step,
+contact onset); without it an extrapolated step overshoots by half the jump.
+
+The `-ahead` couplings extrapolate only sources not yet stepped and give every input from a source
+already at t_{k+1} its newest value y_{k+1}, as the zero-order hold does (`stepped_end`): the
+Gauss-Seidel sweep keeps its semi-implicit structure in the stiff hydraulic-mechanical loop, and an
+input that feeds through to an output sets that output at t_{k+1} from the input's t_{k+1} value
+(the step average makes such an output lag by h/2). Same as the plain ones under Jacobi.
 
 Only Real links between components stepping at the base step are extrapolated; Integer/Boolean
 links and links from or to a decimated component keep the zero-order hold. The first steps use
@@ -65,11 +71,13 @@ def average_weights(nodes: tuple[int, ...]) -> tuple[float, ...]:
 
 @dataclass(frozen=True)
 class Scheme:
-    """A coupling: polynomial `order` (0 = hold) and whether jumps are held (`limited`)."""
+    """A coupling: polynomial `order` (0 = hold), whether jumps are held (`limited`), whether
+    sources already stepped give their newest value (`stepped_end`)."""
 
     name: str
     order: int
     limited: bool = False
+    stepped_end: bool = False
 
     def ahead(self, available: int) -> tuple[float, ...]:
         """Weights on y_k, y_{k-1}, ... for a source not yet stepped (`available` values known)."""
@@ -90,7 +98,8 @@ SCHEMES: dict[str, Scheme] = {
         Scheme("midpoint", 1),
         Scheme("midpoint-limited", 1, limited=True),
         Scheme("quadratic", 2),
-        Scheme("quadratic-limited", 2, limited=True),
+        Scheme("midpoint-ahead", 1, stepped_end=True),
+        Scheme("quadratic-ahead", 2, stepped_end=True),
     )
 }
 COUPLINGS = tuple(SCHEMES)
@@ -106,14 +115,16 @@ def combine(values: Sequence[np.ndarray], weights: Sequence[float]) -> np.ndarra
 
 
 def jumped(newest: np.ndarray, previous: np.ndarray, ratio: float = JUMP_RATIO) -> np.ndarray:
-    """Where the newest difference is a jump: opposite sign to, or more than `ratio` times, the
-    previous difference (a start from rest counts: previous 0, newest not)."""
-    return (newest * previous < 0) | (np.abs(newest) > ratio * np.abs(previous))
+    """Where the newest difference is a jump: more than `ratio` times the previous difference (a
+    start from rest counts: previous 0, newest not)."""
+    return np.abs(newest) > ratio * np.abs(previous)
 
 
 def coupled_value(scheme: Scheme, history: Sequence[np.ndarray], live: np.ndarray | None) -> np.ndarray:
     """The input value over [t_k, t_{k+1}]: `history` = y_k, y_{k-1}, ... (newest first, at least
     one); `live` = y_{k+1} when the source has already stepped, else None."""
+    if live is not None and scheme.stepped_end:
+        return live
     if live is None:
         values = list(history)
         weights = scheme.ahead(len(values))

@@ -40,3 +40,18 @@ def test_table_csv_and_plot(tmp_path: Path):
         rows = list(csv.DictReader(fh))
     assert len(rows) == len(ROWS) and float(rows[1]["max_err_z_m"]) == 10e-6
     assert plot(ROWS, tmp_path / "a.png").stat().st_size > 1000
+
+
+def test_the_coupling_is_a_dimension_of_the_verdict_and_the_table(tmp_path: Path):
+    rows = [
+        AccuracyRow("s", "jacobi", 1e-4, 0.4, 0.0, 0.0, 15e-6, 2.0, "ok", "zoh"),
+        AccuracyRow("s", "jacobi", 2e-4, 0.4, 0.0, 0.0, 32e-6, 1.0, "ok", "zoh"),
+        AccuracyRow("s", "jacobi", 1e-4, 0.4, 0.0, 0.0, 1e-6, 2.1, "ok", "midpoint"),
+        AccuracyRow("s", "jacobi", 2e-4, 0.4, 0.0, 0.0, 4e-6, 1.1, "ok", "midpoint"),
+    ]
+    best = largest_step_within(rows, 20e-6)
+    assert best == {("s", "jacobi", "zoh"): 1e-4, ("s", "jacobi", "midpoint"): 2e-4}
+    text = format_table(rows)
+    assert "midpoint" in text and "0.0002 s (4 um, 1.1 s wall)" in text
+    with open(write_csv(rows, tmp_path / "a.csv"), newline="") as fh:
+        assert [r["coupling"] for r in csv.DictReader(fh)] == ["zoh", "zoh", "midpoint", "midpoint"]
