@@ -106,12 +106,9 @@ COUPLINGS = tuple(SCHEMES)
 DEFAULT_COUPLING = "zoh"
 
 
-def combine(values: Sequence[np.ndarray], weights: Sequence[float]) -> np.ndarray:
-    """sum_i weights[i] * values[i] (values newest first)."""
-    out = weights[0] * values[0]
-    for w, v in zip(weights[1:], values[1:], strict=False):
-        out = out + w * v
-    return out
+@cache
+def _weight_array(scheme: Scheme, available: int, stepped: bool) -> np.ndarray:
+    return np.array(scheme.behind(available) if stepped else scheme.ahead(available))
 
 
 def jumped(newest: np.ndarray, previous: np.ndarray, ratio: float = JUMP_RATIO) -> np.ndarray:
@@ -120,21 +117,27 @@ def jumped(newest: np.ndarray, previous: np.ndarray, ratio: float = JUMP_RATIO) 
     return np.abs(newest) > ratio * np.abs(previous)
 
 
-def coupled_value(scheme: Scheme, history: Sequence[np.ndarray], live: np.ndarray | None) -> np.ndarray:
-    """The input value over [t_k, t_{k+1}]: `history` = y_k, y_{k-1}, ... (newest first, at least
-    one); `live` = y_{k+1} when the source has already stepped, else None."""
+def coupled_value(
+    scheme: Scheme, history: np.ndarray | Sequence[np.ndarray], live: np.ndarray | None
+) -> np.ndarray:
+    """The input value over [t_k, t_{k+1}]: `history` = rows y_k, y_{k-1}, ... (newest first, at
+    least one); `live` = y_{k+1} when the source has already stepped, else None."""
     if live is not None and scheme.stepped_end:
         return live
+    hist = np.asarray(history)
+    m = len(hist)
+    # written as y_k + weighted differences to y_k (the weights sum to 1): a constant stays exact
+    base = hist[0]
     if live is None:
-        values = list(history)
-        weights = scheme.ahead(len(values))
+        weights = _weight_array(scheme, m, False)
+        out = base + weights[1:] @ (hist[1 : len(weights)] - base)
+        newest, mid, old = (hist[0], hist[1], hist[2]) if m >= 3 else (None, None, None)
     else:
-        values = [live, *history]
-        weights = scheme.behind(len(history))
-    out = combine(values, weights[: len(values)])
-    if scheme.limited and len(values) >= 3 and len(weights) > 1:
-        hold = history[0]
-        out = np.where(jumped(values[0] - values[1], values[1] - values[2]), hold, out)
+        weights = _weight_array(scheme, m, True)
+        out = base + weights[0] * (live - base) + weights[2:] @ (hist[1 : len(weights) - 1] - base)
+        newest, mid, old = (live, hist[0], hist[1]) if m >= 2 else (None, None, None)
+    if scheme.limited and newest is not None and len(weights) > 1:
+        out = np.where(jumped(newest - mid, mid - old), hist[0], out)
     return out
 
 
@@ -155,7 +158,8 @@ class Extrapolation(Coupling):
             block = w.out_blocks.get("Real")
             if block is not None:
                 owner[id(block.values)] = name
-        history: dict[str, list[np.ndarray]] = {}  # source -> y_k, y_{k-1}, ... (newest first)
+        history: dict[str, np.ndarray] = {}  # source -> rows y_k, y_{k-1}, ... (newest first)
+        count = {"n": 0}  # rows of the history filled
         plans: dict[str, list[tuple]] = {}
         for name, w in ex.wiring.items():
             plan = []
@@ -164,20 +168,25 @@ class Extrapolation(Coupling):
                 if src_name is None or w.decimation != 1 or ex.wiring[src_name].decimation != 1:
                     plan.append((dst, d_idx, src, s_idx, None, False))
                     continue
-                history.setdefault(src_name, [])
+                history.setdefault(src_name, np.zeros((depth + 1, len(src))))
                 stepped = sees_new and position[src_name] < position[name]
                 plan.append((dst, d_idx, src, s_idx, src_name, stepped))
             plans[name] = plan
         sources = {n: ex.wiring[n].out_blocks["Real"].values for n in history}
         scheme = self.scheme
         state = {"k": -1}
+        ahead: dict[str, np.ndarray] = {}  # source -> its extrapolated step average (whole block)
+        behind: dict[str, np.ndarray] = {}  # source -> its interpolated step average, once stepped
 
         def snapshot() -> None:
             # first pull of base step k: every published value is still y_k
+            count["n"] = m = min(count["n"] + 1, depth + 1)
             for n, arr in sources.items():
                 hist = history[n]
-                hist.insert(0, arr.copy())
-                del hist[depth + 1 :]
+                hist[1:] = hist[:-1]
+                hist[0] = arr
+                ahead[n] = coupled_value(scheme, hist[:m], None)
+            behind.clear()
 
         def pull(name: str) -> None:
             if ex.k != state["k"]:
@@ -187,9 +196,13 @@ class Extrapolation(Coupling):
             for dst, d_idx, src, s_idx, src_name, stepped in plans[name]:
                 if src_name is None:
                     dst[d_idx] = src[s_idx]
-                    continue
-                hist = [h[s_idx] for h in history[src_name]]
-                dst[d_idx] = coupled_value(scheme, hist, src[s_idx] if stepped else None)
+                elif not stepped:
+                    dst[d_idx] = ahead[src_name][s_idx]
+                else:
+                    value = behind.get(src_name)
+                    if value is None:  # the source has published y_{k+1} (earlier in the order)
+                        value = behind[src_name] = coupled_value(scheme, history[src_name][: count["n"]], src)
+                    dst[d_idx] = value[s_idx]
             # as Execution.pull: the overrides win over the connections, then the inputs are written
             for arr, idx, value in w.overrides.values():
                 arr[idx] = value
