@@ -1,5 +1,6 @@
-"""The default coupling (harness.coupling.DEFAULT_COUPLING) at the archive's default step keeps the
-co-simulated z within 1 % of the move of the monolithic Radau reference, with both algorithms.
+"""The default coupling (harness.coupling.DEFAULT_COUPLING), and the recommended one, at the archive's
+default step keep the co-simulated z within 1 % of the move of the monolithic Radau reference, with
+both algorithms.
 
 Cheap setting: step_force_ff to 0.13 s (the move starts at 0.1 s; its z error peaks during the rise,
 about 10-20 ms later). The reference is a different path of computation (one stiff ODE, Radau, tight
@@ -19,14 +20,18 @@ from studies.scenario_values import read_system
 STOP = 0.13
 
 
+#: the default, and the coupling the accuracy study recommends (harness.coupling)
+CANDIDATES = list(dict.fromkeys([DEFAULT_COUPLING, "midpoint-ahead"]))
+
+
 @pytest.mark.slow
-def test_default_coupling_within_one_percent_of_the_move_for_both_algorithms():
+@pytest.mark.parametrize("coupling", CANDIDATES)
+def test_coupling_within_one_percent_of_the_move_for_both_algorithms(coupling):
     archive = archive_path("step_force_ff")
     model = MonolithicModel(read_system(archive))
     reference = model.simulate(STOP, interval=1e-4)
     for algorithm in ("gauss-seidel", "jacobi"):
-        row = cosim_error(archive, reference, model.spec.step_size, algorithm, STOP,
-                          coupling=DEFAULT_COUPLING)
+        row = cosim_error(archive, reference, model.spec.step_size, algorithm, STOP, coupling=coupling)
         assert row.status == "ok", row
         assert row.err_z < Z_TOLERANCE, (algorithm, row.err_z)
         assert row.err_z > 0.0  # a real comparison, not a copy of the reference
