@@ -9,7 +9,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 
 from harness.errors import HarnessError, ProblemsError
-from harness.ssp import NS, SSD_NAME, _resolve_source, parse_xml, schema_problems
+from harness.ssp import NS, SSD_NAME, parse_xml, resolve_source, schema_problems
 
 FMU_PREFIX = "resources/"
 
@@ -57,7 +57,7 @@ def pack_scenario(ssd_dir_or_file: Path | str, fmu_dir: Path | str, out_path: Pa
         if source is None:
             continue
         where = f"ParameterBinding (line {binding.sourceline})"
-        target = _resolve_source(ssd.parent, source)
+        target = resolve_source(ssd.parent, source)
         if target is None:
             raise HarnessError(
                 f"source {source!r} must be a relative path below the SSD's folder", label, where
