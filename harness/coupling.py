@@ -158,34 +158,45 @@ class Extrapolation(Coupling):
             block = w.out_blocks.get("Real")
             if block is not None:
                 owner[id(block.values)] = name
-        history: dict[str, np.ndarray] = {}  # source -> rows y_k, y_{k-1}, ... (newest first)
-        count = {"n": 0}  # rows of the history filled
+        def extrapolated(w, src_name) -> bool:
+            return src_name is not None and w.decimation == 1 and ex.wiring[src_name].decimation == 1
+
+        # one history for all sources: columns [offset, offset + n) hold one source's Real outputs
+        names = list(dict.fromkeys(
+            owner[id(src)] for w in ex.wiring.values() for _d, _i, src, _s in w.links
+            if extrapolated(w, owner.get(id(src)))
+        ))
+        sources = [ex.wiring[n].out_blocks["Real"].values for n in names]
+        columns, offset = {}, 0
+        for n, arr in zip(names, sources, strict=True):
+            columns[n] = slice(offset, offset + len(arr))
+            offset += len(arr)
+        history = np.zeros((depth + 1, offset))  # rows y_k, y_{k-1}, ... (newest first)
         plans: dict[str, list[tuple]] = {}
         for name, w in ex.wiring.items():
             plan = []
             for dst, d_idx, src, s_idx in w.links:
                 src_name = owner.get(id(src))
-                if src_name is None or w.decimation != 1 or ex.wiring[src_name].decimation != 1:
+                if not extrapolated(w, src_name):
                     plan.append((dst, d_idx, src, s_idx, None, False))
                     continue
-                history.setdefault(src_name, np.zeros((depth + 1, len(src))))
                 stepped = sees_new and position[src_name] < position[name]
-                plan.append((dst, d_idx, src, s_idx, src_name, stepped))
+                col = columns[src_name]
+                where = s_idx if stepped else _shifted(s_idx, col.start)
+                plan.append((dst, d_idx, src, where, col, stepped))
             plans[name] = plan
-        sources = {n: ex.wiring[n].out_blocks["Real"].values for n in history}
         scheme = self.scheme
-        state = {"k": -1}
-        ahead: dict[str, np.ndarray] = {}  # source -> its extrapolated step average (whole block)
-        behind: dict[str, np.ndarray] = {}  # source -> its interpolated step average, once stepped
+        state = {"k": -1, "n": 0}  # the base step seen last; rows of the history filled
+        ahead = np.zeros(offset)  # every source's extrapolated step average
+        behind: dict[int, np.ndarray] = {}  # source column start -> its interpolated step average
 
         def snapshot() -> None:
             # first pull of base step k: every published value is still y_k
-            count["n"] = m = min(count["n"] + 1, depth + 1)
-            for n, arr in sources.items():
-                hist = history[n]
-                hist[1:] = hist[:-1]
-                hist[0] = arr
-                ahead[n] = coupled_value(scheme, hist[:m], None)
+            state["n"] = m = min(state["n"] + 1, depth + 1)
+            history[1:] = history[:-1]
+            if sources:
+                np.concatenate(sources, out=history[0])
+            ahead[:] = coupled_value(scheme, history[:m], None)
             behind.clear()
 
         def pull(name: str) -> None:
@@ -193,16 +204,16 @@ class Extrapolation(Coupling):
                 state["k"] = ex.k
                 snapshot()
             w = ex.wiring[name]
-            for dst, d_idx, src, s_idx, src_name, stepped in plans[name]:
-                if src_name is None:
-                    dst[d_idx] = src[s_idx]
+            for dst, d_idx, src, where, col, stepped in plans[name]:
+                if col is None:
+                    dst[d_idx] = src[where]
                 elif not stepped:
-                    dst[d_idx] = ahead[src_name][s_idx]
+                    dst[d_idx] = ahead[where]
                 else:
-                    value = behind.get(src_name)
+                    value = behind.get(col.start)
                     if value is None:  # the source has published y_{k+1} (earlier in the order)
-                        value = behind[src_name] = coupled_value(scheme, history[src_name][: count["n"]], src)
-                    dst[d_idx] = value[s_idx]
+                        value = behind[col.start] = coupled_value(scheme, history[: state["n"], col], src)
+                    dst[d_idx] = value[where]
             # as Execution.pull: the overrides win over the connections, then the inputs are written
             for arr, idx, value in w.overrides.values():
                 arr[idx] = value
@@ -212,6 +223,13 @@ class Extrapolation(Coupling):
                 block.write()
 
         return pull
+
+
+def _shifted(idx, offset: int):
+    """An index (slice or array) into one source's outputs, as an index into the joint history."""
+    if isinstance(idx, slice):
+        return slice(idx.start + offset, idx.stop + offset)
+    return np.asarray(idx) + offset
 
 
 def make_coupling(name: str) -> Coupling:
