@@ -123,3 +123,23 @@ def test_quadratic_beats_midpoint_beats_zoh_on_the_ode():
     for algorithm in (Jacobi, GaussSeidel):
         e = {c: _oscillator(algorithm, c, 0.01) for c in ("zoh", "midpoint", "quadratic")}
         assert e["quadratic"] < e["midpoint"] < e["zoh"] / 10, e
+
+
+def test_links_from_a_decimated_component_keep_the_hold():
+    seen = {}
+    for name in ("zoh", "midpoint"):
+        log: list = []
+        src, sink = _ramp_source(log), _sink(log)
+        coupling = ZeroOrderHold() if name == "zoh" else make_coupling(name)
+        ex = Execution([src, sink], [Connection("src", "y", "sink", "u")], 0.1, 0.0, Jacobi(coupling),
+                       decimation={"src": 2})
+        ex.initialize(1.0)
+        ex.run(10)
+        seen[name] = sink.state["seen"]
+    assert seen["midpoint"] == seen["zoh"]
+
+
+def test_an_unknown_coupling_is_refused_by_name():
+    with pytest.raises(ValueError, match="unknown coupling 'cubic'"):
+        make_coupling("cubic")
+    assert isinstance(make_coupling("zoh"), ZeroOrderHold)
