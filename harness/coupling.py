@@ -7,7 +7,7 @@ the constant that best matches the source over the coming step [t_k, t_k + h] --
 estimated from a polynomial through the recent published values (Lagrange, then integrated over the
 step):
 
-* a source not yet stepped (Jacobi; Gauss-Seidel links to a component earlier in the order, and
+* a source not yet stepped (Jacobi; Gauss-Seidel links from a component later in the order, and
   self-links): nodes y_k, y_{k-1}, ... (extrapolation, the Adams-Bashforth weights);
   order 1 ("midpoint"): y_k + (y_k - y_{k-1}) / 2, the value at the middle of the step;
 * a source already at t_{k+1} (Gauss-Seidel, source earlier in the order): nodes y_{k+1}, y_k, ...
