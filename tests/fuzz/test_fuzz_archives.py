@@ -130,8 +130,13 @@ def test_the_limit_holds_in_total_over_several_archives():
     assert "for the whole run" in str(results[2])
 
 
-def test_one_fmu_named_by_several_spellings_is_extracted_once(tmp_path):
+@pytest.mark.parametrize("cache", ["off", "on"])
+def test_one_fmu_named_by_several_spellings_is_extracted_once(tmp_path, monkeypatch, cache):
     from fuzz_support import SSD, SSD_FIELDS, SSV, SSV_FIELDS
+
+    from harness.extract_cache import CACHE_ENV
+
+    monkeypatch.setenv(CACHE_ENV, "off" if cache == "off" else str(tmp_path / "cache"))
 
     root = tmp_path / "arch"
     (root / "resources").mkdir(parents=True)
@@ -144,7 +149,8 @@ def test_one_fmu_named_by_several_spellings_is_extracted_once(tmp_path):
     work = tmp_path / "work"
     budget = ExtractionBudget(max_bytes=4 << 20)  # room for one copy only
     _, problems = load_models(scenario, work, budget)
-    assert len(list((work / "fmus").iterdir())) == 1
+    extracted = work / "fmus" if cache == "off" else tmp_path / "cache" / "fmus"
+    assert len([p for p in extracted.iterdir() if p.is_dir()]) == 1
     assert all("bytes unpacked" not in str(p) for p in problems), problems  # one copy, under the limit
     assert budget.bytes_left == (4 << 20) - (3 << 20)
 
