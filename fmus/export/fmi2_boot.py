@@ -5,7 +5,7 @@ once per FMU binary (it is never imported, so two builds' copies cannot shadow e
 
 * `load_slave_class(resources, guid)`: the FMU's slave class, after checking the GUID the host
   passed against the one the FMU was built with. The bundled packages carry FMU-unique names
-  (`harness build` renames them, see harness/fmi_export.py), so every FMU, and every build of it,
+  (`harness build` renames them, see buildtools/fmi_export.py), so every FMU, and every build of it,
   imports its own code in a process that loads several.
 * `describe_exception(exc)`: one bounded line for the host's log: type, message, where.
 """
