@@ -9,8 +9,8 @@ The source tree is parsed (ast) and three kinds of spelling are refused:
 * a `Connection(...)` built from string literals (use the vocabulary's connection functions).
 
 The signal names the scan knows are written here by hand, not imported, so a name the vocabulary
-drops or renames is still found. To extend the rule to a folder, add it to `SCANNED` (fmus/ joins
-once its variable tables read the vocabulary); `ALLOWED` lists the files the rule does not apply to.
+drops or renames is still found. To extend the rule to a folder, add it to
+`SCANNED`; `ALLOWED` lists the files the rule does not apply to.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 #: folders (and files) whose Python sources must not spell names or connections
-SCANNED = ("harness", "studies", "bench", "ssp", "buildtools")
+SCANNED = ("harness", "studies", "bench", "ssp", "buildtools", "fmus")
 #: the one module that spells them
 ALLOWED = {Path("fmus/common/vocabulary.py")}
 

@@ -47,9 +47,10 @@ from fmus.common.jit import AVAILABLE, stable_cache_jit
 from fmus.common.kinematics import Geometry, forward_kinematics
 from fmus.common.limb_kernel import LimbKernel
 from fmus.common.parameters import REFERENCE
+from fmus.common.vocabulary import POSE
 from fmus.controllers.force_controller.feedforward import EstimationWindow, GravityEstimator
 
-AXES = ("x", "y", "z", "alpha", "beta", "gamma")
+AXES = POSE
 
 #: the inputs the law kernel checks for finiteness, in its order (status NOT_FINITE + index)
 _CHECKED = ("pose", "twist", "pose_d", "twist_d", "F_meas", "Ldot")

@@ -35,10 +35,11 @@ from fmus.common.errors import ModelError
 from fmus.common.jit import stable_cache_jit
 from fmus.common.parameters import REFERENCE
 from fmus.common.time_rule import reached
+from fmus.common.vocabulary import POSE
 
 STEP, SMOOTH, SINE = 0, 1, 2
 PROFILES = {STEP: "step", SMOOTH: "smooth point-to-point (quintic)", SINE: "sine"}
-AXES = ("x", "y", "z", "alpha", "beta", "gamma")
+AXES = POSE
 
 _NOMINAL = tuple(float(v) for v in REFERENCE.nominal_pose)
 #: The paper's move: z from 1.400 m to 1.402 m (its (0,0,140.0) -> (0,0,140.2) read as cm).
