@@ -5,8 +5,8 @@ several, the closest), laid out as `repr` does: positional when the decimal expo
 [-4, 16), else `d.ddde+XX` with at least two exponent digits; `inf`, `-inf`, `nan`, `-0.0`.
 The shortest digits come from the Ryu algorithm (Ulf Adams, "Ryu: fast float-to-string
 conversion", PLDI 2018; the d2s routine with its full tables, which are computed here from their
-definition with Python integers), written with 64-bit halves for numba. The 128-bit products
-are emulated with 32-bit limbs.
+definition with Python integers), in numba's uint64 arithmetic; its 128-bit products are
+emulated with 32-bit limbs.
 
 `format_block(times, values)` gives the CSV lines of a block (time then the values, `,` between,
 `\\n` after each row). numba missing or disabled (`STEWART_NO_NUMBA=1`): `AVAILABLE` is False and
