@@ -70,7 +70,7 @@ def _print_summary(result) -> None:
     print(f"wrote {result.output} ({result.rows} rows, {len(result.columns) - 1} variables)")
     print(
         f"simulated {result.start_time:g} .. {result.end_time:g} s in {result.steps_done} steps of "
-        f"{result.step:g} s ({result.algorithm}; order {', '.join(result.order)})"
+        f"{result.step:g} s ({result.algorithm}, {result.coupling} coupling; order {', '.join(result.order)})"
     )
     rtf = result.real_time_factor
     print(f"wall time {result.wall_time:.3f} s, real-time factor {rtf:.3g} (wall / simulated time)")
@@ -155,7 +155,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     p.add_argument("--coupling", choices=COUPLINGS, default=DEFAULT_COUPLING,
                    help="input coupling over a step: zoh holds the published values, midpoint/quadratic "
-                   "set their step average extrapolated from the last ones (-limited: not across jumps)")
+                   "set their step average extrapolated from the last ones (-limited: not across jumps); "
+                   "default auto: zoh for gauss-seidel, midpoint for jacobi")
     p.add_argument("--output", type=Path, help="output file, format by extension: .csv or .parquet "
                    "(pip extra [parquet]); default: <archive>.csv next to the archive")
     p.add_argument("--interval", type=_positive_float, help="output interval in s (a multiple of the step)")

@@ -102,8 +102,27 @@ SCHEMES: dict[str, Scheme] = {
         Scheme("quadratic-ahead", 2, stepped_end=True),
     )
 }
-COUPLINGS = tuple(SCHEMES)
-DEFAULT_COUPLING = "zoh"
+#: "auto": the coupling each algorithm runs best with (measured, README "Accuracy"). Gauss-Seidel keeps
+#: the hold: its feedback links see y_{k+1} from the components stepped before them, and
+#: extrapolating the others (midpoint-ahead) lowers the z error of the move but damps a growing
+#: oscillation (the rate scheme at 1.5 x its gain margin: growth 3.3 at every step with the hold,
+#: 1.8 / 0.93 / 0.28 at 2.5e-4 / 5e-4 / 1e-3 s with midpoint-ahead). Jacobi takes the midpoint:
+#: with the hold it delays every link by a step and calls the rate loop unstable at 0.8 x its
+#: margin (growth 1.3 / 4.2 at 2.5e-4 / 5e-4 s); with the midpoint it agrees with Gauss-Seidel
+#: (0.41 and 3.35 at every step) and its z error falls at second order.
+AUTO = "auto"
+AUTO_COUPLING = {"gauss-seidel": "zoh", "jacobi": "midpoint"}
+COUPLINGS = (AUTO, *SCHEMES)
+DEFAULT_COUPLING = AUTO
+
+
+def resolve_coupling(name: str, algorithm: str) -> str:
+    """The concrete coupling `name` means under `algorithm` ("auto": AUTO_COUPLING)."""
+    if name == AUTO:
+        if algorithm not in AUTO_COUPLING:
+            raise ValueError(f"no automatic coupling for algorithm {algorithm!r}")
+        return AUTO_COUPLING[algorithm]
+    return name
 
 
 @cache

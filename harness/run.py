@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness import signals
-from harness.coupling import COUPLINGS, make_coupling
+from harness.coupling import COUPLINGS, DEFAULT_COUPLING, make_coupling, resolve_coupling
 from harness.errors import HarnessError, Problem, ProblemsError, say
 from harness.guards import PlausibilityGuard, stroke_rules
 from harness.master import (
@@ -55,8 +55,9 @@ class RunOptions:
     stop_time: float | None = None
     step: float | None = None
     algorithm: str = "gauss-seidel"
-    #: input coupling (harness.coupling.COUPLINGS); "zoh" = hold the published values
-    coupling: str = "zoh"
+    #: input coupling (harness.coupling.COUPLINGS); "zoh" = hold the published values, "auto" = the
+    #: algorithm's own (hold for Gauss-Seidel, midpoint for Jacobi)
+    coupling: str = DEFAULT_COUPLING
     output: Path | None = None
     interval: float | None = None
     variables: Sequence[str] | None = None
@@ -86,6 +87,7 @@ class RunResult:
     metrics: PoseStepMetrics | None = None
     plot: Path | None = None
     units: dict[str, str | None] | None = None  # column -> modelDescription unit
+    coupling: str = DEFAULT_COUPLING
 
 
 @dataclass
@@ -344,7 +346,7 @@ def simulate_prepared(
     observers: Sequence[object] = (),
     events: Sequence[InputOverride] = (),
     overrides: Sequence[tuple[str, str, object]] = (),
-    coupling: str = "zoh",
+    coupling: str = DEFAULT_COUPLING,
 ) -> Outcome:
     """Instantiate the components of a prepared archive, apply its parameters (then `overrides`,
     (component, parameter, value) triples), initialise, step to `stop_time` and terminate.
@@ -364,7 +366,7 @@ def _simulate(
     observers: Sequence[object],
     events: Sequence[InputOverride],
     overrides: Sequence[tuple[str, str, object]],
-    coupling: str = "zoh",
+    coupling: str = DEFAULT_COUPLING,
 ) -> Outcome:
     from harness.fmu import FmuSlave
 
@@ -388,7 +390,7 @@ def _simulate(
         for s in slaves:
             s.free()
         raise
-    master = ALGORITHMS[algorithm](make_coupling(coupling))
+    master = ALGORITHMS[algorithm](make_coupling(resolve_coupling(coupling, algorithm)))
     ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
     variables = {s.name: s.variables for s in slaves}
     ex.add_observer(PlausibilityGuard(stroke_rules(variables, parameters, prep.connections)))
@@ -482,6 +484,7 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         outcome.order,
         outcome.wall_time,
         outcome.wall_time / (end_time - prep.start) if end_time > prep.start else math.inf,
+        coupling=resolve_coupling(options.coupling, options.algorithm),
     )
     if written is not None and recorder.rows >= 2:
         result.metrics = _metrics_from_csv(written, recorder.columns)

@@ -49,10 +49,16 @@ PAPER = {"paper_step_rate": "step_rate", "paper_step_force": "step_force",
          "paper_step_force_ff": "step_force_ff"}
 STOP_TIME.update({"paper_step_rate": 0.6, "paper_step_force": 0.4, "paper_step_force_ff": 0.4})
 #: s: the largest steps that keep the co-simulated z within 1 % of the move (20 um) of the monolithic
-#: reference at all times for both master algorithms (`python -m studies.accuracy`, README Results):
-#: the rate scheme 5e-4 s (Jacobi diverges at 1e-3 s), the force schemes 1e-4 s (Jacobi: 32 um at 2e-4 s).
-BASE_STEP = {"step_rate": 5e-4, "step_force": 1e-4, "step_force_ff": 1e-4}
+#: reference at all times for both master algorithms with the default coupling (harness.coupling,
+#: midpoint-ahead; `python -m studies.accuracy --couplings zoh midpoint-ahead`, README Accuracy):
+#: the rate scheme 1e-3 s (Gauss-Seidel 9.6 um, Jacobi 5.8 um; with the hold Jacobi diverges there),
+#: the force schemes 1e-4 s (Jacobi: 23-32 um at 2e-4 s whatever the coupling; Gauss-Seidel alone
+#: would stay within 20 um up to 5e-4 s). The calibrated rate set is faster: Gauss-Seidel needs
+#: PAPER_RATE_STEP (24.5 um at 5e-4 s).
+BASE_STEP = {"step_rate": 1e-3, "step_force": 1e-4, "step_force_ff": 1e-4}
 BASE_STEP.update({paper: BASE_STEP[ref] for paper, ref in PAPER.items()})
+PAPER_RATE_STEP = 2.5e-4
+BASE_STEP["paper_step_rate"] = PAPER_RATE_STEP
 
 
 
@@ -193,9 +199,11 @@ WRENCH_SETPOINT = Model(vocab.WRENCH_SETPOINT.name, WRENCH_SETPOINT_VARIABLES)
 FORCE_SCENARIOS = ("contact_force", "contact_rate", "reduced_gravity", "reduced_gravity_rate")
 FORCE_STOP_TIME = {"contact_force": 0.7, "contact_rate": 1.5, "reduced_gravity": 0.5,
                    "reduced_gravity_rate": 0.5}
-#: the steps of the paper's move per scheme (BASE_STEP): the force scheme 1e-4 s, the rate scheme 5e-4 s
-FORCE_BASE_STEP = {"contact_force": 1e-4, "contact_rate": 5e-4, "reduced_gravity": 1e-4,
-                   "reduced_gravity_rate": 5e-4}
+#: the steps of the paper's move per scheme (BASE_STEP), measured on these scenarios too (max |dz|
+#: against the monolithic reference, default coupling): contact_force 1e-4 s (16.8 / 3.1 um), contact_rate
+#: 1e-3 s (0.12 / 1.2 um), reduced_gravity_rate 1e-3 s (0.75 / 0.34 um), Gauss-Seidel / Jacobi
+FORCE_BASE_STEP = {"contact_force": 1e-4, "contact_rate": 1e-3, "reduced_gravity": 1e-4,
+                   "reduced_gravity_rate": 1e-3}
 #: the contact: a ceiling 1 mm above the tool point (0.1 m above the CoM) at the nominal pose
 CONTACT_GAP = 1e-3
 CONTACT_STIFFNESS = 1e7  # N/m

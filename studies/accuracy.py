@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from fmus.common.vocabulary import POSE
-from harness.coupling import COUPLINGS, DEFAULT_COUPLING
+from harness.coupling import COUPLINGS, DEFAULT_COUPLING, resolve_coupling
 from harness.errors import HarnessError
 from harness.run import RunOptions, run_scenario
 from studies.monolithic import MonolithicModel, MonolithicResult
@@ -91,6 +91,7 @@ def cosim_error(
     archive = Path(archive)
     name = scenario or archive.name.removesuffix(".ssp")
     stop = float(stop_time if stop_time is not None else reference.time[-1])
+    coupling = resolve_coupling(coupling, algorithm)  # the rows name the coupling that ran
     with tempfile.TemporaryDirectory(prefix="accuracy_") as tmp:
         out = Path(tmp) / "run.csv"
         options = RunOptions(

@@ -38,7 +38,8 @@ def test_run_gauss_seidel_matches_the_analytic_chain(chain_ssp: Path):
 
 def test_run_jacobi_delays_each_connection_by_one_step(chain_ssp: Path, tmp_path: Path):
     out = tmp_path / "j.csv"
-    proc = run_cli("run", chain_ssp, "--algorithm", "jacobi", "--output", out, "--quiet")
+    proc = run_cli("run", chain_ssp, "--algorithm", "jacobi", "--coupling", "zoh", "--output", out,
+                   "--quiet")
     assert proc.returncode == 0, proc.stderr
     cols = read_csv(out)
     t = cols["time"]
@@ -144,6 +145,7 @@ def test_libcosim_reads_the_archive_and_agrees_with_jacobi(chain_ssp: Path, tmp_
     assert proc.returncode == 0, proc.stderr[-2000:]
     lag_libcosim = float(proc.stdout.strip().splitlines()[-1])
     out = tmp_path / "j.csv"
-    run = run_cli("run", chain_ssp, "--algorithm", "jacobi", "--stop-time", "0.5", "--output", out, "--quiet")
+    run = run_cli("run", chain_ssp, "--algorithm", "jacobi", "--coupling", "zoh", "--stop-time", "0.5",
+                  "--output", out, "--quiet")
     assert run.returncode == 0, run.stderr
     assert abs(read_csv(out)["lag.y"][-1] - lag_libcosim) < 1e-12

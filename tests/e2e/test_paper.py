@@ -34,7 +34,7 @@ def results(tmp_path_factory):
     if missing:
         pytest.skip(f"scenario archives not built ({missing[0]}): run `make build`")
     out = tmp_path_factory.mktemp("paper")
-    return {r.name: r for r in compare(archives, out, interval=5e-4, progress=False)}
+    return {r.name: r for r in compare(archives, out, interval=1e-3, progress=False)}
 
 
 def test_force_scheme_settles_faster_than_the_rate_scheme(results):
@@ -73,9 +73,11 @@ def test_gravity_feed_forward_removes_the_sag(results):
     assert abs(sse) < 0.1 * abs(results["step_force"].metrics.step.steady_state_error)
 
 
-def test_rate_scheme_goes_unstable_above_its_gain_margin(tmp_path):
-    """The linearised analysis puts the rate loop's stability limit at kp_crit (README); above it the
-    co-simulated platform diverges, below it stays bounded."""
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_rate_scheme_goes_unstable_above_its_gain_margin(tmp_path, algorithm):
+    """The linearised (continuous) analysis puts the rate loop's stability limit at kp_crit (README);
+    above it the co-simulated platform diverges, below it stays bounded, with either algorithm at its
+    default coupling (Jacobi with the hold calls the loop unstable already at 0.8 kp_crit)."""
     from fmus.controllers.design.gains import DEFAULT_RATE_GAINS
     from fmus.controllers.design.linear_analysis import rate_gain_margin
 
@@ -88,6 +90,7 @@ def test_rate_scheme_goes_unstable_above_its_gain_margin(tmp_path):
     def growth(kp_factor: float) -> float:
         """Peak-to-peak x in [0.8, 0.9] s over that in [0.2, 0.3] s: > 1 for a growing oscillation."""
         options = RunOptions(stop_time=0.9, output=tmp_path / f"kp{kp_factor:.3g}.csv", progress=False,
+                             algorithm=algorithm,
                              variables=["platform.x", "platform.z", "setpoint.*_d"], interval=1e-3,
                              sets=[f"controller.kp={DEFAULT_RATE_GAINS.kp * kp_factor!r}"])
         try:

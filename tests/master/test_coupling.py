@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from master_mocks import MockSlave
 
-from harness.coupling import COUPLINGS, SCHEMES, average_weights, coupled_value, make_coupling
+from harness.coupling import SCHEMES, average_weights, coupled_value, make_coupling, resolve_coupling
 from harness.master import Connection, Execution, GaussSeidel, Jacobi, ZeroOrderHold
 
 
@@ -22,7 +22,7 @@ def test_weights_are_the_adams_coefficients():
     assert np.allclose(average_weights((1, 0, -1)), (5 / 12, 8 / 12, -1 / 12))
 
 
-@pytest.mark.parametrize("name", [n for n in COUPLINGS if n != "zoh"])
+@pytest.mark.parametrize("name", [n for n in SCHEMES if n != "zoh"])
 def test_a_polynomial_of_the_order_has_its_exact_step_average(name):
     scheme = SCHEMES[name]
     coef = np.array([0.3, -1.7, 2.9])[: scheme.order + 1]
@@ -143,3 +143,11 @@ def test_an_unknown_coupling_is_refused_by_name():
     with pytest.raises(ValueError, match="unknown coupling 'cubic'"):
         make_coupling("cubic")
     assert isinstance(make_coupling("zoh"), ZeroOrderHold)
+
+
+def test_auto_is_the_hold_for_gauss_seidel_and_the_midpoint_for_jacobi():
+    assert resolve_coupling("auto", "gauss-seidel") == "zoh"
+    assert resolve_coupling("auto", "jacobi") == "midpoint"
+    assert resolve_coupling("quadratic", "jacobi") == "quadratic"
+    with pytest.raises(ValueError, match="no automatic coupling"):
+        resolve_coupling("auto", "newton")

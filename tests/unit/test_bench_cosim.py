@@ -83,7 +83,7 @@ def test_timing_proxies_see_every_component_and_change_nothing(tmp_path):
     n = 5
 
     def options(name: str) -> RunOptions:
-        return RunOptions(stop_time=n * 5e-4, output=tmp_path / name, progress=False)
+        return RunOptions(stop_time=n * 1e-3, output=tmp_path / name, progress=False)  # the archive's step
 
     plain = run_scenario(archive, options("plain.csv"))
     timers = Timers()
