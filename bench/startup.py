@@ -81,7 +81,8 @@ def phases(python: str, archive: Path, output: Path, env: dict[str, str]) -> lis
     out = subprocess.run([python, "-c", _PHASES_CHILD, str(archive), str(output)], env=env, check=True,
                          capture_output=True, text=True).stdout
     wall = time.perf_counter() - t0
-    rows = [(name, float(sec)) for name, sec in (line.rsplit("\t", 1) for line in out.splitlines() if "\t" in line)]
+    pairs = (line.rsplit("\t", 1) for line in out.splitlines() if "\t" in line)
+    rows = [(name, float(sec)) for name, sec in pairs]
     inside = sum(sec for name, sec in rows if name in ("import harness.cli", "harness.cli.main total"))
     return [("whole process (wall)", wall), ("interpreter start + exit", wall - inside), *rows]
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import os
 import sys
 from collections.abc import Sequence
@@ -269,6 +270,10 @@ def entry() -> None:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     with contextlib.suppress(OSError, ValueError, AttributeError):
         sys.stderr.flush()
+    # the interpreter's shutdown runs full garbage collections over every live object (numba's
+    # types, each FMU's modules): ~0.4 s of a short run. Everything is written and closed by now and
+    # the process ends, so move the survivors out of the collector's reach (destructors still run).
+    gc.freeze()
     sys.exit(code)
 
 

@@ -20,9 +20,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from scipy.linalg import expm
-
 SERVO = 1
 PROPORTIONAL = 2
 VALVE_TYPES = {SERVO: "two-stage servovalve", PROPORTIONAL: "proportional valve"}
@@ -51,6 +48,16 @@ def spool_rates(
     return (target - xs) / tau_v, 0.0
 
 
+def _servo_expm(w: float, z: float, h: float) -> tuple[float, float, float, float]:
+    """expm(A h) of the servovalve's spool, A = [[0, 1], [-w^2, -2 z w]], row-major (scipy imported
+    here, on the servovalve's first step, not with the module)."""
+    import numpy as np
+    from scipy.linalg import expm
+
+    m = expm(np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]]) * h)
+    return float(m[0, 0]), float(m[0, 1]), float(m[1, 0]), float(m[1, 1])
+
+
 class SpoolTransition:
     """Exact zero-order-hold transition of the spool over a step `h` (cached per step size)."""
 
@@ -66,8 +73,7 @@ class SpoolTransition:
         if phi is None:
             if self.valve_type == SERVO:
                 w, z = self.omega_v, self.zeta_v
-                m = expm(np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]]) * h)
-                phi = (float(m[0, 0]), float(m[0, 1]), float(m[1, 0]), float(m[1, 1]))
+                phi = _servo_expm(w, z, h)
             else:
                 phi = (math.exp(-h / self.tau_v), 0.0, 0.0, 0.0)
             if len(self._cache) > 16:
