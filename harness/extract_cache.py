@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import compileall
 import contextlib
+import functools
 import hashlib
 import json
 import os
@@ -201,15 +202,23 @@ def _crc32(path: str) -> int:
 
 
 # ---------------------------------------------------------------- schema validation, once per content
+@functools.cache
+def _fmpy_version() -> str | None:
+    """fmpy's installed version (read once per process: a metadata scan costs ~5 ms)."""
+    try:
+        from importlib.metadata import version
+
+        return version("fmpy")
+    except Exception:  # noqa: BLE001 - no version known
+        return None
+
+
 def _valid_marker(model_description: bytes) -> Path | None:
     root = cache_root()
     if root is None:
         return None
-    try:
-        from importlib.metadata import version
-
-        fmpy_version = version("fmpy")
-    except Exception:  # noqa: BLE001 - no version known: no memo
+    fmpy_version = _fmpy_version()
+    if fmpy_version is None:  # no version known: no memo
         return None
     key = hashlib.sha256(f"fmpy {fmpy_version}\n".encode() + model_description).hexdigest()
     return root / "valid" / key

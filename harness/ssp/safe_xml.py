@@ -39,8 +39,18 @@ def _schema(name: str) -> etree.XMLSchema:
 
 
 def schema_problems(tree: etree._ElementTree, schema: str, label: str) -> list[Problem]:
-    """Validate against an SSP 1.0 schema (`SystemStructureDescription.xsd` ...): one Problem per error."""
+    """Validate against an SSP 1.0 schema (`SystemStructureDescription.xsd` ...): one Problem per error.
+
+    A document that passed before (the same serialised tree, the same schema of the same fmpy) is
+    not validated again: loading the schemas is most of a warm `harness run`'s archive check
+    (memo in harness.extract_cache, beside the modelDescriptions'; none when the cache is off)."""
+    from harness.extract_cache import known_valid, remember_valid
+
+    key = f"SSP schema {schema}\n".encode() + etree.tostring(tree)
+    if known_valid(key):
+        return []
     validator = _schema(schema)
     if validator.validate(tree):
+        remember_valid(key)
         return []
     return [Problem(label, f"line {e.line}", f"schema violation: {e.message}") for e in validator.error_log]
