@@ -54,7 +54,9 @@ def timed(owner, attr, label):
     setattr(owner, attr, wrapper)
 import harness.cli
 rows.append(("import harness.cli", time.perf_counter() - T0))
+t = time.perf_counter()
 import harness.run, harness.fmu, harness.master.execution as ex, harness.recorder as rec
+rows.append(("import harness.run (main imports it for `run`)", time.perf_counter() - t))
 timed(harness.run, "prepare", "archive read + checks (prepare)")
 timed(harness.fmu.FmuSlave, "__init__", lambda a: "FMU load + instantiate: " + a[1])
 timed(ex.Execution, "initialize", "initialize (all components)")
@@ -63,14 +65,20 @@ timed(ex.Execution, "terminate", "terminate")
 timed(rec.Recorder, "commit", "CSV commit")
 try:
     import numba.core.caching as nc
-    timed(nc.Cache, "load_overload", lambda a: "  numba cache load: " + a[0]._name)
+    def kernel(a):
+        name = a[0]._name  # "<function f at 0x...>"
+        return "  numba cache load: " + (name.split()[1] if name.startswith("<function") else name)
+    timed(nc.Cache, "load_overload", kernel)
 except ImportError:
     pass
-t = time.perf_counter()
-code = harness.cli.main(["run", sys.argv[1], "--quiet", "--stop-time", "0.01", "--output", sys.argv[2]])
-rows.append(("harness.cli.main total", time.perf_counter() - t))
-for name, sec in rows:
-    print(f"{name}\t{sec:.4f}")
+timed(harness.cli, "main", "harness.cli.main (less the import above)")
+sys.argv = ["harness", "run", sys.argv[1], "--quiet", "--stop-time", "0.01", "--output", sys.argv[2]]
+try:
+    harness.cli.entry()  # as the console script does (its exit counted in "interpreter start + exit")
+finally:
+    rows.append(("child script, start to end", time.perf_counter() - T0))
+    for name, sec in rows:
+        print(f"{name}\t{sec:.4f}")
 """
 
 
@@ -83,7 +91,7 @@ def phases(python: str, archive: Path, output: Path, env: dict[str, str]) -> lis
     wall = time.perf_counter() - t0
     pairs = (line.rsplit("\t", 1) for line in out.splitlines() if "\t" in line)
     rows = [(name, float(sec)) for name, sec in pairs]
-    inside = sum(sec for name, sec in rows if name in ("import harness.cli", "harness.cli.main total"))
+    inside = dict(rows).get("child script, start to end", 0.0)
     return [("whole process (wall)", wall), ("interpreter start + exit", wall - inside), *rows]
 
 

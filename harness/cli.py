@@ -259,6 +259,10 @@ def entry() -> None:
     """The console script: `main`, its code as the exit status (a normal interpreter exit: our FMU
     binaries run no code at exit, see fmus/export/README.md); a full or closed stdout is one line."""
     _reopen_closed_standard_streams()
+    # start-up creates ~10^6 objects that live to the end (modules, numba's types, each FMU's
+    # bundled modules): with the default thresholds the collector traverses them over and over
+    # (~0.1 s of a short run); collect the young generation every 20000 allocations instead of 700
+    gc.set_threshold(20_000, 50, 50)
     code = main()
     try:
         sys.stdout.flush()
