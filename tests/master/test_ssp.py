@@ -127,3 +127,29 @@ def test_the_archive_reads_with_libcosim_conventions(tmp_path):
         "ssd:System/ssd:Elements/ssd:Component/ssd:Annotations/ssc:Annotation/osp:StepSizeHint", ns
     )
     assert hint is not None and float(hint.get("value")) == 4e-3
+
+
+def test_schema_check_is_skipped_only_for_content_that_passed_before(tmp_path, monkeypatch):
+    """The memo (harness.extract_cache's valid markers) keys on the document's content: a valid SSD
+    is not validated again (the schema loader is made to fail), a changed one is, and an invalid one
+    is reported however often it is read."""
+    import harness.ssp.safe_xml as safe_xml
+
+    monkeypatch.setenv("STEWART_COSIM_CACHE", str(tmp_path / "cache"))
+    ssd = _system().write(tmp_path / "a")
+    assert schema_problems(parse_xml(ssd, "ssd"), "SystemStructureDescription.xsd", "ssd") == []
+    load_schema = safe_xml._schema
+
+    def no_schema(name):
+        raise AssertionError(f"schema {name} loaded for content that passed before")
+
+    monkeypatch.setattr(safe_xml, "_schema", no_schema)
+    assert schema_problems(parse_xml(ssd, "ssd"), "SystemStructureDescription.xsd", "ssd") == []
+    bad = tmp_path / "a" / "bad.ssd"
+    bad.write_text(ssd.read_text().replace('kind="input"', 'kind="bogus"'))
+    with pytest.raises(AssertionError, match="schema SystemStructureDescription.xsd loaded"):
+        schema_problems(parse_xml(bad, "bad"), "SystemStructureDescription.xsd", "bad")
+    monkeypatch.setattr(safe_xml, "_schema", load_schema)
+    for _ in range(2):
+        found = schema_problems(parse_xml(bad, "bad"), "SystemStructureDescription.xsd", "bad")
+        assert found and "bogus" in str(found[0])
