@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import os
 import sys
 from collections.abc import Sequence
@@ -259,6 +260,10 @@ def entry() -> None:
     """The console script: `main`, its code as the exit status (a normal interpreter exit: our FMU
     binaries run no code at exit, see fmus/export/README.md); a full or closed stdout is one line."""
     _reopen_closed_standard_streams()
+    # start-up creates ~10^6 objects that live to the end (modules, numba's types, each FMU's
+    # bundled modules): with the default thresholds the collector traverses them over and over
+    # (~0.1 s of a short run); collect the young generation every 20000 allocations instead of 700
+    gc.set_threshold(20_000, 50, 50)
     code = main()
     try:
         sys.stdout.flush()
@@ -270,6 +275,10 @@ def entry() -> None:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     with contextlib.suppress(OSError, ValueError, AttributeError):
         sys.stderr.flush()
+    # the interpreter's shutdown runs full garbage collections over every live object (numba's
+    # types, each FMU's modules): ~0.4 s of a short run. Everything is written and closed by now and
+    # the process ends, so move the survivors out of the collector's reach (destructors still run).
+    gc.freeze()
     sys.exit(code)
 
 
