@@ -14,7 +14,7 @@ apart. The right-hand side calls the pure models directly:
   desired wrench (the co-simulation holds both over a step; the contact's edges are not breakpoints,
   the push's and the command's are);
 * controller, a static law evaluated at t (continuous time; the co-simulation's zero-order hold
-  converges to it as h -> 0): `rate_control(...)` -> i, or the FMU's own law object
+  converges to it as h -> 0): the FMUs' own law objects `RateControlLaw.evaluate(...)` -> i or
   `ForceControlLaw.evaluate(..., sample=False)` -> xs_cmd (its weight estimate handed in from the
   continuous-time integral below, its forward-kinematics seed the exact pose).
 
@@ -74,7 +74,7 @@ from fmus.controllers.force_controller.force_control import (
     ForceControlLaw,
 )
 from fmus.controllers.force_controller.table import force_settings
-from fmus.controllers.rate_controller.rate_control import desired_limbs, valve_currents
+from fmus.controllers.rate_controller.rate_control import RateControlLaw
 from fmus.controllers.rate_controller.table import rate_gains
 from fmus.controllers.setpoint.setpoint import SINE, SMOOTH, STEP, setpoint
 from fmus.controllers.setpoint.table import setpoint_parameters
@@ -139,6 +139,7 @@ class MonolithicModel:
         self.controller_geometry = geometry_from_values(cv)
         if self.scheme == "rate":
             self.rate_gains = rate_gains(cv)
+            self.rate_law = RateControlLaw(self.controller_geometry, self.rate_gains)  # the FMU's law
             self.gravity_ff = False
         else:
             self.force_gains, self.limits, self.options = force_settings(cv)
@@ -174,7 +175,6 @@ class MonolithicModel:
         self.n_states = 12 + 4 * N_LIMBS + (6 if self.gravity_ff else 0)
         self.i_act = 12
         self.i_int = 12 + 4 * N_LIMBS
-        self._desired_cache: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
         self.n_rhs = 0
 
     # ------------------------------------------------------------------ set-up
@@ -253,16 +253,6 @@ class MonolithicModel:
     def _desired(self, t: float, piece: Piece | None) -> tuple[np.ndarray, np.ndarray]:
         return setpoint(self.setpoint_params, self._inside(t, piece))
 
-    def _desired_limbs(self, pose_d: np.ndarray, twist_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        key = (*pose_d.tolist(), *twist_d.tolist())
-        hit = self._desired_cache.get(key)
-        if hit is None:
-            if len(self._desired_cache) > 64:
-                self._desired_cache.clear()
-            hit = desired_limbs(self.controller_geometry, pose_d, twist_d)
-            self._desired_cache[key] = hit
-        return hit
-
     def evaluate(self, t: float, y: np.ndarray, piece: Piece | None = None) -> dict[str, np.ndarray]:
         """Every signal of the system at (t, y): dy/dt under "ydot" plus the FMUs' outputs."""
         self.n_rhs += 1
@@ -277,8 +267,7 @@ class MonolithicModel:
         out: dict[str, np.ndarray] = {"pose_d": pose_d, "twist_d": twist_d, "L": L, "Ldot": Ldot}
         ydot = np.zeros(self.n_states)
         if self.scheme == "rate":
-            L_d, Ldot_d = self._desired_limbs(pose_d, twist_d)
-            current = valve_currents(self.rate_gains, L, Ldot, L_d, Ldot_d)
+            current, L_d, Ldot_d = self.rate_law.evaluate(pose_d, twist_d, L, Ldot)
             cmd_i, cmd_x = current, np.zeros(N_LIMBS)
             out.update(i=current, L_d=L_d, Ldot_d=Ldot_d)
         else:

@@ -10,7 +10,7 @@ from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave
 from fmus.common.vocabulary import DESIRED_POSE, DESIRED_TWIST
-from fmus.controllers.rate_controller.rate_control import RateGains, rate_law
+from fmus.controllers.rate_controller.rate_control import RateControlLaw
 from fmus.controllers.rate_controller.table import RATE_CONTROLLER_VARIABLES, rate_gains
 
 
@@ -23,12 +23,12 @@ class RateController(TableSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.geometry = Geometry.reference()
-        self.gains: RateGains | None = None
+        self.law: RateControlLaw | None = None  # built once the parameters are set (setup)
 
     def setup(self) -> None:
         v = self.values
         self.geometry = geometry_from_values(v)
-        self.gains = rate_gains(v)
+        self.law = RateControlLaw(self.geometry, rate_gains(v))
         self._evaluate()
 
     def step(self, t: float, h: float) -> None:
@@ -41,9 +41,7 @@ class RateController(TableSlave):
     def _evaluate(self) -> None:
         pose_d = np.array([self.values[n] for n in DESIRED_POSE], dtype=float)
         twist_d = np.array([self.values[n] for n in DESIRED_TWIST], dtype=float)
-        current, L_d, Ldot_d = rate_law(
-            self.geometry, self.gains, pose_d, twist_d, self.vec("L", 6), self.vec("Ldot", 6)
-        )
+        current, L_d, Ldot_d = self.law.evaluate(pose_d, twist_d, self.vec("L", 6), self.vec("Ldot", 6))
         self.set_vec("i", current)
         self.set_vec("L_d", L_d)
         self.set_vec("Ldot_d", Ldot_d)
