@@ -214,13 +214,7 @@ class Extrapolation(Coupling):
                     if value is None:  # the source has published y_{k+1} (earlier in the order)
                         value = behind[col.start] = coupled_value(scheme, history[: state["n"], col], src)
                     dst[d_idx] = value[where]
-            # as Execution.pull: the overrides win over the connections, then the inputs are written
-            for arr, idx, value in w.overrides.values():
-                arr[idx] = value
-            for block in w.in_blocks.values():
-                block.write()
-            for block in w.extra_blocks.values():
-                block.write()
+            w.write_inputs()  # as Execution.pull: the overrides win, then the inputs are written
 
         return pull
 

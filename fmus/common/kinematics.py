@@ -136,7 +136,8 @@ def inverse_kinematics(geometry: Geometry, pose: np.ndarray) -> LimbKinematics:
     limb = s - geometry.p_base_joint
     length = np.sqrt(np.einsum("ij,ij->i", limb, limb))
     if np.any(length < 1e-9):
-        raise KinematicsError("a limb has zero length: top and base joints coincide")
+        i = int(np.argmin(length))
+        raise KinematicsError(f"limb {i + 1} has zero length: top and base joints coincide")
     return LimbKinematics(R, r, s, limb, length, limb / length[:, None])
 
 

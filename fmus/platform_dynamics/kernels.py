@@ -157,7 +157,9 @@ def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
         c0 = w1 * wr2 - w2 * wr1
         c1 = w2 * wr0 - w0 * wr2
         c2 = w0 * wr1 - w1 * wr0
-        # u x sdot and h = rho x u (lower half of the H column)
+        # u x sdot and h = rho x u (lower half of the H column). The H column is written here inline
+        # (not `limb_kernel.jacobian`) on purpose: the assembly consumes it limb by limb in this loop,
+        # so no 6x6 H is stored, and the operation order is the one the co-simulation CSVs were made with
         x0 = u1 * s2 - u2 * s1
         x1 = u2 * s0 - u0 * s2
         x2 = u0 * s1 - u1 * s0

@@ -31,9 +31,11 @@ positive definite 6x6 matrix (eq. 18 in the base frame)::
 ``K = A I + (m_u - A) u u^T`` makes the assembly cheap: ``sum B^T K B = A-part + H diag(m_u - A) H^T``
 with ``H`` the limb Jacobian (column ``[u; rho x u]``).
 
-This numpy implementation is the readable reference. `RigidBodyModel.advance` (the FMU's hot path)
-runs the same equations in the numba kernels of `fmus.platform_dynamics.kernels` when numba is
-available (``backend="auto"``), and falls back to this code otherwise or on any kernel failure.
+This numpy implementation is the readable reference; its limb kinematics (R, rho, u, L, H) are
+`fmus.common.kinematics` (`inverse_kinematics`, `jacobian_from_limbs`). `RigidBodyModel.advance`
+(the FMU's hot path) runs the same equations in the numba kernels of `fmus.platform_dynamics.kernels`
+when numba is available (``backend="auto"``), and falls back to this code otherwise or on any kernel
+failure.
 """
 
 from __future__ import annotations
@@ -197,8 +199,6 @@ class RigidBodyModel:
             raise ModelError(f"backend must be one of {BACKENDS}, got {backend!r}")
         self.geometry = geometry
         self.params = p = _as_params(params)
-        self._pT = np.ascontiguousarray(geometry.p_base_joint.T)
-        self._qT = np.ascontiguousarray(geometry.q_top_joint.T)
         self._g_z = -p.gravity
         self._mass = p.mass
         self._J_top = p.J_top
@@ -225,33 +225,21 @@ class RigidBodyModel:
         return "numpy" if self.packed is None else "numba"
 
     # ------------------------------------------------------------------ building blocks
-    def _limbs(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """R_base_top, rho (3,6), u (3,6), L (6,): component-major, one column per limb."""
-        x, y, z, alpha, beta, gamma = pose.tolist()
-        if not math.isfinite(x + y + z + alpha + beta + gamma):
+    def _limbs(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """R_base_top, rho (3,6), u (3,6), L (6,) (component-major, one column per limb) and H (6,6):
+        `kinematics.inverse_kinematics` + `jacobian_from_limbs` with the model's pose checks."""
+        if not math.isfinite(float(np.sum(pose))):
             raise ModelError(f"pose is not finite: {pose}")
-        ca, sa = math.cos(alpha), math.sin(alpha)
-        cb, sb = math.cos(beta), math.sin(beta)
-        cg, sg = math.cos(gamma), math.sin(gamma)
-        if abs(cb) < EULER_SINGULARITY_COS:
+        beta = float(pose[4])
+        if abs(math.cos(beta)) < EULER_SINGULARITY_COS:
             raise ModelError(f"Euler angles singular at beta = {beta:.6g} rad (+-90 deg)")
-        # rotation_matrix() of fmus.common.kinematics, inlined with math for speed (tested equal)
-        R = np.array(
-            [
-                [cg * cb, -sg * ca + cg * sb * sa, sg * sa + cg * sb * ca],
-                [sg * cb, cg * ca + sg * sb * sa, -cg * sa + sg * sb * ca],
-                [-sb, cb * sa, cb * ca],
-            ]
-        )
-        rho = R @ self._qT
-        limb = rho - self._pT
-        limb += pose[:3, None]
-        L = np.sqrt(_ONES3 @ (limb * limb))
+        kin = inverse_kinematics(self.geometry, pose)
+        L = kin.length
         if min(L.tolist()) < MIN_LIMB_LENGTH:
             i = int(np.argmin(L))
             raise ModelError(f"limb {i + 1} length {L[i]:.3g} m is below {MIN_LIMB_LENGTH} m: "
                              "the limb direction is singular")
-        return R, rho, limb / L, L
+        return kin.R_base_top, kin.r_top_joint.T, kin.unit.T, L, jacobian_from_limbs(kin)
 
     def _assemble(
         self, pose: np.ndarray, twist: np.ndarray, forces: np.ndarray, wrench: np.ndarray | None = None
@@ -263,16 +251,13 @@ class RigidBodyModel:
         """
         m_u, b_u, J_ua, g_z = self._m_upper, self._b_upper, self._J_upper_axial, self._g_z
         Is_const, mlbl, m_u_b_u = self._Is_const, self._mlbl, self._m_u_b_u
-        R, rho, u, L = self._limbs(pose)
+        R, rho, u, L, H = self._limbs(pose)
         w0, w1, w2 = wl = twist[3:].tolist()
         W = np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
         w_x_rho = W @ rho
         sdot = w_x_rho + twist[:3, None]
         centripetal = W @ w_x_rho  # omega x (omega x rho)
-        # one stacked row-wise cross product: [u x sdot, rho x u]
-        X = np.concatenate((u, rho), axis=1)
-        Y = np.concatenate((sdot, u), axis=1)
-        C = X[_P1] * Y[_P2] - X[_P2] * Y[_P1]
+        u_x_sdot = u[_P1] * sdot[_P2] - u[_P2] * sdot[_P1]  # row-wise cross product
         # per-limb dot products: u.sdot, u.c, |sdot|^2, omega.u
         dots = (_ONES3 @ (np.concatenate((u, u, sdot), axis=1) * np.concatenate((sdot, centripetal, sdot),
                                                                                 axis=1))).tolist()
@@ -305,12 +290,11 @@ class RigidBodyModel:
             w_dot_udot_l.append((w_dot_v - Ldot * sig[i]) * invL)
         coef = np.array([c_sdot, c_u, c_uxs, c_A, c_beta, c_grav, w_dot_udot_l])
         # f = c_sdot sdot + c_u u + c_uxs (u x sdot) + A c - mgrav g_z e_z, as one contraction
-        vectors = np.concatenate((sdot, u, C[:, :6], centripetal)).reshape(4, 3, 6)
+        vectors = np.concatenate((sdot, u, u_x_sdot, centripetal)).reshape(4, 3, 6)
         f = (vectors * coef[:4, None, :]).sum(axis=0)
         f[2] -= coef[5]
         A = coef[3]
         # mass matrix: H diag(beta) H^T + sum A B^T B + blockdiag(m I, J_base) + J_ua sum [0;u][0;u]^T
-        H = np.concatenate((u, C[:, 6:]), axis=0)
         M = (H * coef[4]) @ H.T
         rA = rho * A
         rot = R @ self._J_top @ R.T
@@ -430,7 +414,7 @@ class RigidBodyModel:
 
     def limb_lengths_and_rates(self, pose: np.ndarray, twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """L (6,) and Ldot = H^T twist (6,)."""
-        _, rho, u, L = self._limbs(np.asarray(pose, dtype=float))
+        _, rho, u, L, _ = self._limbs(np.asarray(pose, dtype=float))
         w0, w1, w2 = twist[3:].tolist()
         W = np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
         sdot = W @ rho + twist[:3, None]
@@ -444,11 +428,9 @@ class RigidBodyModel:
         if pose.shape != (6,):
             raise ModelError(f"{what} must have 6 entries, got shape {pose.shape}")
         try:
-            self._limbs(pose)
-            kin = inverse_kinematics(self.geometry, pose)
+            H = self._limbs(pose)[4]
         except ModelError as err:
             raise ModelError(f"{what}: {err}") from err
-        H = jacobian_from_limbs(kin)
         cond = np.linalg.cond(H)
         if not np.isfinite(cond) or cond > max_condition:
             raise ModelError(f"{what} {pose.tolist()} is singular: H has condition number {cond:.3g} "

@@ -63,7 +63,6 @@ class _Wiring:
         "in_index",
         "out_index",
         "probe_index",
-        "_pull_ops",
     )
 
     def __init__(self, slave: Slave, decimation: int) -> None:
@@ -78,6 +77,16 @@ class _Wiring:
         self.probe_index: dict[str, tuple[str, int]] = {}
         self.links: list[tuple[np.ndarray, object, np.ndarray, object]] = []
         self.overrides: dict[str, tuple[np.ndarray, int, float]] = {}
+
+    def write_inputs(self) -> None:
+        """After the connected values are copied in: the overrides win over them, then every input
+        block is written to the slave."""
+        for arr, idx, value in self.overrides.values():
+            arr[idx] = value
+        for block in self.in_blocks.values():
+            block.write()
+        for block in self.extra_blocks.values():
+            block.write()
 
 
 class Execution:
@@ -263,12 +272,7 @@ class Execution:
         w = self.wiring[name]
         for dst, d_idx, src, s_idx in w.links:
             dst[d_idx] = src[s_idx]
-        for arr, idx, value in w.overrides.values():
-            arr[idx] = value
-        for block in w.in_blocks.values():
-            block.write()
-        for block in w.extra_blocks.values():
-            block.write()
+        w.write_inputs()
 
     def publish(self, name: str) -> None:
         """Read the outputs of `name` into its published buffers."""

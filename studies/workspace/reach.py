@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmus.common.kinematics import Geometry
+from fmus.common.kinematics import Geometry, rotation_matrix
 from fmus.common.parameters import REFERENCE, PlatformParameters
 from fmus.common.vocabulary import POSE
 
@@ -34,14 +34,10 @@ POSE_NAMES = POSE
 
 
 def rotations(poses: np.ndarray) -> np.ndarray:
-    """R_base_top (n, 3, 3) = Rz(gamma) Ry(beta) Rx(alpha) of every pose (n, 6)."""
-    a, b, g = poses[:, 3], poses[:, 4], poses[:, 5]
-    ca, sa, cb, sb, cg, sg = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g)
-    R = np.empty((len(poses), 3, 3))
-    R[:, 0] = np.stack([cg * cb, -sg * ca + cg * sb * sa, sg * sa + cg * sb * ca], axis=1)
-    R[:, 1] = np.stack([sg * cb, cg * ca + sg * sb * sa, -cg * sa + sg * sb * ca], axis=1)
-    R[:, 2] = np.stack([-sb, cb * sa, cb * ca], axis=1)
-    return R
+    """R_base_top (n, 3, 3) = Rz(gamma) Ry(beta) Rx(alpha) of every pose (n, 6)
+    (`kinematics.rotation_matrix`, evaluated on the whole column of angles at once)."""
+    poses = np.asarray(poses, dtype=float)
+    return np.moveaxis(rotation_matrix(poses[:, 3], poses[:, 4], poses[:, 5]), -1, 0)
 
 
 @dataclass(frozen=True)
