@@ -3,8 +3,9 @@
     .venv/bin/python -m buildtools.readme_tables          # rewrite the tables
     .venv/bin/python -m buildtools.readme_tables --check  # exit 1 if a README is out of date
 
-Each table sits between the markers `BEGIN` and `END` below, one pair per model, so a README that
-documents several FMUs (fmus/controllers/README.md) carries one table per model.
+Each table sits between the markers `BEGIN` and `END` below, one pair per model, in the README of
+the model's own folder (`FmuSource.readme`: fmus/platform_dynamics/README.md,
+fmus/controllers/rate_controller/README.md, ...).
 """
 
 from __future__ import annotations
