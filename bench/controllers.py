@@ -97,12 +97,13 @@ def main() -> int:
             print(f"{label:58s}{value:9.1f}")
         return 0
     from buildtools.build import FMU_SOURCES, build_fmu
+    from fmus.common.vocabulary import FORCE_CONTROLLER, RATE_CONTROLLER
 
     with tempfile.TemporaryDirectory(prefix="bench_ctrl_") as tmp:
         yard = build_yardstick(tmp)
         yard_us = time_round_trips(yard, {"u": 1.0}, ["y"], 20000, 1e-3)
         steps = {}
-        for name in ("RateController", "ForceController"):
+        for name in (RATE_CONTROLLER.name, FORCE_CONTROLLER.name):
             source = next(s for s in FMU_SOURCES if s.model_name == name)
             fmu = str(build_fmu(source, build_dir=Path(tmp)))
             inputs, outputs = fmu_io(fmu)
