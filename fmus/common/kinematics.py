@@ -142,16 +142,8 @@ def inverse_kinematics(geometry: Geometry, pose: np.ndarray) -> LimbKinematics:
 
 
 def jacobian_from_limbs(kin: LimbKinematics) -> np.ndarray:
-    """H (6x6) from inverse-kinematics results: column i = [u_i; r_i x u_i].
-
-    The cross product is written out (the same operations as np.cross, which costs ~40 us on six rows)."""
-    r, u = kin.r_top_joint, kin.unit
-    H = np.empty((6, 6))
-    H[:3] = u.T
-    H[3] = r[:, 1] * u[:, 2] - r[:, 2] * u[:, 1]
-    H[4] = r[:, 2] * u[:, 0] - r[:, 0] * u[:, 2]
-    H[5] = r[:, 0] * u[:, 1] - r[:, 1] * u[:, 0]
-    return H
+    """H (6x6) from inverse-kinematics results: column i = [u_i; r_i x u_i]."""
+    return np.vstack([kin.unit.T, np.cross(kin.r_top_joint, kin.unit).T])
 
 
 def jacobian_H(geometry: Geometry, pose: np.ndarray) -> np.ndarray:
