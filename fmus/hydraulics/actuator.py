@@ -8,7 +8,8 @@ Public interface (a contract with the monolithic ODE and the FMU adapter):
 * `force(state, L, Ldot, params)`: actuator force along the limb (b10) plus the end stops.
 * `measured_force(state, params)`: what the chamber pressure transducers report.
 * `initial_state(params, L, ...)`: given pressures or equilibrium holding a force.
-* `ActuatorStepper(params).advance(state, inputs, h)`: the FMU's internal integrator.
+* `ActuatorStepper(params).advance(state, inputs, h)`: the FMU's internal integrator (compiled
+  with numba, `fmus.hydraulics.kernel`; `advance_reference` is the readable Python loop it mirrors).
 
 Integrator: the spool is advanced with its exact zero-order-hold transition; the two stiff pressure
 states with the 2-stage L-stable Rosenbrock method ROS2 (Verwer, Spee, Blom, Hundsdorfer 1999,
@@ -34,6 +35,8 @@ from fmus.hydraulics.cylinder import (
     pressure_rates,
     valve_flows,
 )
+from fmus.hydraulics.kernel import AVAILABLE as KERNEL_AVAILABLE
+from fmus.hydraulics.kernel import STATUS_OK, advance_kernel, pack_constants
 from fmus.hydraulics.valves import PROPORTIONAL, SERVO, VALVE_TYPES, SpoolTransition, opening, spool_rates
 from fmus.hydraulics.valves import spool_target as _spool_target
 
@@ -295,6 +298,11 @@ class ActuatorStepper:
         self.params = params
         self.spool = SpoolTransition(params.valve_type, params.omega_v, params.zeta_v, params.tau_v)
         self._n_sub: dict[float, int] = {}
+        #: per step size h: (n, hs, spool transition over hs) for the compiled kernel
+        self._plan: dict[float, tuple[int, float, tuple[float, float, float, float]]] = {}
+        self._constants = pack_constants(params.k)
+        self._servo = params.valve_type == SERVO
+        self.compiled = KERNEL_AVAILABLE
 
     def substeps(self, h: float) -> int:
         """Number of equal sub-steps used for a step h: ceil(h / h_sub)."""
@@ -304,8 +312,41 @@ class ActuatorStepper:
             self._n_sub[h] = n
         return n
 
+    def _step_plan(self, h: float) -> tuple[int, float, tuple[float, float, float, float]]:
+        plan = self._plan.get(h)
+        if plan is None:
+            n = self.substeps(h)
+            hs = h / n
+            if len(self._plan) > 16:
+                self._plan.clear()
+            plan = (n, hs, self.spool._matrix(hs))
+            self._plan[h] = plan
+        return plan
+
     def advance(self, state: ActuatorState, inputs: ActuatorInputs, h: float) -> ActuatorState:
-        """State after `h` seconds with the inputs held (L extrapolated with Ldot)."""
+        """State after `h` seconds with the inputs held (L extrapolated with Ldot).
+
+        Runs the compiled `fmus.hydraulics.kernel.advance_kernel` when numba is available, else
+        `advance_reference` (the same arithmetic in plain Python)."""
+        if not self.compiled:
+            return self.advance_reference(state, inputs, h)
+        check_inputs(inputs)
+        if not (h > 0.0 and math.isfinite(h)):
+            raise ModelError(f"step size h must be > 0 (got {h!r})")
+        P = self.params
+        target = _spool_target(P.valve_type, inputs.i, inputs.xs_cmd, P.x_max, P.i_rated)
+        n, hs, (a, b, c, d) = self._step_plan(h)
+        status, p1, p2, xs, vs = advance_kernel(
+            float(state.p1), float(state.p2), float(state.xs), float(state.vs), float(target),
+            float(inputs.L), float(inputs.Ldot), n, hs, _GAMMA, float(P.x_max), self._servo,
+            a, b, c, d, self._constants,
+        )
+        if status != STATUS_OK:
+            raise ModelError(f"pressure integration failed (p1={p1}, p2={p2}); check the parameters")
+        return ActuatorState(p1, p2, xs, vs)
+
+    def advance_reference(self, state: ActuatorState, inputs: ActuatorInputs, h: float) -> ActuatorState:
+        """`advance` in readable Python (the reference of the kernel and the no-numba fallback)."""
         check_inputs(inputs)
         if not (h > 0.0 and math.isfinite(h)):
             raise ModelError(f"step size h must be > 0 (got {h!r})")
