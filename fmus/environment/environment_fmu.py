@@ -1,4 +1,5 @@
-"""Environment FMU: the thin adapter around `fmus.environment.contact` (no physics)."""
+"""Environment FMU: the thin adapter around `fmus.environment.contact` (no physics); each step is one
+call of the compiled kernel `fmus.environment.kernel` on constants packed at set-up."""
 
 from __future__ import annotations
 
@@ -8,7 +9,17 @@ import numpy as np
 
 from fmus.common.slave import TableSlave
 from fmus.common.vocabulary import ENVIRONMENT_WRENCH, POSE, TWIST
-from fmus.environment.contact import PlaneContact, Push, environment_wrench
+from fmus.environment.contact import PlaneContact, Push
+from fmus.environment.kernel import (
+    FRICTION_FORCE,
+    NORMAL_FORCE,
+    OUTPUT_SIZE,
+    PENETRATION,
+    PUSH,
+    WRENCH,
+    environment_outputs,
+    pack,
+)
 from fmus.environment.table import ENVIRONMENT_VARIABLES, plane_contact, push_schedule
 
 DESCRIPTION = "Compliant plane contact with Coulomb friction and a scheduled push on the top member"
@@ -29,6 +40,10 @@ class Environment(TableSlave):
         self.time = 0.0
         self.contact: PlaneContact | None = None
         self.push_schedule: Push | None = None
+        self._packed: np.ndarray | None = None  # contact and push as the kernel reads them
+        self._pose = np.zeros(6)
+        self._twist = np.zeros(6)
+        self._out = np.zeros(OUTPUT_SIZE)
 
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self.start_time = float(start_time)
@@ -37,6 +52,7 @@ class Environment(TableSlave):
     def setup(self) -> None:
         self.contact = plane_contact(self.values)
         self.push_schedule = push_schedule(self.values)
+        self._packed = pack(self.contact, self.push_schedule)
         self.time = self.start_time
         self._write()
 
@@ -48,13 +64,15 @@ class Environment(TableSlave):
         self._write()
 
     def _write(self) -> None:
-        v = self.values
-        pose = np.array([v[n] for n in POSE], dtype=float)
-        twist = np.array([v[n] for n in TWIST], dtype=float)
-        out = environment_wrench(self.contact, self.push_schedule, self.time, pose, twist)
-        for name, value in zip(ENVIRONMENT_WRENCH, out.wrench.tolist(), strict=True):
-            v[name] = value
-        v["penetration"] = out.contact.penetration
-        v["normal_force"] = out.contact.normal_force
-        v["friction_force"] = float(np.linalg.norm(out.contact.friction))
-        v["push"] = float(np.linalg.norm(out.push))
+        v, pose, twist = self.values, self._pose, self._twist
+        for k, name in enumerate(POSE):
+            pose[k] = v[name]
+        for k, name in enumerate(TWIST):
+            twist[k] = v[name]
+        out = environment_outputs(self._packed, self.time, pose, twist, self._out).tolist()
+        for k, name in enumerate(ENVIRONMENT_WRENCH):
+            v[name] = out[WRENCH + k]
+        v["penetration"] = out[PENETRATION]
+        v["normal_force"] = out[NORMAL_FORCE]
+        v["friction_force"] = out[FRICTION_FORCE]
+        v["push"] = out[PUSH]
