@@ -14,12 +14,13 @@ operations: "pull" sets the connected inputs of a component (its `Coupling` deci
 A component with decimation N steps at base steps k with k % N == 0, from t_k over N*h, and
 publishes at the end of its step, i.e. during base step k with (k + 1) % N == 0.
 
-Coupling: what an input receives when it is pulled. `ZeroOrderHold` (the only one today, the
-default) copies the published source outputs, then the manipulators' overrides
-(`Execution.pull`). Another coupling (input extrapolation or interpolation) is a new `Coupling`
-subclass here whose `bind` returns its own pull function; it may keep a history of published
-values and read the current base step from `execution.k` (equal to k during `step(k)`). The
-algorithms take it as `coupling=`; the execution and the other files need no change.
+Coupling: what an input receives when it is pulled. `ZeroOrderHold` (an algorithm's default when
+built without one) copies the published source outputs, then the manipulators' overrides
+(`Execution.pull`). The extrapolating and interpolating couplings (`harness/coupling.py`:
+midpoint, quadratic and their variants) are `Coupling` subclasses whose `bind` returns their own
+pull function; they keep a history of published values and read the current base step from
+`execution.k` (equal to k during `step(k)`). The algorithms take one as `coupling=`;
+`harness.run` picks it from `--coupling` ("auto": the hold for Gauss-Seidel, the midpoint for Jacobi).
 """
 
 from __future__ import annotations
