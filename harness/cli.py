@@ -18,8 +18,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from harness.coupling import COUPLINGS, DEFAULT_COUPLING
 from harness.errors import say as _say
+
+#: True while the collector is off for the start-up (see `entry`), until `_end_start_up`
+_GC_PAUSED = False
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -62,7 +64,7 @@ def _split(values: Sequence[str] | None) -> list[str] | None:
 def _cmd_run(args: argparse.Namespace) -> int:
     from harness.run import run_scenario
 
-    result = run_scenario(args.archive, _run_options(args))
+    result = run_scenario(args.archive, _run_options(args), on_initialized=_end_start_up)
     _print_summary(result)
     return 0
 
@@ -140,7 +142,11 @@ class _UsageError(Exception):
     pass
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The CLI's parser; with `command` (the subcommand the arguments name) only that subcommand's
+    arguments need to be complete: `sweep` (and its imports) is added only if it is `sweep` or None."""
+    from harness.coupling import COUPLINGS, DEFAULT_COUPLING
+
     parser = _Parser(prog="harness", description="Stewart platform co-simulation harness")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("build", help="build every FMU (and scenario archive) into build/")
@@ -194,10 +200,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("archive", type=Path)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     p.set_defaults(func=_cmd_validate)
-    from harness.sweep.cli import add_sweep_parser
+    if command in (None, "sweep"):
+        from harness.sweep.cli import add_sweep_parser
 
-    add_sweep_parser(sub)
+        add_sweep_parser(sub)
     return parser
+
+
+def _command_of(argv: Sequence[str] | None) -> str | None:
+    """The subcommand `argv` names (its first word, when no option precedes it), else None: then
+    the whole parser is built (help, usage errors)."""
+    words = sys.argv[1:] if argv is None else list(argv)
+    return words[0] if words and not words[0].startswith("-") else None
 
 
 def _partial_note(err: BaseException) -> str:
@@ -216,10 +230,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with deferred_signals():
             try:
-                args = build_parser().parse_args(argv)
+                args = build_parser(_command_of(argv)).parse_args(argv)
             except _UsageError as err:
                 _say(f"harness: error: {err}")
                 return 1
+            if args.func is not _cmd_run:  # `run` ends the start-up when its components are initialised
+                _end_start_up()
             return int(args.func(args) or 0)
     except RunInterruptedError as err:
         _say(f"harness: interrupted ({err.signal_name}){_partial_note(err)}")
@@ -256,14 +272,34 @@ def _reopen_closed_standard_streams() -> None:
         sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115
 
 
+def _pause_gc_for_start_up() -> None:
+    """Switch the cyclic collector off for the start-up. It creates ~10^6 objects that live to the end
+    (modules, numba's types, each FMU's bundled modules) and few cycles to collect; the collector
+    would traverse the young ones every few thousand allocations (~50 ms of a short run)."""
+    global _GC_PAUSED
+    if gc.isenabled():
+        gc.disable()
+        _GC_PAUSED = True
+
+
+def _end_start_up() -> None:
+    """The start-up is over (a run's components are initialised, or another command's arguments are
+    parsed): its objects move out of the collector's reach (`gc.freeze`) and the collector runs
+    again, so that a long run's garbage cycles are collected; it collects the young generation
+    every 20000 allocations instead of 700."""
+    global _GC_PAUSED
+    if _GC_PAUSED:
+        _GC_PAUSED = False
+        gc.freeze()
+        gc.set_threshold(20_000, 50, 50)
+        gc.enable()
+
+
 def entry() -> None:
     """The console script: `main`, its code as the exit status (a normal interpreter exit: our FMU
     binaries run no code at exit, see fmus/export/README.md); a full or closed stdout is one line."""
     _reopen_closed_standard_streams()
-    # start-up creates ~10^6 objects that live to the end (modules, numba's types, each FMU's
-    # bundled modules): with the default thresholds the collector traverses them over and over
-    # (~0.1 s of a short run); collect the young generation every 20000 allocations instead of 700
-    gc.set_threshold(20_000, 50, 50)
+    _pause_gc_for_start_up()
     code = main()
     try:
         sys.stdout.flush()

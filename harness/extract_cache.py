@@ -204,8 +204,14 @@ def _crc32(path: str) -> int:
 # ---------------------------------------------------------------- schema validation, once per content
 @functools.cache
 def _fmpy_version() -> str | None:
-    """fmpy's installed version (read once per process: a metadata scan costs ~5 ms)."""
+    """fmpy's version: its `__version__` (fmpy is imported by every run anyway; the installed
+    package's metadata, which a scan of sys.path finds in ~10 ms, when fmpy has no such attribute)."""
     try:
+        import fmpy
+
+        found = getattr(fmpy, "__version__", None)
+        if isinstance(found, str) and found:
+            return found
         from importlib.metadata import version
 
         return version("fmpy")

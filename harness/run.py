@@ -6,7 +6,7 @@ import fnmatch
 import math
 import tempfile
 import time as _time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -347,15 +347,19 @@ def simulate_prepared(
     events: Sequence[InputOverride] = (),
     overrides: Sequence[tuple[str, str, object]] = (),
     coupling: str = DEFAULT_COUPLING,
+    on_initialized: Callable[[], None] | None = None,
 ) -> Outcome:
     """Instantiate the components of a prepared archive, apply its parameters (then `overrides`,
-    (component, parameter, value) triples), initialise, step to `stop_time` and terminate.
+    (component, parameter, value) triples), initialise, step to `stop_time` and terminate;
+    `on_initialized` is called between the initialisation and the first step.
 
     The shared core of `run_scenario` and the sweep's tasks. Raises HarnessError before anything
     runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
     """
     with signals.simulating():
-        return _simulate(prep, step, stop_time, algorithm, observers, events, overrides, coupling)
+        return _simulate(
+            prep, step, stop_time, algorithm, observers, events, overrides, coupling, on_initialized
+        )
 
 
 def _simulate(
@@ -367,6 +371,7 @@ def _simulate(
     events: Sequence[InputOverride],
     overrides: Sequence[tuple[str, str, object]],
     coupling: str = DEFAULT_COUPLING,
+    on_initialized: Callable[[], None] | None = None,
 ) -> Outcome:
     from harness.fmu import FmuSlave
 
@@ -402,6 +407,8 @@ def _simulate(
     wall0 = _time.perf_counter()
     try:
         ex.initialize(stop_time)
+        if on_initialized is not None:
+            on_initialized()
         ex.run(n_steps_for(prep.start, stop_time, step))
     except HarnessError as err:
         error = err
@@ -433,8 +440,11 @@ def check_outputs(path: Path, output: Path, plot: Path | None) -> None:
         check_plot_path(plot)
 
 
-def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResult:
-    """Check, initialise and run an SSP archive; record to CSV as it goes; return the summary.
+def run_scenario(
+    path: Path | str, options: RunOptions | None = None, on_initialized: Callable[[], None] | None = None
+) -> RunResult:
+    """Check, initialise and run an SSP archive; record to CSV as it goes; return the summary
+    (`on_initialized`: called once the components are initialised, before the first step).
 
     Raises HarnessError (ProblemsError) before anything runs if the archive has problems, and
     StepFailedError (with `.result`, the partial RunResult; its `output` is `<stem>.partial.csv`)
@@ -463,7 +473,7 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         try:
             outcome = simulate_prepared(
                 prep, prep.step, prep.stop, options.algorithm, observers, options.events,
-                coupling=options.coupling,
+                coupling=options.coupling, on_initialized=on_initialized,
             )
         except BaseException:
             recorder.discard()
