@@ -272,6 +272,19 @@ def _reopen_closed_standard_streams() -> None:
         sys.stderr = open(2, "w", closefd=False)  # noqa: SIM115
 
 
+#: OpenBLAS's worker threads for numpy's and scipy's BLAS, unless the user's environment sets them
+BLAS_THREADS_ENV = "OPENBLAS_NUM_THREADS"
+
+
+def _single_threaded_blas() -> None:
+    """One OpenBLAS thread (set before numpy and scipy load their OpenBLAS), unless the environment
+    says otherwise. Every BLAS/LAPACK call of a run is on tiny matrices (a 2x2 expm per servovalve,
+    3- to 6-element products in the kernels), where a worker thread only costs: each expm took
+    10-20 ms instead of 0.04 ms, and the workers kept spinning on the second core (~0.15 s of CPU
+    of a short run); one thread computes the same results."""
+    os.environ.setdefault(BLAS_THREADS_ENV, "1")
+
+
 def _pause_gc_for_start_up() -> None:
     """Switch the cyclic collector off for the start-up. It creates ~10^6 objects that live to the end
     (modules, numba's types, each FMU's bundled modules) and few cycles to collect; the collector
@@ -299,6 +312,7 @@ def entry() -> None:
     """The console script: `main`, its code as the exit status (a normal interpreter exit: our FMU
     binaries run no code at exit, see fmus/export/README.md); a full or closed stdout is one line."""
     _reopen_closed_standard_streams()
+    _single_threaded_blas()
     _pause_gc_for_start_up()
     code = main()
     try:
