@@ -143,8 +143,8 @@ class _UsageError(Exception):
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The CLI's parser; with `command` (the subcommand the arguments name) only that subcommand's
-    arguments need to be complete: `sweep` (and its imports) is added only if it is `sweep` or None."""
+    """The CLI's parser. `command`: the subcommand the arguments name, if known; `sweep` (and its
+    imports, ~50 ms) is added unless it is one of the others."""
     from harness.coupling import COUPLINGS, DEFAULT_COUPLING
 
     parser = _Parser(prog="harness", description="Stewart platform co-simulation harness")
@@ -200,7 +200,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     p.add_argument("archive", type=Path)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     p.set_defaults(func=_cmd_validate)
-    if command in (None, "sweep"):
+    if command is None or command not in sub.choices:  # `sweep`, or a misspelt command: its choices
         from harness.sweep.cli import add_sweep_parser
 
         add_sweep_parser(sub)
