@@ -223,6 +223,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"phases of a warm run, median of {args.repeat} ({args.python}"
               + (f"; vs {args.vs_python} on {vs_archive})" if args.vs_python else ")"))
         _print_phases(median_phases(these), median_phases(others) if others else None, "vs")
+    no_bytecode = not any((REPO / "harness" / "__pycache__").glob("cli.*.pyc"))
+    if os.environ.get("PYTHONDONTWRITEBYTECODE") and no_bytecode:
+        print("note: PYTHONDONTWRITEBYTECODE is set and the checkout has no bytecode: every run compiles "
+              "harness/ and the host's fmus/ modules from source (~50 ms; `python -m compileall -q harness "
+              "fmus` writes it once; the FMUs' own code has bytecode in the extraction cache)")
     sys.stdout.flush()
     return 0
 
