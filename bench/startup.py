@@ -1,27 +1,31 @@
 """Start-up of `harness run` in a new process, with the extraction cache cold, warm and off.
 
-    .venv/bin/python bench/startup.py [--archive build/ssp/step_force_ff.ssp] [--repeat 5]
-                                      [--harness .venv/bin/harness]
+    .venv/bin/python bench/startup.py [--archive build/ssp/step_force_ff.ssp] [--stop-time 0.01]
+                                      [--repeat 5] [--harness .venv/bin/harness]
+                                      [--phases [--vs-python /work/main/.venv/bin/python]]
 
-Each configuration runs `harness run <archive> --quiet --stop-time 0.01` (100 steps of 1e-4 s, a
-few tens of milliseconds of stepping) as a subprocess, `--repeat` times interleaved; printed: the
-median wall time and CPU time (user + system) of the whole process.
+Each configuration runs `harness run <archive> --quiet --stop-time <t>` (default 0.01 s: 100 steps of
+1e-4 s, a few tens of milliseconds of stepping) as a subprocess, `--repeat` times interleaved;
+printed: the median wall time and CPU time (user + system) of the whole process.
 
 * `cold`: a new, empty extraction cache (`STEWART_COSIM_CACHE` set to a fresh folder): every FMU
   extracted and compiled to bytecode, every modelDescription validated;
 * `warm`: the same cache used again (what a second `harness run` pays);
 * `off`: `STEWART_COSIM_CACHE=off`, extraction into the run's temporary folder (as before the cache).
 
-numba's own cache (fmus/platform_dynamics/kernels.py, `NUMBA_CACHE_DIR`) is left as it is: warm
-after the first run of a build. Another `--harness` (e.g. that of another checkout) can be timed
-the same way for a before/after comparison; its `warm` and `cold` then only differ if it has the cache.
+numba's own cache (fmus/common/jit.py, `NUMBA_CACHE_DIR`) is left as it is: warm after the first
+run of a build. Another `--harness` (e.g. that of another checkout) can be timed the same way.
 
-`--phases` (warm cache) also prints where one warm run's wall time goes, measured in a child
-process of `--python` (default this checkout's .venv; its `harness` package is the one timed):
-interpreter start, `import harness.cli`, archive read and checks (`prepare`), each component's
-FMU load and instantiation (its first instance of an FMU type imports that FMU's bundled modules),
-initialisation, stepping, terminate, the CSV commit and the summary; and numba's cache loads (each
-kernel's `load_overload`; the first also sets up numba's compilation target).
+`--phases` (warm cache) also prints where a warm run's wall and CPU time go (median of `--repeat`
+runs), measured in a child process of `--python` (default this checkout's .venv; its `harness`
+package is the one timed) that starts as the console script does (`import harness.cli`, then
+`entry()`; the other modules are timed by an import hook when the run first needs them): interpreter
+start and exit, the imports of harness.cli, harness.run, numba, fmpy and scipy.linalg, archive read
+and checks (`prepare`), each component's FMU load and instantiation (its first instance of an FMU
+type imports that FMU's bundled modules), initialisation, stepping, terminate, the CSV commit; and
+numba's cache loads (each kernel's `load_overload`; the first also sets up numba's compilation
+target, which imports scipy.linalg). `--vs-python` times another checkout's interpreter the same
+way, interleaved, on that checkout's own build of the archive, in a second pair of columns.
 """
 
 from __future__ import annotations
