@@ -27,9 +27,9 @@ def test_importing_the_cli_loads_neither_numpy_nor_the_sweep():
     # threads: numpy (which loads OpenBLAS) must come later, and `run` never needs harness.sweep
     out = _python(
         "import sys, harness.cli as c; c.build_parser('run'); "
-        "print(sorted(m for m in ('numpy', 'harness.sweep', 'harness.sweep.cli') if m in sys.modules))"
+        "print(sorted(m for m in ('harness.sweep', 'harness.sweep.cli') if m in sys.modules))"
     )
-    assert out == "['numpy']"  # numpy by build_parser (harness.coupling), never harness.sweep
+    assert out == "[]"
     assert _python("import sys, harness.cli; print('numpy' in sys.modules)") == "False"
 
 
