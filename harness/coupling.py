@@ -144,15 +144,18 @@ def coupled_value(
     if live is not None and scheme.stepped_end:
         return live
     hist = np.asarray(history)
+    return _combined(scheme, hist, live, _weight_array(scheme, len(hist), live is not None))
+
+
+def _combined(scheme: Scheme, hist: np.ndarray, live: np.ndarray | None, weights: np.ndarray) -> np.ndarray:
+    """`coupled_value` with its weights given (`_weight_array(scheme, len(hist), live is not None)`)."""
     m = len(hist)
     # written as y_k + weighted differences to y_k (the weights sum to 1): a constant stays exact
     base = hist[0]
     if live is None:
-        weights = _weight_array(scheme, m, False)
         out = base + weights[1:] @ (hist[1 : len(weights)] - base)
         newest, mid, old = (hist[0], hist[1], hist[2]) if m >= 3 else (None, None, None)
     else:
-        weights = _weight_array(scheme, m, True)
         out = base + weights[0] * (live - base) + weights[2:] @ (hist[1 : len(weights) - 1] - base)
         newest, mid, old = (live, hist[0], hist[1]) if m >= 2 else (None, None, None)
     if scheme.limited and newest is not None and len(weights) > 1:
@@ -161,7 +164,15 @@ def coupled_value(
 
 
 class Extrapolation(Coupling):
-    """Inputs set to the step average of the source estimated by `scheme` (see the module text)."""
+    """Inputs set to the step average of the source estimated by `scheme` (see the module text).
+
+    Bound once per execution: one history of the Real outputs of every extrapolated source
+    (columns [offset, offset + n) hold one source's published Real block), shifted and refilled
+    by one `take` from the joint buffer (`Execution.joint`) at the first pull of a base step, when
+    the step averages of the sources not yet stepped (`ahead`) are computed for all of them at
+    once. A pull then fills each input block: by one `take` when all its values come from one
+    array (`ahead`, or the joint buffer for held links), else value by value, the averages of
+    sources already stepped computed at most once per source and step."""
 
     def __init__(self, scheme: Scheme) -> None:
         self.scheme = scheme
@@ -169,80 +180,92 @@ class Extrapolation(Coupling):
 
     def bind(self, execution: Execution) -> Callable[[str], None]:
         ex = execution
-        depth = max(self.scheme.order, 1) + (1 if self.scheme.limited else 0)
+        scheme = self.scheme
+        depth = max(scheme.order, 1) + (1 if scheme.limited else 0)
         position = {n: i for i, n in enumerate(ex.algorithm.order)}
         sees_new = isinstance(ex.algorithm, GaussSeidel)
-        owner = {}
-        for name, w in ex.wiring.items():
-            block = w.out_blocks.get("Real")
-            if block is not None:
-                owner[id(block.values)] = name
-        def extrapolated(w, src_name) -> bool:
-            return src_name is not None and w.decimation == 1 and ex.wiring[src_name].decimation == 1
 
-        # one history for all sources: columns [offset, offset + n) hold one source's Real outputs
-        names = list(dict.fromkeys(
-            owner[id(src)] for w in ex.wiring.values() for _d, _i, src, _s in w.links
-            if extrapolated(w, owner.get(id(src)))
-        ))
-        sources = [ex.wiring[n].out_blocks["Real"].values for n in names]
-        columns, offset = {}, 0
-        for n, arr in zip(names, sources, strict=True):
-            columns[n] = slice(offset, offset + len(arr))
-            offset += len(arr)
-        history = np.zeros((depth + 1, offset))  # rows y_k, y_{k-1}, ... (newest first)
-        plans: dict[str, list[tuple]] = {}
+        def extrapolated(dst: str, src: str, kind: str) -> bool:
+            return kind == "Real" and ex.wiring[dst].decimation == 1 and ex.wiring[src].decimation == 1
+
+        # the sources in the order of their first link (destinations in declaration order, then
+        # the connections' order): the history's columns as before the joint buffer
+        names: list[str] = []
         for name, w in ex.wiring.items():
-            plan = []
-            for dst, d_idx, src, s_idx in w.links:
-                src_name = owner.get(id(src))
-                if not extrapolated(w, src_name):
-                    plan.append((dst, d_idx, src, s_idx, None, False))
+            for c in ex.connections:
+                if c.dst != name or c.src in names:
                     continue
-                stepped = sees_new and position[src_name] < position[name]
-                col = columns[src_name]
-                where = s_idx if stepped else _shifted(s_idx, col.start)
-                plan.append((dst, d_idx, src, where, col, stepped))
-            plans[name] = plan
-        scheme = self.scheme
-        state = {"k": -1, "n": 0}  # the base step seen last; rows of the history filled
+                if extrapolated(name, c.src, w.slave.variables[c.dst_var].type):
+                    names.append(c.src)
+        joint = ex.joint("Real")
+        columns: dict[str, tuple[slice, slice]] = {}  # source -> (history columns, joint slice)
+        offset = 0
+        for n in names:
+            where = ex.joint_slice(n, "Real")
+            size = where.stop - where.start
+            columns[n] = (slice(offset, offset + size), where)
+            offset += size
+        snap_index = np.array(
+            [j for _cols, where in columns.values() for j in range(where.start, where.stop)], dtype=np.intp
+        )
+        history = np.zeros((depth + 1, offset))  # rows y_k, y_{k-1}, ... (newest first)
         ahead = np.zeros(offset)  # every source's extrapolated step average
-        behind: dict[int, np.ndarray] = {}  # source column start -> its interpolated step average
+        behind: dict[str, np.ndarray] = {}  # source -> its interpolated step average
+        weights = [_weight_array(scheme, m, False) for m in range(1, depth + 2)]
+        takes: dict[str, list[tuple]] = {}  # name -> (take, index, out): whole blocks from one array
+        singles: dict[str, list[tuple]] = {}  # name -> (array or None, index, out, d, source)
+        for name, w in ex.wiring.items():
+            takes[name], singles[name] = [], []
+            for kind, conns in w.feeds.items():
+                out = w.in_blocks[kind].values
+                # per input: (array, index) it is read from; array None: a stepped source's average
+                reads: list[tuple[np.ndarray | None, int, str]] = []
+                for c in conns:
+                    plain = not extrapolated(name, c.src, kind)
+                    stepped = sees_new and not plain and position[c.src] < position[name]
+                    if plain or (stepped and scheme.stepped_end):
+                        reads.append((ex.joint(kind), ex.joint_index(c.src, c.src_var), c.src))
+                    elif stepped:
+                        reads.append((None, ex.wiring[c.src].out_index[c.src_var][1], c.src))
+                    else:
+                        cols, where = columns[c.src]
+                        column = cols.start + ex.joint_index(c.src, c.src_var) - where.start
+                        reads.append((ahead, column, c.src))
+                if reads[0][0] is not None and all(a is reads[0][0] for a, _i, _s in reads):
+                    index = np.array([i for _a, i, _s in reads], dtype=np.intp)
+                    takes[name].append((reads[0][0].take, index, out))
+                else:
+                    singles[name].extend((a, i, out, d, src) for d, (a, i, src) in enumerate(reads))
+        state = {"k": -1, "n": 0}  # the base step seen last; rows of the history filled
+        take_snapshot = joint.take
+        wiring = ex.wiring
 
         def snapshot() -> None:
             # first pull of base step k: every published value is still y_k
             state["n"] = m = min(state["n"] + 1, depth + 1)
             history[1:] = history[:-1]
-            if sources:
-                np.concatenate(sources, out=history[0])
-            ahead[:] = coupled_value(scheme, history[:m], None)
+            take_snapshot(snap_index, None, history[0], "wrap")
+            ahead[:] = _combined(scheme, history[:m], None, weights[m - 1])
             behind.clear()
 
         def pull(name: str) -> None:
             if ex.k != state["k"]:
                 state["k"] = ex.k
                 snapshot()
-            w = ex.wiring[name]
-            for dst, d_idx, src, where, col, stepped in plans[name]:
-                if col is None:
-                    dst[d_idx] = src[where]
-                elif not stepped:
-                    dst[d_idx] = ahead[where]
-                else:
-                    value = behind.get(col.start)
+            for take, index, out in takes[name]:
+                take(index, None, out, "wrap")
+            for array, i, out, d, src in singles[name]:
+                if array is None:
+                    value = behind.get(src)
                     if value is None:  # the source has published y_{k+1} (earlier in the order)
-                        value = behind[col.start] = coupled_value(scheme, history[: state["n"], col], src)
-                    dst[d_idx] = value[where]
-            w.write_inputs()  # as Execution.pull: the overrides win, then the inputs are written
+                        cols, where = columns[src]
+                        value = behind[src] = coupled_value(scheme, history[: state["n"], cols], joint[where])
+                    out[d] = value[i]
+                else:
+                    out[d] = array[i]
+            wiring[name].write_inputs()  # as Execution.pull: the overrides win, then the inputs are written
 
         return pull
-
-
-def _shifted(idx, offset: int):
-    """An index (slice or array) into one source's outputs, as an index into the joint history."""
-    if isinstance(idx, slice):
-        return slice(idx.start + offset, idx.stop + offset)
-    return np.asarray(idx) + offset
 
 
 def make_coupling(name: str) -> Coupling:

@@ -194,33 +194,47 @@ def _shared_callbacks():
 
 
 class _Block:
-    """Preallocated value references and values of one type; `values` is a numpy view of the buffer."""
+    """Preallocated value references and values of one type; `values` is a numpy view of the buffer.
 
-    __slots__ = ("values", "_vrs", "_buf", "_n", "_get", "_set", "_slave", "_kind", "_args")
+    `read` and `write` are closures over the ready ctypes arguments (fmi2Component, the value
+    references, their count, the buffer): a call does no attribute lookup and converts nothing.
+    `values` may be given: a C-contiguous array of the block's length and dtype (float64 for Real,
+    int32 otherwise), for example a view into the master's joint buffer of published outputs; the
+    FMU then reads into and writes from that memory directly."""
 
-    def __init__(self, slave: FmuSlave, kind: str, vrs: Sequence[int]) -> None:
+    __slots__ = ("values", "read", "write", "_vrs", "_buf", "_n")
+
+    def __init__(
+        self, slave: FmuSlave, kind: str, vrs: Sequence[int], values: np.ndarray | None = None
+    ) -> None:
         n = len(vrs)
         ctype = ctypes.c_double if kind == "Real" else ctypes.c_int
         self._vrs = (ctypes.c_uint * n)(*vrs)
-        self._buf = (ctype * n)()
+        if values is None:
+            self._buf = (ctype * n)()
+            self.values = np.ctypeslib.as_array(self._buf)
+        else:
+            dtype = np.dtype(ctype)
+            if values.dtype != dtype or values.shape != (n,) or not values.flags.c_contiguous:
+                raise ValueError(f"a {kind} block of {n} values needs a C-contiguous {dtype} array of {n}")
+            self.values = values
+            self._buf = (ctype * n).from_buffer(values) if n else (ctype * 0)()
         self._n = ctypes.c_size_t(n)
-        self.values = np.ctypeslib.as_array(self._buf)
-        self._get = slave.binding.raw(f"fmi2Get{kind}")
-        self._set = slave.binding.raw(f"fmi2Set{kind}")
-        self._slave = slave
-        self._kind = kind
-        # the call's arguments, made once: (fmi2Component, const fmi2ValueReference*, size_t, values*)
-        self._args = (ctypes.c_void_p(slave.component), self._vrs, self._n, self._buf)
+        args = (ctypes.c_void_p(slave.component), self._vrs, self._n, self._buf)
+        self.read = _checked(slave.binding.raw(f"fmi2Get{kind}"), args, slave, f"fmi2Get{kind}")
+        self.write = _checked(slave.binding.raw(f"fmi2Set{kind}"), args, slave, f"fmi2Set{kind}")
 
-    def read(self) -> None:
-        status = self._get(*self._args)
-        if status:
-            self._slave.fail(status, f"fmi2Get{self._kind}")
 
-    def write(self) -> None:
-        status = self._set(*self._args)
+def _checked(fn, args: tuple, slave: FmuSlave, function: str):
+    """fn(*args) as a closure that passes a non-OK status to `slave.fail(status, function)`."""
+    component, vrs, n, buf = args
+
+    def call() -> None:
+        status = fn(component, vrs, n, buf)
         if status:
-            self._slave.fail(status, f"fmi2Set{self._kind}")
+            slave.fail(status, function)
+
+    return call
 
 
 class FmuSlave:
@@ -345,8 +359,8 @@ class FmuSlave:
             self.fail(status, function)
 
     # ---------------------------------------------------------------- Slave protocol
-    def block(self, type: str, names: Sequence[str]) -> _Block:
-        return _Block(self, type, [self.variables[n].vr for n in names])
+    def block(self, type: str, names: Sequence[str], values: np.ndarray | None = None) -> _Block:
+        return _Block(self, type, [self.variables[n].vr for n in names], values)
 
     def set_value(self, name: str, value: float | int | bool | str) -> None:
         """Set one variable (parameters, start values): slow path, checked."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -68,15 +69,19 @@ def stroke_rules(
 class PlausibilityGuard:
     """Observer (attach it first): raises StepFailedError at the first implausible point.
 
-    Per point: one concatenation of every published Real output, its sum (finite or not) and a range
-    test of each limb length (a few microseconds, `python bench/overhead.py --guard`)."""
+    Per point: one dot product of the joint array of every published Real output
+    (`Execution.joint`) with zeros -- 0 when every value is finite, NaN as soon as one is NaN or
+    infinite (0 * inf = NaN), never an overflow -- and a range test of each limb length (one
+    `take` of the lengths; `python bench/overhead.py --guard`)."""
 
     def __init__(self, rules: Sequence[StrokeRule] = ()) -> None:
         self.rules = list(rules)
         self._ex: Execution | None = None
         self._resolved = False
-        self._reals: list[np.ndarray] = []
-        self._plan: list[tuple[int, float, float]] = []
+        self._finite_test = None
+        self._limb_index = np.zeros(0, dtype=np.intp)
+        self._take = None
+        self._bounds: list[tuple[float, float]] = []
 
     def attach(self, execution: Execution) -> None:
         self._ex = execution
@@ -84,31 +89,33 @@ class PlausibilityGuard:
 
     def _resolve(self) -> None:
         ex = self._ex
-        names = [n for n, w in ex.wiring.items() if "Real" in w.out_blocks]
-        self._reals = [ex.wiring[n].out_blocks["Real"].values for n in names]
-        offsets = dict(zip(names, np.cumsum([0, *(len(a) for a in self._reals)]).tolist(), strict=False))
+        reals = ex.joint("Real")
+        self._finite_test = partial(reals.dot, np.zeros(len(reals))) if len(reals) else None
         index = []
         for rule in self.rules:
-            w = ex.wiring[rule.source]
-            kind, idx = w.out_index[rule.source_var]
+            kind, _idx = ex.wiring[rule.source].out_index[rule.source_var]
             if kind != "Real":
                 raise HarnessError(f"limb length {rule.source}.{rule.source_var} is not a Real",
                                    element=rule.component)
-            index.append(offsets[rule.source] + idx)
-        self._plan = [(i, r.low, r.high) for i, r in zip(index, self.rules, strict=True)]
+            index.append(ex.joint_index(rule.source, rule.source_var))
+        self._limb_index = np.array(index, dtype=np.intp)
+        self._take = reals.take
+        self._bounds = [(r.low, r.high) for r in self.rules]
         self._resolved = True
 
     def sample(self, k: int, t: float) -> None:
         if not self._resolved:
             self._resolve()
-        if not self._reals:
+        finite_test = self._finite_test
+        if finite_test is None:
             return
-        flat = np.concatenate(self._reals).tolist()  # Python floats: cheaper than numpy for ~100
-        if not math.isfinite(sum(flat)):
+        if finite_test() != 0.0:  # NaN: some output is not finite
             self._nonfinite(t)
-        for i, low, high in self._plan:
-            if not low <= flat[i] <= high:
-                self._beyond(t, [flat[j] for j, _, _ in self._plan])
+        if self._bounds:
+            limbs = self._take(self._limb_index).tolist()
+            for value, (low, high) in zip(limbs, self._bounds, strict=True):
+                if not low <= value <= high:
+                    self._beyond(t, limbs)
 
     def _beyond(self, t: float, limbs: list[float]) -> None:
         for rule, L in zip(self.rules, limbs, strict=True):

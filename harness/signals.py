@@ -19,6 +19,8 @@ from harness.errors import HarnessError
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _pending: list[int] = []  # signals received while simulating (checked between steps)
+#: the same list, public: non-empty once a signal arrived (the master's step loop tests it directly)
+received = _pending
 _depth = [0]  # > 0 while simulating
 
 

@@ -26,6 +26,7 @@ pull function; they keep a history of published values and read the current base
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import TYPE_CHECKING
 
 from harness.master.graph import gauss_seidel_order
@@ -53,7 +54,12 @@ class ZeroOrderHold(Coupling):
 
 
 class Algorithm:
-    """Base: `setup(execution)` computes `order`; `step(k)` advances every due component."""
+    """Base: `setup(execution)` computes `order`; `step(k)` advances every due component.
+
+    `setup` also makes the per-step plan: per component in `order`, (pull, do_step, publish,
+    decimation) with pull a call without arguments (the component's own `pull_inputs` when the
+    coupling is the plain `Execution.pull`, else the coupling's pull bound to the name) and do_step
+    and publish bound once; `uniform` when no component is decimated (no modulo per step)."""
 
     name = "algorithm"
 
@@ -65,9 +71,19 @@ class Algorithm:
     def setup(self, execution: Execution) -> None:
         self.execution = execution
         self.order = self._order(execution)
-        self._pull = self.coupling.bind(execution)
-        ex = execution
-        self._entries = [(name, ex.wiring[name].slave, ex.wiring[name].decimation) for name in self.order]
+        self._pull = pull = self.coupling.bind(execution)
+        plain = pull == execution.pull
+        self._plan = [
+            (
+                execution.wiring[name].pull_inputs if plain else partial(pull, name),
+                execution.wiring[name].slave.do_step,
+                execution.wiring[name].publish,
+                execution.wiring[name].decimation,
+            )
+            for name in self.order
+        ]
+        self._uniform = all(n == 1 for *_, n in self._plan)
+        self._start, self._h = execution.start_time, execution.step_size
 
     def _order(self, execution: Execution) -> list[str]:
         """The stepping order: declaration order."""
@@ -83,17 +99,23 @@ class Jacobi(Algorithm):
     name = "jacobi"
 
     def step(self, k: int) -> None:
-        ex = self.execution
-        t = ex.start_time + k * ex.step_size
-        h = ex.step_size
-        pull, publish = self._pull, ex.publish
-        for name, slave, n in self._entries:
+        h = self._h
+        t = self._start + k * h
+        plan = self._plan
+        if self._uniform:
+            for pull, do_step, _publish, _n in plan:
+                pull()
+                do_step(t, h)
+            for _pull, _do_step, publish, _n in plan:
+                publish()
+            return
+        for pull, do_step, _publish, n in plan:
             if k % n == 0:
-                pull(name)
-                slave.do_step(t, n * h)
-        for name, _slave, n in self._entries:
+                pull()
+                do_step(t, n * h)
+        for _pull, _do_step, publish, n in plan:
             if (k + 1) % n == 0:
-                publish(name)
+                publish()
 
 
 class GaussSeidel(Algorithm):
@@ -105,21 +127,25 @@ class GaussSeidel(Algorithm):
         return gauss_seidel_order(execution.slaves, execution.connections)
 
     def step(self, k: int) -> None:
-        ex = self.execution
-        t = ex.start_time + k * ex.step_size
-        h = ex.step_size
-        pull, publish = self._pull, ex.publish
-        for name, slave, n in self._entries:
+        h = self._h
+        t = self._start + k * h
+        if self._uniform:
+            for pull, do_step, publish, _n in self._plan:
+                pull()
+                do_step(t, h)
+                publish()
+            return
+        for pull, do_step, publish, n in self._plan:
             if n == 1:
-                pull(name)
-                slave.do_step(t, h)
-                publish(name)
+                pull()
+                do_step(t, h)
+                publish()
                 continue
             if k % n == 0:
-                pull(name)
-                slave.do_step(t, n * h)
+                pull()
+                do_step(t, n * h)
             if (k + 1) % n == 0:
-                publish(name)
+                publish()
 
 
 ALGORITHMS: dict[str, type[Algorithm]] = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}

@@ -48,8 +48,18 @@ from harness.master.connections import CheckedConnections, check_against_slaves
 from harness.master.protocols import NUMERIC, Connection, Manipulator, Observer, Slave, ValueBlock
 
 
+def _nothing() -> None:
+    """The publish of a component without published outputs."""
+
+
 class _Wiring:
-    """Per-component buffers: connected inputs, published outputs, links from the sources."""
+    """Per-component buffers and the ready-made per-step operations on them.
+
+    `gathers`: (take, indices, out) with take = the bound `take` of a joint buffer: one call fills
+    one input block from the published outputs; `forced`: (array, index, value) of the overrides;
+    `writes`: the write of every input block, then of every extra (override-only) block. `forced`
+    and `writes` are changed in place by `Execution.override` / `release`, so the closures
+    `pull_inputs` and `publish` made once stay right."""
 
     __slots__ = (
         "slave",
@@ -57,8 +67,14 @@ class _Wiring:
         "in_blocks",
         "out_blocks",
         "probe_blocks",
-        "links",
+        "feeds",
+        "gathers",
         "overrides",
+        "forced",
+        "writes",
+        "publish",
+        "pull_inputs",
+        "write_inputs",
         "extra_blocks",
         "in_index",
         "out_index",
@@ -75,18 +91,38 @@ class _Wiring:
         self.in_index: dict[str, tuple[str, int]] = {}
         self.out_index: dict[str, tuple[str, int]] = {}
         self.probe_index: dict[str, tuple[str, int]] = {}
-        self.links: list[tuple[np.ndarray, object, np.ndarray, object]] = []
+        #: per input type: the connection feeding each input of the block, in block order
+        self.feeds: dict[str, list[Connection]] = {}
+        self.gathers: list[tuple[object, np.ndarray, np.ndarray]] = []
         self.overrides: dict[str, tuple[np.ndarray, int, float]] = {}
+        self.forced: list[tuple[np.ndarray, int, float]] = []
+        self.writes: list[object] = []
+        self.publish = _nothing
+        forced, writes = self.forced, self.writes
 
-    def write_inputs(self) -> None:
-        """After the connected values are copied in: the overrides win over them, then every input
-        block is written to the slave."""
-        for arr, idx, value in self.overrides.values():
-            arr[idx] = value
-        for block in self.in_blocks.values():
-            block.write()
-        for block in self.extra_blocks.values():
-            block.write()
+        def write_inputs() -> None:
+            for arr, idx, value in forced:
+                arr[idx] = value
+            for write in writes:
+                write()
+
+        gathers = self.gathers
+
+        def pull_inputs() -> None:
+            for take, idx, out in gathers:
+                take(idx, None, out, "wrap")
+            for arr, idx, value in forced:
+                arr[idx] = value
+            for write in writes:
+                write()
+
+        self.write_inputs = write_inputs
+        self.pull_inputs = pull_inputs
+
+    def refresh_writes(self) -> None:
+        """Re-list the overrides and the block writes after an override changed."""
+        self.forced[:] = self.overrides.values()
+        self.writes[:] = [b.write for b in (*self.in_blocks.values(), *self.extra_blocks.values())]
 
 
 class Execution:
@@ -195,6 +231,7 @@ class Execution:
             if key not in w.extra_blocks:
                 w.extra_blocks[key] = w.slave.block(info.type, [variable])
             w.overrides[variable] = (w.extra_blocks[key].values, 0, value)
+        w.refresh_writes()
 
     def release(self, component: str, variable: str) -> None:
         """End an override; a connected input takes the connection's value again at the next pull."""
@@ -203,50 +240,99 @@ class Execution:
         key = next((k for k in w.extra_blocks if k.endswith(f":{variable}")), None)
         if key is not None:
             del w.extra_blocks[key]
+        w.refresh_writes()
 
     # ---------------------------------------------------------------- buffers
     def _build(self) -> None:
+        """The blocks, the joint buffers of the published outputs and the per-step operations.
+
+        Every published output of one type lives in one joint array (components in declaration
+        order, each its outputs in block order): each component's output block reads straight into
+        its slice, and one `take` per input block and step gathers a component's connected inputs."""
         connected_in: dict[str, list[str]] = {s.name: [] for s in self.slaves}
         connected_out: dict[str, list[str]] = {s.name: [] for s in self.slaves}
+        feed: dict[tuple[str, str], Connection] = {}
         for c in self.connections:
             connected_in[c.dst].append(c.dst_var)
+            feed[(c.dst, c.dst_var)] = c
             if c.src_var not in connected_out[c.src]:
                 connected_out[c.src].append(c.src_var)
+        outs: dict[str, list[str]] = {}
+        for s in self.slaves:
+            watched = (v for v in self._watch[s.name] if s.variables[v].causality == "output")
+            outs[s.name] = list(dict.fromkeys([*connected_out[s.name], *watched]))
+        self._joint = {}
+        self._joint_start: dict[tuple[str, str], int] = {}
+        for kind in NUMERIC:
+            offset = 0
+            for s in self.slaves:
+                self._joint_start[(s.name, kind)] = offset
+                offset += sum(1 for v in outs[s.name] if s.variables[v].type == kind)
+            self._joint[kind] = np.zeros(offset, dtype=np.float64 if kind == "Real" else np.intc)
         for s in self.slaves:
             w = self.wiring[s.name]
-            outs = list(
-                dict.fromkeys(
-                    [
-                        *connected_out[s.name],
-                        *(v for v in self._watch[s.name] if s.variables[v].causality == "output"),
-                    ]
-                )
-            )
             probes = [v for v in self._watch[s.name] if s.variables[v].causality != "output"]
-            w.out_blocks, w.out_index = self._blocks(s, outs)
+            w.out_blocks, w.out_index, copies = self._output_blocks(s, outs[s.name])
+            w.publish = _publisher([b.read for b in w.out_blocks.values()], copies)
             w.probe_blocks, w.probe_index = self._blocks(s, probes)
-            # order inputs by source so each link writes a contiguous slice
+            # order inputs by source (as before the joint buffers: the FMUs see the same call)
             ins = sorted(connected_in[s.name], key=lambda v: self._source_key(s.name, v))
             w.in_blocks, w.in_index = self._blocks(s, ins)
         for s in self.slaves:
             w = self.wiring[s.name]
-            by_src: dict[tuple[str, str], list[Connection]] = {}
-            for c in self.connections:
-                if c.dst == s.name:
-                    by_src.setdefault((c.src, s.variables[c.dst_var].type), []).append(c)
-            for (src, kind), conns in by_src.items():
-                sw = self.wiring[src]
-                src_idx = np.array([sw.out_index[c.src_var][1] for c in conns], dtype=np.intp)
-                dst_idx = np.array([w.in_index[c.dst_var][1] for c in conns], dtype=np.intp)
-                w.links.append(
-                    (
-                        w.in_blocks[kind].values,
-                        _as_slice(dst_idx),
-                        sw.out_blocks[kind].values,
-                        _as_slice(src_idx),
-                    )
+            w.feeds = {kind: [] for kind in w.in_blocks}
+            for var, (kind, _i) in w.in_index.items():
+                w.feeds[kind].append(feed[(s.name, var)])
+            w.gathers[:] = [
+                (
+                    self._joint[kind].take,
+                    np.array([self.joint_index(c.src, c.src_var) for c in conns], dtype=np.intp),
+                    w.in_blocks[kind].values,
                 )
+                for kind, conns in w.feeds.items()
+            ]
+            w.refresh_writes()
         self._built = True
+
+    def _output_blocks(
+        self, slave: Slave, names: Sequence[str]
+    ) -> tuple[dict[str, ValueBlock], dict[str, tuple[str, int]], list[tuple[np.ndarray, np.ndarray]]]:
+        """The output blocks of `slave` over their slices of the joint buffers; (slice, own values)
+        for a block that has its own buffer (a `Slave` whose `block` takes no `values`)."""
+        blocks: dict[str, ValueBlock] = {}
+        index: dict[str, tuple[str, int]] = {}
+        copies = []
+        for kind in NUMERIC:
+            sel = [n for n in names if slave.variables[n].type == kind]
+            if not sel:
+                continue
+            start = self._joint_start[(slave.name, kind)]
+            view = self._joint[kind][start : start + len(sel)]
+            try:
+                block = slave.block(kind, sel, view)
+            except TypeError:  # a Slave of the protocol without `values`: its block is copied
+                block = slave.block(kind, sel)
+            if block.values is not view:
+                copies.append((view, block.values))
+            blocks[kind] = block
+            index.update({n: (kind, i) for i, n in enumerate(sel)})
+        return blocks, index, copies
+
+    def joint(self, kind: str = "Real") -> np.ndarray:
+        """Every published output of type `kind` in one array (after initialization); read-only
+        for observers. Positions: `joint_index`."""
+        return self._joint[kind]
+
+    def joint_slice(self, component: str, kind: str = "Real") -> slice:
+        """Where the published outputs of type `kind` of `component` lie in `joint(kind)`."""
+        start = self._joint_start[(component, kind)]
+        block = self.wiring[component].out_blocks.get(kind)
+        return slice(start, start + (0 if block is None else len(block.values)))
+
+    def joint_index(self, component: str, variable: str) -> int:
+        """Position of a published output (connected or watched) in `joint(its type)`."""
+        kind, idx = self.wiring[component].out_index[variable]
+        return self._joint_start[(component, kind)] + idx
 
     def _source_key(self, dst: str, var: str) -> tuple[int, int]:
         for c in self.connections:
@@ -268,16 +354,13 @@ class Execution:
         return blocks, index
 
     def pull(self, name: str) -> None:
-        """Set the connected inputs of `name` from the published outputs, then the overrides."""
-        w = self.wiring[name]
-        for dst, d_idx, src, s_idx in w.links:
-            dst[d_idx] = src[s_idx]
-        w.write_inputs()
+        """Set the connected inputs of `name` from the published outputs, then the overrides, then
+        write every input block to the component."""
+        self.wiring[name].pull_inputs()
 
     def publish(self, name: str) -> None:
         """Read the outputs of `name` into its published buffers."""
-        for block in self.wiring[name].out_blocks.values():
-            block.read()
+        self.wiring[name].publish()
 
     def published(self, component: str, variable: str) -> float:
         """The current published value of an output that is connected or watched."""
@@ -371,13 +454,29 @@ class Execution:
             o.sample(k + 1, t1)
 
     def run(self, n_steps: int) -> None:
-        """`n_steps` base steps; a signal received meanwhile stops the run between two steps."""
-        step = self.step
-        pending = signals.pending
+        """`n_steps` base steps; a signal received meanwhile stops the run between two steps.
+
+        The body of `step`, with the callables bound once (observers and manipulators are the
+        ones present when the run starts)."""
+        algorithm_step = self.algorithm.step
+        commencing = [m.step_commencing for m in self.manipulators]
+        samples = [o.sample for o in self.observers]
+        start, h = self.start_time, self.step_size
+        received = signals.received
         signals.raise_pending()
         for _ in range(n_steps):
-            step()
-            if pending():
+            k = self.k
+            if k > 0:
+                t = start + k * h
+                for step_commencing in commencing:
+                    step_commencing(k, t)
+            algorithm_step(k)
+            k += 1
+            self.k = k
+            t = start + k * h
+            for sample in samples:
+                sample(k, t)
+            if received:
                 signals.raise_pending()
 
     def terminate(self, finish_observers: bool = True) -> None:
@@ -396,11 +495,20 @@ class Execution:
                     s.free()
 
 
-def _as_slice(idx: np.ndarray) -> object:
-    """A slice when the indices are contiguous and increasing (cheaper copy), else the index array."""
-    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
-        return slice(int(idx[0]), int(idx[0]) + len(idx))
-    return idx
+def _publisher(reads: Sequence[object], copies: Sequence[tuple[np.ndarray, np.ndarray]]) -> object:
+    """One call that reads every output block (and copies the blocks with their own buffer)."""
+    if not copies and len(reads) == 1:
+        return reads[0]
+    if not reads:
+        return _nothing
+
+    def publish() -> None:
+        for read in reads:
+            read()
+        for view, values in copies:
+            view[:] = values
+
+    return publish
 
 
 def n_steps_for(start: float, stop: float, step: float) -> int:

@@ -52,7 +52,12 @@ class Slave(Protocol):
     name: str
     variables: Mapping[str, VarInfo]
 
-    def block(self, type: str, names: Sequence[str]) -> ValueBlock: ...
+    def block(self, type: str, names: Sequence[str], values: np.ndarray | None = None) -> ValueBlock:
+        """A block of `names`; with `values` (a C-contiguous array of their length, float64 for Real,
+        int32 otherwise) the block's `values` must be that very array (the master passes views into
+        its joint output buffer). A component whose `block` takes no `values` still works: the
+        master then copies its outputs into the joint buffer after each read."""
+        ...
 
     def set_value(self, name: str, value: float | int | bool | str) -> None: ...
 
