@@ -238,33 +238,58 @@ class Extrapolation(Coupling):
                     singles[name].extend((a, i, out, d, src) for d, (a, i, src) in enumerate(reads))
         state = {"k": -1, "n": 0}  # the base step seen last; rows of the history filled
         take_snapshot = joint.take
-        wiring = ex.wiring
+        full = depth + 1
+        tail = weights[-1][1:]  # weights on y_{k-1}, ... once the history is full
+        diff = np.zeros((len(tail), offset))
+        fast = not scheme.limited
 
         def snapshot() -> None:
             # first pull of base step k: every published value is still y_k
-            state["n"] = m = min(state["n"] + 1, depth + 1)
+            state["n"] = m = min(state["n"] + 1, full)
             history[1:] = history[:-1]
             take_snapshot(snap_index, None, history[0], "wrap")
-            ahead[:] = _combined(scheme, history[:m], None, weights[m - 1])
+            if m == full and fast:  # _combined's arithmetic, into ready buffers
+                np.subtract(history[1 : len(tail) + 1], history[0], out=diff)
+                np.add(history[0], tail @ diff, out=ahead)
+            else:
+                ahead[:] = _combined(scheme, history[:m], None, weights[m - 1])
             behind.clear()
 
-        def pull(name: str) -> None:
-            if ex.k != state["k"]:
-                state["k"] = ex.k
-                snapshot()
-            for take, index, out in takes[name]:
-                take(index, None, out, "wrap")
-            for array, i, out, d, src in singles[name]:
-                if array is None:
-                    value = behind.get(src)
-                    if value is None:  # the source has published y_{k+1} (earlier in the order)
-                        cols, where = columns[src]
-                        value = behind[src] = coupled_value(scheme, history[: state["n"], cols], joint[where])
-                    out[d] = value[i]
-                else:
-                    out[d] = array[i]
-            wiring[name].write_inputs()  # as Execution.pull: the overrides win, then the inputs are written
+        def pull_of(name: str) -> Callable[[], None]:
+            """The pull of component `name`, without arguments."""
+            block_takes, one_by_one = takes[name], singles[name]
+            forced, writes = ex.wiring[name].forced, ex.wiring[name].writes
 
+            def pull() -> None:
+                if ex.k != state["k"]:
+                    state["k"] = ex.k
+                    snapshot()
+                for take, index, out in block_takes:
+                    take(index, None, out, "wrap")
+                for array, i, out, d, src in one_by_one:
+                    if array is None:
+                        value = behind.get(src)
+                        if value is None:  # the source has published y_{k+1} (earlier in the order)
+                            cols, where = columns[src]
+                            recent = history[: state["n"], cols]
+                            value = behind[src] = coupled_value(scheme, recent, joint[where])
+                        out[d] = value[i]
+                    else:
+                        out[d] = array[i]
+                # as Execution.pull: the overrides win, then the inputs are written
+                for arr, idx, value in forced:
+                    arr[idx] = value
+                for write in writes:
+                    write()
+
+            return pull
+
+        pulls = {name: pull_of(name) for name in ex.wiring}
+
+        def pull(name: str) -> None:
+            pulls[name]()
+
+        pull.component = pulls.__getitem__  # type: ignore[attr-defined]
         return pull
 
 

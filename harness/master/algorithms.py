@@ -58,8 +58,9 @@ class Algorithm:
 
     `setup` also makes the per-step plan: per component in `order`, (pull, do_step, publish,
     decimation) with pull a call without arguments (the component's own `pull_inputs` when the
-    coupling is the plain `Execution.pull`, else the coupling's pull bound to the name) and do_step
-    and publish bound once; `uniform` when no component is decimated (no modulo per step)."""
+    coupling is the plain `Execution.pull`; else `pull.component(name)` when the coupling's pull
+    offers one, else the coupling's pull bound to the name) and do_step and publish bound once;
+    `uniform` when no component is decimated (no modulo per step)."""
 
     name = "algorithm"
 
@@ -72,10 +73,13 @@ class Algorithm:
         self.execution = execution
         self.order = self._order(execution)
         self._pull = pull = self.coupling.bind(execution)
-        plain = pull == execution.pull
+        if pull == execution.pull:
+            component_pull = lambda name: execution.wiring[name].pull_inputs  # noqa: E731
+        else:
+            component_pull = getattr(pull, "component", None) or partial(partial, pull)
         self._plan = [
             (
-                execution.wiring[name].pull_inputs if plain else partial(pull, name),
+                component_pull(name),
                 execution.wiring[name].slave.do_step,
                 execution.wiring[name].publish,
                 execution.wiring[name].decimation,

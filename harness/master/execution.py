@@ -166,6 +166,9 @@ class Execution:
         self.manipulators: list[Manipulator] = []
         self.k = 0
         self._watch: dict[str, list[str]] = {s.name: [] for s in slaves}
+        self._probe_reads: list[object] = []
+        self._joint: dict[str, np.ndarray] = {}
+        self._joint_start: dict[tuple[str, str], int] = {}
         self._built = False
 
     # ---------------------------------------------------------------- configuration
@@ -210,9 +213,8 @@ class Execution:
 
     def refresh_probes(self) -> None:
         """Read the watched non-output variables from the components (read-only FMI get calls)."""
-        for w in self.wiring.values():
-            for block in w.probe_blocks.values():
-                block.read()
+        for read in self._probe_reads:
+            read()
 
     def override(self, component: str, variable: str, value: float) -> None:
         """Force an input to `value` from now on (wins over a connection) until `release`."""
@@ -261,8 +263,6 @@ class Execution:
         for s in self.slaves:
             watched = (v for v in self._watch[s.name] if s.variables[v].causality == "output")
             outs[s.name] = list(dict.fromkeys([*connected_out[s.name], *watched]))
-        self._joint = {}
-        self._joint_start: dict[tuple[str, str], int] = {}
         for kind in NUMERIC:
             offset = 0
             for s in self.slaves:
@@ -292,6 +292,7 @@ class Execution:
                 for kind, conns in w.feeds.items()
             ]
             w.refresh_writes()
+        self._probe_reads = [b.read for w in self.wiring.values() for b in w.probe_blocks.values()]
         self._built = True
 
     def _output_blocks(
