@@ -141,8 +141,10 @@ def _execution_class() -> type:
 
 def proxy_cost(n: int = 50_000) -> tuple[float, float]:
     """Seconds a proxied call adds per call, (inside, outside) the timed interval: `inside` is
-    counted in the call's bucket, `outside` (attribute lookup, wrapper creation, bookkeeping after the
-    clock stopped) lands in the master's rest. Both are subtracted. Best of three."""
+    counted in the call's bucket, `outside` (the wrapper's call, bookkeeping after the clock stopped)
+    lands in the master's rest. Both are subtracted. The master binds its per-step calls once
+    (`harness.master.algorithms`: do_step, block reads and writes, observers' sample), so the
+    proxied method is looked up once here too, as it calls it. Best of three."""
 
     class Probe:
         def f(self) -> None:
@@ -152,14 +154,14 @@ def proxy_cost(n: int = 50_000) -> tuple[float, float]:
     inside = outside = float("inf")
     for _ in range(3):
         timers = Timers()
-        proxied = _Timed(plain, "probe", timers)
+        bare_f, proxied_f = plain.f, _Timed(plain, "probe", timers).f
         t0 = time.perf_counter()
         for _ in range(n):
-            plain.f()
+            bare_f()
         bare = time.perf_counter() - t0
         t0 = time.perf_counter()
         for _ in range(n):
-            proxied.f()
+            proxied_f()
         total = time.perf_counter() - t0 - bare
         measured = timers.seconds["probe"] - bare
         inside = min(inside, max(0.0, measured / n))
