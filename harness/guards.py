@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import partial
 
 import numpy as np
 
@@ -66,13 +65,24 @@ def stroke_rules(
     return rules
 
 
+def _all_finite(values: np.ndarray):
+    """A call without arguments: True when every entry of `values` (as it is then) is finite."""
+    flags = np.zeros(len(values), dtype=bool)
+    isfinite, all_true = np.isfinite, np.logical_and.reduce
+
+    def test() -> bool:
+        return bool(all_true(isfinite(values, out=flags)))
+
+    return test
+
+
 class PlausibilityGuard:
     """Observer (attach it first): raises StepFailedError at the first implausible point.
 
-    Per point: one dot product of the joint array of every published Real output
-    (`Execution.joint`) with zeros -- 0 when every value is finite, NaN as soon as one is NaN or
-    infinite (0 * inf = NaN), never an overflow -- and a range test of each limb length (one
-    `take` of the lengths; `python bench/overhead.py --guard`)."""
+    Per point: `isfinite` of the joint array of every published Real output (`Execution.joint`)
+    into a ready buffer and its `logical_and` reduction (two ufunc calls: no arithmetic, so no
+    overflow or floating-point warning), and a range test of each limb length (one `take` of the
+    lengths; `python bench/overhead.py --guard`)."""
 
     def __init__(self, rules: Sequence[StrokeRule] = ()) -> None:
         self.rules = list(rules)
@@ -90,7 +100,7 @@ class PlausibilityGuard:
     def _resolve(self) -> None:
         ex = self._ex
         reals = ex.joint("Real")
-        self._finite_test = partial(reals.dot, np.zeros(len(reals))) if len(reals) else None
+        self._finite_test = _all_finite(reals) if len(reals) else None
         index = []
         for rule in self.rules:
             kind, _idx = ex.wiring[rule.source].out_index[rule.source_var]
@@ -109,7 +119,7 @@ class PlausibilityGuard:
         finite_test = self._finite_test
         if finite_test is None:
             return
-        if finite_test() != 0.0:  # NaN: some output is not finite
+        if not finite_test():
             self._nonfinite(t)
         if self._bounds:
             limbs = self._take(self._limb_index).tolist()

@@ -13,10 +13,14 @@ from harness.master import VarInfo
 class MockBlock:
     """A ValueBlock over a mock's value dictionary; every access is logged."""
 
-    def __init__(self, slave: MockSlave, kind: str, names: Sequence[str]) -> None:
+    def __init__(
+        self, slave: MockSlave, kind: str, names: Sequence[str], values: np.ndarray | None = None
+    ) -> None:
         self.slave = slave
         self.names = list(names)
-        self.values = np.zeros(len(names), dtype=np.float64 if kind == "Real" else np.int32)
+        if values is None:
+            values = np.zeros(len(names), dtype=np.float64 if kind == "Real" else np.int32)
+        self.values = values
 
     def read(self) -> None:
         s = self.slave
@@ -80,8 +84,8 @@ class MockSlave:
     def refresh(self) -> None:
         self.values.update(self.output_fn(self.values, self.state))
 
-    def block(self, type: str, names: Sequence[str]) -> MockBlock:
-        return MockBlock(self, type, names)
+    def block(self, type: str, names: Sequence[str], values: np.ndarray | None = None) -> MockBlock:
+        return MockBlock(self, type, names, values)
 
     def set_value(self, name: str, value: float) -> None:
         self.values[name] = value
