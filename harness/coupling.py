@@ -261,9 +261,6 @@ class Extrapolation(Coupling):
             forced, writes = ex.wiring[name].forced, ex.wiring[name].writes
 
             def pull() -> None:
-                if ex.k != state["k"]:
-                    state["k"] = ex.k
-                    snapshot()
                 for take, index, out in block_takes:
                     take(index, None, out, "wrap")
                 for array, i, out, d, src in one_by_one:
@@ -286,9 +283,19 @@ class Extrapolation(Coupling):
 
         pulls = {name: pull_of(name) for name in ex.wiring}
 
+        def commence(k: int) -> None:
+            """Base step k begins (every published value is still y_k): the step averages."""
+            if k != state["k"]:
+                state["k"] = k
+                snapshot()
+
         def pull(name: str) -> None:
+            commence(ex.k)
             pulls[name]()
 
+        # for the algorithms' plan: commence(k) once at the start of step k, then the pulls of the
+        # components without arguments (`Algorithm.setup`)
+        pull.commence = commence  # type: ignore[attr-defined]
         pull.component = pulls.__getitem__  # type: ignore[attr-defined]
         return pull
 

@@ -59,8 +59,9 @@ class Algorithm:
     `setup` also makes the per-step plan: per component in `order`, (pull, do_step, publish,
     decimation) with pull a call without arguments (the component's own `pull_inputs` when the
     coupling is the plain `Execution.pull`; else `pull.component(name)` when the coupling's pull
-    offers one, else the coupling's pull bound to the name) and do_step and publish bound once;
-    `uniform` when no component is decimated (no modulo per step)."""
+    offers one -- then `pull.commence(k)`, if it has one, is called at the start of step k -- else
+    the coupling's pull bound to the name) and do_step and publish bound once; `uniform` when no
+    component is decimated (no modulo per step)."""
 
     name = "algorithm"
 
@@ -77,6 +78,8 @@ class Algorithm:
             component_pull = lambda name: execution.wiring[name].pull_inputs  # noqa: E731
         else:
             component_pull = getattr(pull, "component", None) or partial(partial, pull)
+        # the pulls of `pull.component` expect `pull.commence(k)` at the start of step k
+        self._commence = getattr(pull, "commence", None) if hasattr(pull, "component") else None
         self._plan = [
             (
                 component_pull(name),
@@ -106,6 +109,8 @@ class Jacobi(Algorithm):
         h = self._h
         t = self._start + k * h
         plan = self._plan
+        if self._commence is not None:
+            self._commence(k)
         if self._uniform:
             for pull, do_step, _publish, _n in plan:
                 pull()
@@ -133,6 +138,8 @@ class GaussSeidel(Algorithm):
     def step(self, k: int) -> None:
         h = self._h
         t = self._start + k * h
+        if self._commence is not None:
+            self._commence(k)
         if self._uniform:
             for pull, do_step, publish, _n in self._plan:
                 pull()
