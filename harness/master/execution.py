@@ -27,6 +27,12 @@ into the component's connected inputs, then apply the manipulators' overrides (a
 over a connection), then write them to the component; "publish" (`Execution.publish`) means: read
 the component's outputs into its buffers.
 
+Buffers: every published output of one type lives in one joint array (`joint(kind)`, components
+in declaration order): a component's output block is a view of its slice, read by the FMU
+directly, so publishing is one get call, a pull one `take` per input block, and the guard and
+the couplings see every output in one array. The per-step operations are made once at
+initialisation (`_Wiring.pull_inputs`, `_Wiring.publish`, the algorithm's plan).
+
 Failures: a component's call that fails raises `StepFailedError` naming it. In initialisation the
 component named is the first (in the algorithm's order) whose published Real outputs are not
 finite although its connected inputs are, if there is one: a component that leaves NaN outputs
