@@ -20,6 +20,7 @@ from typing import NoReturn
 
 from harness.coupling import COUPLINGS, DEFAULT_COUPLING
 from harness.errors import say as _say
+from harness.master.algorithms import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -44,6 +45,7 @@ def _run_options(args: argparse.Namespace):
         step=args.step,
         algorithm=args.algorithm,
         coupling=args.coupling,
+        feedthrough=args.feedthrough,
         output=args.output,
         interval=args.interval,
         variables=_split(args.variables),
@@ -71,7 +73,9 @@ def _print_summary(result) -> None:
     print(f"wrote {result.output} ({result.rows} rows, {len(result.columns) - 1} variables)")
     print(
         f"simulated {result.start_time:g} .. {result.end_time:g} s in {result.steps_done} steps of "
-        f"{result.step:g} s ({result.algorithm}, {result.coupling} coupling; order {', '.join(result.order)})"
+        f"{result.step:g} s ({result.algorithm}, {result.coupling} coupling, feed-through "
+        f"{'resolved' if result.feedthrough == 'resolve' else 'read after doStep'}; "
+        f"order {', '.join(result.order)})"
     )
     rtf = result.real_time_factor
     print(f"wall time {result.wall_time:.3f} s, real-time factor {rtf:.3g} (wall / simulated time)")
@@ -157,7 +161,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--coupling", choices=COUPLINGS, default=DEFAULT_COUPLING,
                    help="input coupling over a step: zoh holds the published values, midpoint/quadratic "
                    "set their step average extrapolated from the last ones (-limited: not across jumps); "
-                   "default auto: zoh for gauss-seidel, midpoint for jacobi")
+                   "default auto: midpoint for both algorithms")
+    p.add_argument("--feedthrough", choices=FEEDTHROUGH_MODES, default=DEFAULT_FEEDTHROUGH,
+                   help="resolve (default): outputs that depend directly on inputs (controllers, contact) "
+                   "are re-read at every communication point on that point's inputs; off: read after doStep "
+                   "only (libcosim, Ecos), so under jacobi they lag their inputs by a step")
     p.add_argument("--output", type=Path, help="output file, format by extension: .csv or .parquet "
                    "(pip extra [parquet]); default: <archive>.csv next to the archive")
     p.add_argument("--interval", type=_positive_float, help="output interval in s (a multiple of the step)")

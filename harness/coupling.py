@@ -102,16 +102,16 @@ SCHEMES: dict[str, Scheme] = {
         Scheme("quadratic-ahead", 2, stepped_end=True),
     )
 }
-#: "auto": the coupling each algorithm runs best with (measured, README "Accuracy"). Gauss-Seidel keeps
-#: the hold: its feedback links see y_{k+1} from the components stepped before them, and
-#: extrapolating the others (midpoint-ahead) lowers the z error of the move but damps a growing
-#: oscillation (the rate scheme at 1.5 x its gain margin: growth 3.3 at every step with the hold,
-#: 1.8 / 0.93 / 0.28 at 2.5e-4 / 5e-4 / 1e-3 s with midpoint-ahead). Jacobi takes the midpoint:
-#: with the hold it delays every link by a step and calls the rate loop unstable at 0.8 x its
-#: margin (growth 1.3 / 4.2 at 2.5e-4 / 5e-4 s); with the midpoint it agrees with Gauss-Seidel
-#: (0.41 and 3.35 at every step) and its z error falls at second order.
+#: "auto": the coupling each algorithm runs best with (measured, README "Accuracy"): the midpoint for
+#: both, with the master's feed-through resolution (harness.master.algorithms). Resolved, the
+#: controllers act on the sample of their communication point and the midpoint extrapolates their
+#: output over the step; the z error of the force move falls ~10x at 1e-4 s against the hold
+#: (step_force: Gauss-Seidel 4.97 -> 0.49 um, Jacobi 11.1 -> 0.60 um) and the rate loop's growth at
+#: 1.5 x its gain margin stays that of the continuous analysis (3.4 at 2.5e-4 .. 1e-3 s, 0.42 at 0.8 x).
+#: `midpoint-ahead` is not the default: it damps a growing oscillation (growth 1.8 / 0.93 / 0.28 at
+#: 2.5e-4 / 5e-4 / 1e-3 s); nor the hold under Jacobi (it calls the loop unstable at 0.8 x its margin).
 AUTO = "auto"
-AUTO_COUPLING = {"gauss-seidel": "zoh", "jacobi": "midpoint"}
+AUTO_COUPLING = {"gauss-seidel": "midpoint", "jacobi": "midpoint"}
 COUPLINGS = (AUTO, *SCHEMES)
 DEFAULT_COUPLING = AUTO
 

@@ -16,6 +16,8 @@ from harness.errors import HarnessError, Problem, ProblemsError, say
 from harness.guards import PlausibilityGuard, stroke_rules
 from harness.master import (
     ALGORITHMS,
+    DEFAULT_FEEDTHROUGH,
+    FEEDTHROUGH_MODES,
     NUMERIC,
     Execution,
     InputOverride,
@@ -56,8 +58,11 @@ class RunOptions:
     step: float | None = None
     algorithm: str = "gauss-seidel"
     #: input coupling (harness.coupling.COUPLINGS); "zoh" = hold the published values, "auto" = the
-    #: algorithm's own (hold for Gauss-Seidel, midpoint for Jacobi)
+    #: algorithms' own (the midpoint for both)
     coupling: str = DEFAULT_COUPLING
+    #: "resolve": feed-through outputs re-read at every communication point (harness.master.algorithms);
+    #: "off": read after doStep only, as libcosim and Ecos do
+    feedthrough: str = DEFAULT_FEEDTHROUGH
     output: Path | None = None
     interval: float | None = None
     variables: Sequence[str] | None = None
@@ -88,6 +93,7 @@ class RunResult:
     plot: Path | None = None
     units: dict[str, str | None] | None = None  # column -> modelDescription unit
     coupling: str = DEFAULT_COUPLING
+    feedthrough: str = DEFAULT_FEEDTHROUGH
 
 
 @dataclass
@@ -222,6 +228,9 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
         problems.append(
             Problem("--coupling", options.coupling, f"unknown coupling (one of {', '.join(COUPLINGS)})")
         )
+    if options.feedthrough not in FEEDTHROUGH_MODES:
+        problems.append(Problem("--feedthrough", options.feedthrough,
+                                f"unknown mode (one of {', '.join(FEEDTHROUGH_MODES)})"))
     if options.algorithm == "gauss-seidel":
         problems += check_loops(scenario, loaded, connections)
     variables, found = _select_variables(options.variables, scenario, loaded)
@@ -347,6 +356,7 @@ def simulate_prepared(
     events: Sequence[InputOverride] = (),
     overrides: Sequence[tuple[str, str, object]] = (),
     coupling: str = DEFAULT_COUPLING,
+    feedthrough: str = DEFAULT_FEEDTHROUGH,
 ) -> Outcome:
     """Instantiate the components of a prepared archive, apply its parameters (then `overrides`,
     (component, parameter, value) triples), initialise, step to `stop_time` and terminate.
@@ -355,7 +365,8 @@ def simulate_prepared(
     runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
     """
     with signals.simulating():
-        return _simulate(prep, step, stop_time, algorithm, observers, events, overrides, coupling)
+        return _simulate(prep, step, stop_time, algorithm, observers, events, overrides, coupling,
+                         feedthrough)
 
 
 def _simulate(
@@ -367,6 +378,7 @@ def _simulate(
     events: Sequence[InputOverride],
     overrides: Sequence[tuple[str, str, object]],
     coupling: str = DEFAULT_COUPLING,
+    feedthrough: str = DEFAULT_FEEDTHROUGH,
 ) -> Outcome:
     from harness.fmu import FmuSlave
 
@@ -390,7 +402,7 @@ def _simulate(
         for s in slaves:
             s.free()
         raise
-    master = ALGORITHMS[algorithm](make_coupling(resolve_coupling(coupling, algorithm)))
+    master = ALGORITHMS[algorithm](make_coupling(resolve_coupling(coupling, algorithm)), feedthrough)
     ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
     variables = {s.name: s.variables for s in slaves}
     ex.add_observer(PlausibilityGuard(stroke_rules(variables, parameters, prep.connections)))
@@ -463,7 +475,7 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         try:
             outcome = simulate_prepared(
                 prep, prep.step, prep.stop, options.algorithm, observers, options.events,
-                coupling=options.coupling,
+                coupling=options.coupling, feedthrough=options.feedthrough,
             )
         except BaseException:
             recorder.discard()
@@ -485,6 +497,7 @@ def run_scenario(path: Path | str, options: RunOptions | None = None) -> RunResu
         outcome.wall_time,
         outcome.wall_time / (end_time - prep.start) if end_time > prep.start else math.inf,
         coupling=resolve_coupling(options.coupling, options.algorithm),
+        feedthrough=options.feedthrough,
     )
     if written is not None and recorder.rows >= 2:
         result.metrics = _metrics_from_csv(written, recorder.columns)

@@ -48,17 +48,15 @@ STOP_TIME = {"step_rate": 2.5, "step_force": 0.4, "step_force_ff": 0.4}
 PAPER = {"paper_step_rate": "step_rate", "paper_step_force": "step_force",
          "paper_step_force_ff": "step_force_ff"}
 STOP_TIME.update({"paper_step_rate": 0.6, "paper_step_force": 0.4, "paper_step_force_ff": 0.4})
-#: s: the largest steps that keep the co-simulated z within 1 % of the move (20 um) of the monolithic
-#: reference at all times for both master algorithms with the default coupling (harness.coupling,
-#: midpoint-ahead; `python -m studies.accuracy --couplings zoh midpoint-ahead`, README Accuracy):
-#: the rate scheme 1e-3 s (Gauss-Seidel 9.6 um, Jacobi 5.8 um; with the hold Jacobi diverges there),
-#: the force schemes 1e-4 s (Jacobi: 23-32 um at 2e-4 s whatever the coupling; Gauss-Seidel alone
-#: would stay within 20 um up to 5e-4 s). The calibrated rate set is faster: Gauss-Seidel needs
-#: PAPER_RATE_STEP (24.5 um at 5e-4 s).
-BASE_STEP = {"step_rate": 1e-3, "step_force": 1e-4, "step_force_ff": 1e-4}
-BASE_STEP.update({paper: BASE_STEP[ref] for paper, ref in PAPER.items()})
-PAPER_RATE_STEP = 2.5e-4
-BASE_STEP["paper_step_rate"] = PAPER_RATE_STEP
+#: s: the largest steps (of 1e-4, 2e-4, 5e-4, 1e-3, 2e-3 s) that keep the co-simulated z within 1 % of
+#: the move (20 um) of the monolithic reference at all times for both master algorithms with the
+#: default coupling (harness.coupling: the midpoint, feed-through resolved; `python -m
+#: studies.accuracy`, README Accuracy), max |dz| Gauss-Seidel / Jacobi: the rate scheme 1e-3 s
+#: (4.75 / 11.0 um; Jacobi diverges at 2e-3 s), the force schemes 5e-4 s (8.2 / 11.0 um; 1e-3 s:
+#: 220 um); the calibrated sets, with their higher gains: rate 5e-4 s (8.4 / 9.2 um), force 2e-4 s
+#: (3.4 / 3.2 um; Jacobi 37 um at 3e-4 s).
+BASE_STEP = {"step_rate": 1e-3, "step_force": 5e-4, "step_force_ff": 5e-4}
+BASE_STEP.update({"paper_step_rate": 5e-4, "paper_step_force": 2e-4, "paper_step_force_ff": 2e-4})
 
 
 
@@ -199,9 +197,10 @@ WRENCH_SETPOINT = Model(vocab.WRENCH_SETPOINT.name, WRENCH_SETPOINT_VARIABLES)
 FORCE_SCENARIOS = ("contact_force", "contact_rate", "reduced_gravity", "reduced_gravity_rate")
 FORCE_STOP_TIME = {"contact_force": 0.7, "contact_rate": 1.5, "reduced_gravity": 0.5,
                    "reduced_gravity_rate": 0.5}
-#: the steps of the paper's move per scheme (BASE_STEP), measured on these scenarios too (max |dz|
-#: against the monolithic reference, default coupling): contact_force 1e-4 s (16.8 / 3.1 um), contact_rate
-#: 1e-3 s (0.12 / 1.2 um), reduced_gravity_rate 1e-3 s (0.75 / 0.34 um), Gauss-Seidel / Jacobi
+#: the largest steps within 20 um for both algorithms, as BASE_STEP (max |dz| against the monolithic
+#: reference, default coupling, Gauss-Seidel / Jacobi): contact_force 1e-4 s (7.8 / 1.0 um; Gauss-Seidel
+#: 29 um at 2e-4 s), contact_rate 1e-3 s (0.58 / 0.07 um), reduced_gravity_rate 1e-3 s (0.09 /
+#: 0.24 um); reduced_gravity (free floating, not comparable: README) stays at contact_force's step
 FORCE_BASE_STEP = {"contact_force": 1e-4, "contact_rate": 1e-3, "reduced_gravity": 1e-4,
                    "reduced_gravity_rate": 1e-3}
 #: the contact: a ceiling 1 mm above the tool point (0.1 m above the CoM) at the nominal pose

@@ -2,7 +2,7 @@
 
     python -m studies.accuracy [--archives build/ssp] [--out build/results] [--steps 1e-4 2e-4 ...]
                                [--scenarios step_force ...] [--algorithms jacobi ...] [--quick]
-                               [--couplings zoh midpoint ...]
+                               [--couplings zoh midpoint ...] [--feedthrough resolve off]
 
 For each scenario (the paper's move) and master algorithm, every step h is run through
 `harness.run.run_scenario` (recording platform.x, y, z at every step) and compared at every
@@ -10,7 +10,9 @@ communication point with the monolithic solution (dense output): max_t |q_cosim(
 for q = x, y, z. Writes <out>/accuracy.csv and <out>/accuracy.png, prints the table and the largest
 step whose z error stays under the tolerance (1 % of the 2 mm step = 20 um) for that step and every
 smaller one, with the wall time of that run (accuracy per wall second). `--couplings` adds the input
-coupling (`harness.coupling`) as a dimension: every (scenario, algorithm, coupling, step) is run.
+coupling (`harness.coupling`) as a dimension: every (scenario, algorithm, coupling, step) is run;
+`--feedthrough` the master's feed-through resolution (`harness.master.algorithms`; `off` is plain
+Jacobi, as libcosim and Ecos run it).
 
 step_rate is run to 0.6 s instead of its 2.5 s stop time: its error peaks ~10 ms after the move
 (t = 0.1 s) and never grows again while it settles (checked against the full 2.5 s at 1e-4 s).
@@ -34,6 +36,7 @@ import numpy as np
 from fmus.common.vocabulary import POSE
 from harness.coupling import COUPLINGS, DEFAULT_COUPLING, resolve_coupling
 from harness.errors import HarnessError
+from harness.master import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
 from harness.run import RunOptions, run_scenario
 from studies.monolithic import MonolithicModel, MonolithicResult
 from studies.scenario_values import read_system
@@ -62,11 +65,19 @@ class AccuracyRow:
     wall_time: float  # s of the co-simulation run
     status: str  # "ok" or the failure
     coupling: str = DEFAULT_COUPLING
+    feedthrough: str = DEFAULT_FEEDTHROUGH
+
+    @property
+    def variant(self) -> str:
+        """The coupling, and the feed-through mode when it is not the default."""
+        if self.feedthrough == DEFAULT_FEEDTHROUGH:
+            return self.coupling
+        return f"{self.coupling}, feed-through {self.feedthrough}"
 
     @property
     def case(self) -> tuple[str, str, str]:
-        """(scenario, algorithm, coupling)."""
-        return (self.scenario, self.algorithm, self.coupling)
+        """(scenario, algorithm, variant)."""
+        return (self.scenario, self.algorithm, self.variant)
 
     @property
     def steps(self) -> int:
@@ -82,6 +93,7 @@ def cosim_error(
     sets: Sequence[str] = (),
     scenario: str | None = None,
     coupling: str = DEFAULT_COUPLING,
+    feedthrough: str = DEFAULT_FEEDTHROUGH,
 ) -> AccuracyRow:
     """Run `archive` at `step` with `algorithm` and compare platform x, y, z with `reference`.
 
@@ -99,6 +111,7 @@ def cosim_error(
             step=step,
             algorithm=algorithm,
             coupling=coupling,
+            feedthrough=feedthrough,
             output=out,
             progress=False,
             variables=[f"{reference.model.spec.platform}.{a}" for a in AXES],
@@ -113,7 +126,8 @@ def cosim_error(
         wall = _time.perf_counter() - wall0
         if status != "ok" or not out.exists():
             inf = math.inf
-            return AccuracyRow(name, algorithm, step, stop, inf, inf, inf, wall, status, coupling)
+            return AccuracyRow(name, algorithm, step, stop, inf, inf, inf, wall, status, coupling,
+                               feedthrough)
         data = np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)
     t, q = data[:, 0], data[:, 1:4]
     ref = reference.state(t)[:, :3]
@@ -122,7 +136,7 @@ def cosim_error(
     if not np.all(np.isfinite(err)):
         err = np.full(3, math.inf)
         status = "non-finite result"
-    return AccuracyRow(name, algorithm, step, stop, *map(float, err), wall, status, coupling)
+    return AccuracyRow(name, algorithm, step, stop, *map(float, err), wall, status, coupling, feedthrough)
 
 
 def largest_step_within(
@@ -130,14 +144,14 @@ def largest_step_within(
 ) -> dict[tuple[str, str], float]:
     """(scenario, algorithm) -> the largest step h whose z error, and that of every smaller step
     run, stays under `tol` (NaN when even the smallest step run misses it). With several couplings
-    the key is (scenario, algorithm, coupling)."""
+    (or feed-through modes) the key is (scenario, algorithm, variant)."""
     return {key: row.step if row else math.nan for key, row in best_rows(rows, tol).items()}
 
 
 def best_rows(rows: Iterable[AccuracyRow], tol: float = Z_TOLERANCE) -> dict[tuple, AccuracyRow | None]:
     """Per case, the run at the largest step within `tol` (every smaller step too), or None."""
     rows = list(rows)
-    several = len({r.coupling for r in rows}) > 1
+    several = len({r.variant for r in rows}) > 1
     groups: dict[tuple, list[AccuracyRow]] = {}
     for r in rows:
         groups.setdefault(r.case if several else r.case[:2], []).append(r)
@@ -161,6 +175,7 @@ def run_study(
     max_steps: int | None = None,
     log=print,
     couplings: Sequence[str] = (DEFAULT_COUPLING,),
+    feedthroughs: Sequence[str] = (DEFAULT_FEEDTHROUGH,),
 ) -> tuple[list[AccuracyRow], dict[str, MonolithicResult]]:
     """Every (scenario, algorithm, step) run; runs longer than `max_steps` steps are skipped."""
     stop_times = {**STUDY_STOP, **(stop_times or {})}
@@ -169,11 +184,12 @@ def run_study(
     with tempfile.TemporaryDirectory(prefix="accuracy_archives_") as snap:
         for name in scenarios:  # a snapshot: a rebuild during the study cannot mix two versions
             shutil.copy2(archives / f"{name}.ssp", Path(snap) / f"{name}.ssp")
-        _study(Path(snap), scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs, couplings)
+        variants = [(c, f) for c in couplings for f in feedthroughs]
+        _study(Path(snap), scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs, variants)
     return rows, refs
 
 
-def _study(archives, scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs, couplings) -> None:
+def _study(archives, scenarios, algorithms, steps, stop_times, max_steps, log, rows, refs, variants) -> None:
     for name in scenarios:
         archive = archives / f"{name}.ssp"
         model = MonolithicModel(read_system(archive))
@@ -183,15 +199,17 @@ def _study(archives, scenarios, algorithms, steps, stop_times, max_steps, log, r
         log(f"{name}: monolithic reference to {stop:g} s in {ref.wall_time:.1f} s "
             f"({ref.n_steps} Radau steps, {ref.n_rhs} RHS evaluations)")
         for alg in algorithms:
-            for coupling in couplings:
+            for coupling, feedthrough in variants:
+                label = coupling if feedthrough == DEFAULT_FEEDTHROUGH else f"{coupling}/{feedthrough}"
                 for h in sorted(steps):
                     n = int(round(stop / h))
                     if max_steps is not None and n > max_steps:
-                        log(f"  {alg:12s} {coupling:17s} h={h:.0e}: skipped ({n} steps > {max_steps})")
+                        log(f"  {alg:12s} {label:17s} h={h:.0e}: skipped ({n} steps > {max_steps})")
                         continue
-                    row = cosim_error(archive, ref, h, alg, stop, scenario=name, coupling=coupling)
+                    row = cosim_error(archive, ref, h, alg, stop, scenario=name, coupling=coupling,
+                                      feedthrough=feedthrough)
                     rows.append(row)
-                    log(f"  {alg:12s} {coupling:17s} h={h:.0e}: max|dz| {row.err_z * 1e6:10.4g} um, max|dx| "
+                    log(f"  {alg:12s} {label:17s} h={h:.0e}: max|dz| {row.err_z * 1e6:10.4g} um, max|dx| "
                         f"{row.err_x * 1e6:9.3g} um, max|dy| {row.err_y * 1e6:9.3g} um  "
                         f"({row.wall_time:.1f} s wall{'' if row.status == 'ok' else ', ' + row.status})")
 
@@ -201,16 +219,17 @@ def write_csv(rows: Sequence[AccuracyRow], path: Path) -> Path:
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["scenario", "algorithm", "step_s", "stop_time_s", "max_err_x_m", "max_err_y_m",
-                    "max_err_z_m", "cosim_wall_s", "status", "coupling"])
+                    "max_err_z_m", "cosim_wall_s", "status", "coupling", "feedthrough"])
         for r in rows:
             w.writerow([r.scenario, r.algorithm, repr(r.step), repr(r.stop_time), repr(r.err_x),
-                        repr(r.err_y), repr(r.err_z), f"{r.wall_time:.3f}", r.status, r.coupling])
+                        repr(r.err_y), repr(r.err_z), f"{r.wall_time:.3f}", r.status, r.coupling,
+                        r.feedthrough])
     return path
 
 
 def _case_key(rows: Sequence[AccuracyRow]):
-    """The grouping of the rows: (scenario, algorithm), with the coupling when several were run."""
-    several = len({r.coupling for r in rows}) > 1
+    """The grouping of the rows: (scenario, algorithm), with the variant when several were run."""
+    several = len({r.variant for r in rows}) > 1
     return (lambda r: r.case) if several else (lambda r: r.case[:2])
 
 
@@ -298,11 +317,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="steps >= 1e-4 s only")
     parser.add_argument("--couplings", nargs="+", default=[DEFAULT_COUPLING], choices=COUPLINGS,
                         help="input couplings to compare (harness.coupling)")
+    parser.add_argument("--feedthrough", nargs="+", default=[DEFAULT_FEEDTHROUGH], choices=FEEDTHROUGH_MODES,
+                        help="feed-through resolution modes to compare (harness.master.algorithms)")
     args = parser.parse_args(argv)
     steps = [h for h in args.steps if h >= 1e-4] if args.quick else args.steps
     t0 = _time.perf_counter()
     rows, _ = run_study(args.archives, args.scenarios, args.algorithms, steps,
-                        {"step_rate": args.rate_stop_time}, args.max_steps, couplings=args.couplings)
+                        {"step_rate": args.rate_stop_time}, args.max_steps, couplings=args.couplings,
+                        feedthroughs=args.feedthrough)
     csv_path = write_csv(rows, args.out / "accuracy.csv")
     png = plot(rows, args.out / "accuracy.png")
     print()

@@ -10,16 +10,27 @@
 * `manipulators`: what changes values (`InputOverride`).
 """
 
-from harness.master.algorithms import ALGORITHMS, Algorithm, Coupling, GaussSeidel, Jacobi, ZeroOrderHold
+from harness.master.algorithms import (
+    ALGORITHMS,
+    DEFAULT_FEEDTHROUGH,
+    FEEDTHROUGH_MODES,
+    Algorithm,
+    Coupling,
+    GaussSeidel,
+    Jacobi,
+    ZeroOrderHold,
+)
 from harness.master.connections import CheckedConnections, check_against_slaves
 from harness.master.execution import Execution, n_steps_for
-from harness.master.graph import describe_loop, find_algebraic_loops, gauss_seidel_order
+from harness.master.graph import describe_loop, feedthrough_order, find_algebraic_loops, gauss_seidel_order
 from harness.master.manipulators import InputOverride
 from harness.master.observers import ProgressBar
 from harness.master.protocols import NUMERIC, Connection, Manipulator, Observer, Slave, ValueBlock, VarInfo
 
 __all__ = [
     "ALGORITHMS",
+    "DEFAULT_FEEDTHROUGH",
+    "FEEDTHROUGH_MODES",
     "NUMERIC",
     "Algorithm",
     "CheckedConnections",
@@ -38,6 +49,7 @@ __all__ = [
     "ZeroOrderHold",
     "check_against_slaves",
     "describe_loop",
+    "feedthrough_order",
     "find_algebraic_loops",
     "gauss_seidel_order",
     "n_steps_for",

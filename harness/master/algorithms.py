@@ -11,6 +11,18 @@ operations: "pull" sets the connected inputs of a component (its `Coupling` deci
   pull and do_step; if its step ends at t_{k+1}, publish. A component later in the order sees the
   t_{k+1} outputs of the earlier ones.
 
+Feed-through resolution (`feedthrough="resolve"`, the default): a component with direct
+feed-through (an output depending directly on a connected input, `graph.feedthrough_order`) is
+re-read once its step has ended at t_{k+1}: its inputs are set from the published t_{k+1} values
+(held, then the overrides) and its outputs read again. A static law (a controller, a contact)
+then publishes the law at t_{k+1} for its inputs at t_{k+1}, as FMI 2.0 direct dependencies mean,
+instead of what its doStep computed from the inputs it stepped on. Jacobi does this after every
+component has published, in the Gauss-Seidel order (a chain of such components resolves from its
+start); Gauss-Seidel right after the component's own publish, before the later ones read it.
+Without it (`feedthrough="off"`, libcosim's and Ecos's fixed-step masters) such an output lags its
+inputs by a step under Jacobi (a step of delay in every control loop), and under Gauss-Seidel with
+an averaging coupling it is the law at the step average its doStep saw (half a step late).
+
 A component with decimation N steps at base steps k with k % N == 0, from t_k over N*h, and
 publishes at the end of its step, i.e. during base step k with (k + 1) % N == 0.
 
@@ -20,7 +32,7 @@ built without one) copies the published source outputs, then the manipulators' o
 midpoint, quadratic and their variants) are `Coupling` subclasses whose `bind` returns their own
 pull function; they keep a history of published values and read the current base step from
 `execution.k` (equal to k during `step(k)`). The algorithms take one as `coupling=`;
-`harness.run` picks it from `--coupling` ("auto": the hold for Gauss-Seidel, the midpoint for Jacobi).
+`harness.run` picks it from `--coupling` ("auto": the midpoint for both algorithms).
 """
 
 from __future__ import annotations
@@ -28,10 +40,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from harness.master.graph import gauss_seidel_order
+from harness.master.graph import feedthrough_order, gauss_seidel_order
 
 if TYPE_CHECKING:
     from harness.master.execution import Execution
+
+
+#: "resolve": feed-through outputs re-read at every communication point; "off": only after doStep
+FEEDTHROUGH_MODES = ("resolve", "off")
+DEFAULT_FEEDTHROUGH = "resolve"
 
 
 class Coupling:
@@ -57,10 +74,13 @@ class Algorithm:
 
     name = "algorithm"
 
-    def __init__(self, coupling: Coupling | None = None) -> None:
+    def __init__(self, coupling: Coupling | None = None, feedthrough: str = DEFAULT_FEEDTHROUGH) -> None:
+        if feedthrough not in FEEDTHROUGH_MODES:
+            raise ValueError(f"unknown feedthrough {feedthrough!r} (one of {', '.join(FEEDTHROUGH_MODES)})")
         self.order: list[str] = []
         self.execution: Execution | None = None
         self.coupling = coupling or ZeroOrderHold()
+        self.feedthrough = feedthrough
 
     def setup(self, execution: Execution) -> None:
         self.execution = execution
@@ -68,6 +88,17 @@ class Algorithm:
         self._pull = self.coupling.bind(execution)
         ex = execution
         self._entries = [(name, ex.wiring[name].slave, ex.wiring[name].decimation) for name in self.order]
+        resolved = feedthrough_order(ex.slaves, ex.connections) if self.feedthrough == "resolve" else []
+        self._resolved = [(name, ex.wiring[name].decimation) for name in resolved]
+
+    def resolve_feedthrough(self, k: int) -> None:
+        """End of base step k: the feed-through components whose step ends at t_{k+1} re-read on the
+        t_{k+1} inputs, in the Gauss-Seidel order."""
+        ex = self.execution
+        for name, n in self._resolved:
+            if (k + 1) % n == 0:
+                ex.pull(name)
+                ex.publish(name)
 
     def _order(self, execution: Execution) -> list[str]:
         """The stepping order: declaration order."""
@@ -94,31 +125,43 @@ class Jacobi(Algorithm):
         for name, _slave, n in self._entries:
             if (k + 1) % n == 0:
                 publish(name)
+        self.resolve_feedthrough(k)
 
 
 class GaussSeidel(Algorithm):
-    """Components step in the Gauss-Seidel order, each on the newest published values."""
+    """Components step in the Gauss-Seidel order, each on the newest published values; a
+    feed-through component is re-read right after its own publish, so the later ones see its
+    outputs at t_{k+1} for its inputs at t_{k+1}."""
 
     name = "gauss-seidel"
 
     def _order(self, execution: Execution) -> list[str]:
         return gauss_seidel_order(execution.slaves, execution.connections)
 
+    def setup(self, execution: Execution) -> None:
+        super().setup(execution)
+        resolved = {name for name, _n in self._resolved}
+        self._entries = [(name, slave, n, name in resolved) for name, slave, n in self._entries]
+
     def step(self, k: int) -> None:
         ex = self.execution
         t = ex.start_time + k * ex.step_size
         h = ex.step_size
-        pull, publish = self._pull, ex.publish
-        for name, slave, n in self._entries:
+        pull, publish, hold = self._pull, ex.publish, ex.pull
+        for name, slave, n, resolve in self._entries:
             if n == 1:
                 pull(name)
                 slave.do_step(t, h)
                 publish(name)
-                continue
-            if k % n == 0:
-                pull(name)
-                slave.do_step(t, n * h)
-            if (k + 1) % n == 0:
+            else:
+                if k % n == 0:
+                    pull(name)
+                    slave.do_step(t, n * h)
+                if (k + 1) % n != 0:
+                    continue
+                publish(name)
+            if resolve:
+                hold(name)
                 publish(name)
 
 

@@ -5,6 +5,10 @@ and from an input u of a component to each of its outputs that depends on u dire
 (ModelStructure/Outputs `dependencies`; "" = none; attribute missing = all inputs). A cycle of
 this graph is an algebraic loop and is refused with the variables on it.
 
+The feed-through components (`feedthrough_order`) are those with an output that depends directly on a
+connected input: at a communication point their outputs follow their inputs without a step, and the
+algorithms re-read them there (`harness.master.algorithms`).
+
 The Gauss-Seidel order is a topological order of the component graph with an edge A -> B when an
 output of A feeds an input u of B and an output of B depends directly on u; ties are broken by
 declaration order. So every input that reaches an output within the same instant is set from
@@ -153,3 +157,21 @@ def gauss_seidel_order(slaves: Sequence[Slave], connections: Sequence[Connection
                 ready.append(t)
         ready.sort(key=decl.__getitem__)
     return order
+
+
+def feedthrough_order(slaves: Sequence[Slave], connections: Sequence[Connection]) -> list[str]:
+    """The components with an output that depends directly on a connected input, in the
+    Gauss-Seidel order (so a chain of them is resolved from its start). Components on an algebraic
+    loop are left out: they cannot be resolved without iterating (Jacobi's delay breaks the loop;
+    Gauss-Seidel refuses it)."""
+    by_name = {s.name: s for s in slaves}
+    on_loop = {n.split(".", 1)[0] for loop in find_algebraic_loops(slaves, connections) for n in loop}
+    fed: set[str] = set()
+    for c in connections:
+        dst = by_name[c.dst]
+        inputs = [v.name for v in dst.variables.values() if v.causality == "input"]
+        outputs = [v for v in dst.variables.values() if v.causality == "output"]
+        if c.src != c.dst and any(c.dst_var in _direct_inputs(v, inputs) for v in outputs):
+            fed.add(c.dst)
+    acyclic = [c for c in connections if c.src not in on_loop and c.dst not in on_loop]
+    return [n for n in gauss_seidel_order(slaves, acyclic) if n in fed - on_loop]

@@ -20,7 +20,9 @@ def _lag(t: np.ndarray, t_seen: float, target: float) -> np.ndarray:
 
 
 def test_run_gauss_seidel_matches_the_analytic_chain(chain_ssp: Path):
-    proc = run_cli("run", chain_ssp, "--quiet")
+    # the hold: the analytic response of a step seen at a communication point (the default
+    # midpoint coupling averages the gain's jump over the step it happens in)
+    proc = run_cli("run", chain_ssp, "--coupling", "zoh", "--quiet")
     assert proc.returncode == 0, proc.stderr
     out = chain_ssp.with_suffix(".csv")  # default: next to the archive
     assert f"wrote {out}" in proc.stdout
@@ -38,7 +40,8 @@ def test_run_gauss_seidel_matches_the_analytic_chain(chain_ssp: Path):
 
 def test_run_jacobi_delays_each_connection_by_one_step(chain_ssp: Path, tmp_path: Path):
     out = tmp_path / "j.csv"
-    proc = run_cli("run", chain_ssp, "--algorithm", "jacobi", "--coupling", "zoh", "--output", out,
+    proc = run_cli("run", chain_ssp, "--algorithm", "jacobi", "--coupling", "zoh", "--feedthrough", "off",
+                   "--output", out,
                    "--quiet")
     assert proc.returncode == 0, proc.stderr
     cols = read_csv(out)
@@ -66,6 +69,8 @@ def test_run_options_interval_variables_set_stop_step_and_plot(chain_ssp: Path, 
         "0.5",
         "--step",
         "0.005",
+        "--coupling",
+        "zoh",
         "--plot",
         png,
         "--quiet",
@@ -145,7 +150,8 @@ def test_libcosim_reads_the_archive_and_agrees_with_jacobi(chain_ssp: Path, tmp_
     assert proc.returncode == 0, proc.stderr[-2000:]
     lag_libcosim = float(proc.stdout.strip().splitlines()[-1])
     out = tmp_path / "j.csv"
-    run = run_cli("run", chain_ssp, "--algorithm", "jacobi", "--coupling", "zoh", "--stop-time", "0.5",
+    run = run_cli("run", chain_ssp, "--algorithm", "jacobi", "--coupling", "zoh", "--feedthrough", "off",
+                  "--stop-time", "0.5",
                   "--output", out, "--quiet")
     assert run.returncode == 0, run.stderr
     assert abs(read_csv(out)["lag.y"][-1] - lag_libcosim) < 1e-12

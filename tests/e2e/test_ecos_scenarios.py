@@ -69,7 +69,7 @@ def test_scenario_in_ecos_equals_jacobi(scenario, step, stop, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]  # and it leaves the process cleanly
     ecos = read_csv(ecos_csv)
     out = tmp_path / "jacobi.csv"
-    run = run_cli("run", archive, "--algorithm", "jacobi", "--coupling", "zoh",
+    run = run_cli("run", archive, "--algorithm", "jacobi", "--coupling", "zoh", "--feedthrough", "off",
                   "--step", repr(step), "--stop-time", repr(stop),
                   "--output", out, "--quiet", "--variables", ",".join(names))
     assert run.returncode == 0, run.stderr
@@ -114,7 +114,7 @@ def test_ecos_command_line_recipe(tmp_path):
     k = int(last["iterations"])
     out = tmp_path / "jacobi.csv"
     names = ["platform.z", "platform.x", "controller.ff_z"]
-    run = run_cli("run", archive, "--algorithm", "jacobi", "--coupling", "zoh",
+    run = run_cli("run", archive, "--algorithm", "jacobi", "--coupling", "zoh", "--feedthrough", "off",
                   "--stop-time", repr(stop), "--output", out,
                   "--quiet", "--variables", ",".join(names))
     assert run.returncode == 0, run.stderr

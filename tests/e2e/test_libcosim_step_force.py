@@ -33,7 +33,7 @@ def test_step_force_in_libcosim_agrees_with_jacobi(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     libcosim = [float(v) for v in proc.stdout.split()]
     out = tmp_path / "jacobi.csv"
-    run = run_cli("run", archive, "--algorithm", "jacobi", "--coupling", "zoh",
+    run = run_cli("run", archive, "--algorithm", "jacobi", "--coupling", "zoh", "--feedthrough", "off",
                   "--stop-time", stop, "--output", out, "--quiet",
                   "--variables", ",".join(f"platform.{v}" for v in VARIABLES))
     assert run.returncode == 0, run.stderr

@@ -145,8 +145,8 @@ def test_an_unknown_coupling_is_refused_by_name():
     assert isinstance(make_coupling("zoh"), ZeroOrderHold)
 
 
-def test_auto_is_the_hold_for_gauss_seidel_and_the_midpoint_for_jacobi():
-    assert resolve_coupling("auto", "gauss-seidel") == "zoh"
+def test_auto_is_the_midpoint_for_both_algorithms():
+    assert resolve_coupling("auto", "gauss-seidel") == "midpoint"
     assert resolve_coupling("auto", "jacobi") == "midpoint"
     assert resolve_coupling("quadratic", "jacobi") == "quadratic"
     with pytest.raises(ValueError, match="no automatic coupling"):

@@ -88,11 +88,21 @@ def test_gauss_seidel_transfers_newest_values_along_the_order():
 def test_jacobi_uses_only_values_of_the_previous_communication_point():
     log: list = []
     slaves = [holder("h", log), gain("g", log), counter("c", log)]
-    _, probe = _run(slaves, CHAIN, Jacobi(), 5, watch=[("c", "y"), ("g", "y"), ("h", "y")])
+    _, probe = _run(slaves, CHAIN, Jacobi(feedthrough="off"), 5, watch=[("c", "y"), ("g", "y"), ("h", "y")])
     for k, _t, (cy, gy, hy) in probe.samples:
         assert cy == k
         assert gy == 2 * max(k - 1, 0)
         assert hy == 2 * max(k - 2, 0)
+
+
+def test_jacobi_resolves_a_feedthrough_output_at_the_communication_point():
+    log: list = []
+    slaves = [holder("h", log), gain("g", log), counter("c", log)]
+    _, probe = _run(slaves, CHAIN, Jacobi(), 5, watch=[("c", "y"), ("g", "y"), ("h", "y")])
+    for k, _t, (cy, gy, hy) in probe.samples:
+        assert cy == k
+        assert gy == 2 * k  # the gain's output follows its input at t_k
+        assert hy == 2 * max(k - 1, 0)  # the holder still steps on the values of t_{k-1}
 
 
 def test_value_transfer_call_order_within_a_step():
@@ -112,6 +122,8 @@ def test_value_transfer_call_order_within_a_step():
         ("set", "g"),
         ("step", "g"),
         ("get", "g"),
+        ("set", "g"),  # feed-through resolution: g re-read on its t_{k+1} inputs
+        ("get", "g"),
     ]
     del log[:]
     ex.algorithm = Jacobi()
@@ -126,6 +138,8 @@ def test_value_transfer_call_order_within_a_step():
         ("step", "c"),
         ("get", "g"),
         ("get", "c"),
+        ("set", "g"),  # feed-through resolution: g re-read on c's new output
+        ("get", "g"),
     ]
 
 
@@ -208,6 +222,7 @@ def test_jacobi_initialisation_of_a_diverging_loop_is_reported():
     )
     loop = [Connection("a", "y", "b", "u"), Connection("b", "y", "a", "u")]
     ex = Execution([inc, gain("b", log, k=1.0)], loop, 0.1, algorithm=Jacobi(), max_init_passes=10)
+    # (a loop's components are not resolved after a step: Jacobi's delay breaks the loop)
     with pytest.raises(HarnessError, match="did not converge"):
         ex.initialize()
 

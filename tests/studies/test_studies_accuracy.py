@@ -55,3 +55,16 @@ def test_the_coupling_is_a_dimension_of_the_verdict_and_the_table(tmp_path: Path
     assert "midpoint" in text and "0.0002 s (4 um, 1.1 s wall)" in text
     with open(write_csv(rows, tmp_path / "a.csv"), newline="") as fh:
         assert [r["coupling"] for r in csv.DictReader(fh)] == ["zoh", "zoh", "midpoint", "midpoint"]
+
+
+def test_the_feedthrough_mode_is_a_dimension_too(tmp_path: Path):
+    rows = [
+        AccuracyRow("s", "jacobi", 1e-4, 0.4, 0.0, 0.0, 11e-6, 2.0, "ok", "midpoint", "off"),
+        AccuracyRow("s", "jacobi", 2e-4, 0.4, 0.0, 0.0, 23e-6, 1.0, "ok", "midpoint", "off"),
+        AccuracyRow("s", "jacobi", 1e-4, 0.4, 0.0, 0.0, 0.6e-6, 2.1, "ok", "midpoint"),
+        AccuracyRow("s", "jacobi", 2e-4, 0.4, 0.0, 0.0, 2e-6, 1.1, "ok", "midpoint"),
+    ]
+    best = largest_step_within(rows, 20e-6)
+    assert best == {("s", "jacobi", "midpoint, feed-through off"): 1e-4, ("s", "jacobi", "midpoint"): 2e-4}
+    with open(write_csv(rows, tmp_path / "a.csv"), newline="") as fh:
+        assert [r["feedthrough"] for r in csv.DictReader(fh)] == ["off", "off", "resolve", "resolve"]
