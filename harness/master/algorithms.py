@@ -11,17 +11,19 @@ operations: "pull" sets the connected inputs of a component (its `Coupling` deci
   pull and do_step; if its step ends at t_{k+1}, publish. A component later in the order sees the
   t_{k+1} outputs of the earlier ones.
 
-Feed-through resolution (`feedthrough="resolve"`, the default): a component with direct
-feed-through (an output depending directly on a connected input, `graph.feedthrough_order`) is
-re-read once its step has ended at t_{k+1}: its inputs are set from the published t_{k+1} values
-(held, then the overrides) and its outputs read again. A static law (a controller, a contact)
-then publishes the law at t_{k+1} for its inputs at t_{k+1}, as FMI 2.0 direct dependencies mean,
-instead of what its doStep computed from the inputs it stepped on. Jacobi does this after every
-component has published, in the Gauss-Seidel order (a chain of such components resolves from its
-start); Gauss-Seidel right after the component's own publish, before the later ones read it.
-Without it (`feedthrough="off"`, libcosim's and Ecos's fixed-step masters) such an output lags its
-inputs by a step under Jacobi (a step of delay in every control loop), and under Gauss-Seidel with
-an averaging coupling it is the law at the step average its doStep saw (half a step late).
+Feed-through resolution (`feedthrough="resolve"`, the default): at the end of base step k, every
+component with direct feed-through (an output depending directly on a connected input,
+`graph.feedthrough_order`) whose step ends at t_{k+1} gets its inputs set from the published t_{k+1}
+values (held, then the overrides) and its outputs re-read, in the Gauss-Seidel order (a chain of
+such components resolves from its start). A static law (a controller, a contact) then publishes the
+law at t_{k+1} for its inputs at t_{k+1}, as FMI 2.0 direct dependencies mean, instead of what its
+doStep computed from the inputs it stepped on; the observers record these, and the next step's
+couplings start from them. Without it (`feedthrough="off"`, libcosim's and Ecos's fixed-step
+masters) such an output lags its inputs by a step under Jacobi (a step of delay in every control
+loop), and under Gauss-Seidel with an averaging coupling it is the law at the step average its
+doStep saw. (Re-reading under Gauss-Seidel right after the component's own publish, so that the
+later components of the same sweep see it, was measured too: no change on the force scenarios, the
+rate scheme's error at 1e-3 s 4.8 -> 8.5 um; README "Accuracy".)
 
 A component with decimation N steps at base steps k with k % N == 0, from t_k over N*h, and
 publishes at the end of its step, i.e. during base step k with (k + 1) % N == 0.
@@ -129,40 +131,30 @@ class Jacobi(Algorithm):
 
 
 class GaussSeidel(Algorithm):
-    """Components step in the Gauss-Seidel order, each on the newest published values; a
-    feed-through component is re-read right after its own publish, so the later ones see its
-    outputs at t_{k+1} for its inputs at t_{k+1}."""
+    """Components step in the Gauss-Seidel order, each on the newest published values."""
 
     name = "gauss-seidel"
 
     def _order(self, execution: Execution) -> list[str]:
         return gauss_seidel_order(execution.slaves, execution.connections)
 
-    def setup(self, execution: Execution) -> None:
-        super().setup(execution)
-        resolved = {name for name, _n in self._resolved}
-        self._entries = [(name, slave, n, name in resolved) for name, slave, n in self._entries]
-
     def step(self, k: int) -> None:
         ex = self.execution
         t = ex.start_time + k * ex.step_size
         h = ex.step_size
-        pull, publish, hold = self._pull, ex.publish, ex.pull
-        for name, slave, n, resolve in self._entries:
+        pull, publish = self._pull, ex.publish
+        for name, slave, n in self._entries:
             if n == 1:
                 pull(name)
                 slave.do_step(t, h)
                 publish(name)
-            else:
-                if k % n == 0:
-                    pull(name)
-                    slave.do_step(t, n * h)
-                if (k + 1) % n != 0:
-                    continue
+                continue
+            if k % n == 0:
+                pull(name)
+                slave.do_step(t, n * h)
+            if (k + 1) % n == 0:
                 publish(name)
-            if resolve:
-                hold(name)
-                publish(name)
+        self.resolve_feedthrough(k)
 
 
 ALGORITHMS: dict[str, type[Algorithm]] = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}

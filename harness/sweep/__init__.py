@@ -95,6 +95,8 @@ def run_sweep(
     retry_failed: bool = False,
     progress: bool = True,
     algorithm: str = "gauss-seidel",
+    coupling: str = "auto",
+    feedthrough: str = "resolve",
     ship_archive: bool | None = None,
     restart_after_fatal: bool = True,
     connect_timeout: float = 10.0,
@@ -117,6 +119,13 @@ def run_sweep(
 
     if algorithm not in ALGORITHMS:
         raise HarnessError(f"unknown algorithm {algorithm!r}", "--algorithm")
+    from harness.coupling import COUPLINGS
+    from harness.master import FEEDTHROUGH_MODES
+
+    if coupling not in COUPLINGS:
+        raise HarnessError(f"unknown coupling {coupling!r}", "--coupling")
+    if feedthrough not in FEEDTHROUGH_MODES:
+        raise HarnessError(f"unknown feedthrough mode {feedthrough!r}", "--feedthrough")
     archives = [Path(archive)] if isinstance(archive, str | Path) else [Path(a) for a in archive]
     if not archives:
         raise HarnessError("no archive given")
@@ -130,7 +139,7 @@ def run_sweep(
         if any(i.ref.scenario == info.ref.scenario for i in infos):
             raise HarnessError(f"two archives named {info.ref.scenario}", str(path))
         infos.append(info)
-        planned += plan_variants(spec, info, list(sets), save_traces, algorithm)
+        planned += plan_variants(spec, info, list(sets), save_traces, algorithm, coupling, feedthrough)
     if not planned:
         raise HarnessError("the SPEC makes no variant", str(spec_path))
     if scheduler is not None:

@@ -17,7 +17,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     result = run_sweep(
         archives, spec, out, workers=args.workers, scheduler=args.scheduler, save_traces=args.save_traces,
         metric=args.metric, sets=args.set or (), retry_failed=args.retry_failed, progress=not args.quiet,
-        algorithm=args.algorithm,
+        algorithm=args.algorithm, coupling=args.coupling, feedthrough=args.feedthrough,
         ship_archive=args.ship_archive,
     )
     print(result.summary)
@@ -64,6 +64,9 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     p.add_argument("--save-traces", action="store_true", help="also write each variant's trajectory CSV")
     p.add_argument("--retry-failed", action="store_true", help="rerun the variants stored as failed")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
+    p.add_argument("--coupling", default="auto", help="input coupling, as harness run --coupling")
+    p.add_argument("--feedthrough", choices=("resolve", "off"), default="resolve",
+                   help="feed-through resolution, as harness run --feedthrough")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
     return p

@@ -130,7 +130,8 @@ def _experiment(values: dict[str, Value], key: str, default: float | None, where
 
 
 def plan_variants(spec: SweepSpec, info: ArchiveInfo, sets: list[str] | None = None,
-                  save_traces: bool = False, algorithm: str = "gauss-seidel") -> list[PlannedVariant]:
+                  save_traces: bool = False, algorithm: str = "gauss-seidel", coupling: str = "auto",
+                  feedthrough: str = "resolve") -> list[PlannedVariant]:
     """Every variant of `spec` on `info`, names and values checked; duplicates (same key) dropped."""
     from harness.validate import check_experiment, decimations  # noqa: F401  (checked in the task too)
 
@@ -159,6 +160,6 @@ def plan_variants(spec: SweepSpec, info: ArchiveInfo, sets: list[str] | None = N
             continue
         seen.add(key)
         overrides = tuple((n.split(".", 1)[0], n.split(".", 1)[1], v) for n, v in params.items())
-        task = VariantTask(key, overrides, stop, step, save_traces, algorithm)
+        task = VariantTask(key, overrides, stop, step, save_traces, algorithm, coupling, feedthrough)
         out.append(PlannedVariant(key, info.ref.scenario, labels, params, task))
     return out

@@ -64,6 +64,8 @@ class VariantTask:
     step: float
     trace: bool = False
     algorithm: str = "gauss-seidel"
+    coupling: str = "auto"  # harness.coupling.COUPLINGS
+    feedthrough: str = "resolve"  # harness.master.FEEDTHROUGH_MODES
 
 
 @dataclass
@@ -223,7 +225,8 @@ def execute(prep: Any, task: VariantTask) -> tuple[dict[str, Any], bytes | None]
         (c, v) for c, v in prep.variables if c in (PLATFORM, SETPOINT)]
     rec = _ArrayRecorder(list(wanted), n_steps_for(prep.start, task.stop_time, task.step))
     outcome = simulate_prepared(
-        prep, task.step, task.stop_time, task.algorithm, [rec], overrides=task.overrides
+        prep, task.step, task.stop_time, task.algorithm, [rec], overrides=task.overrides,
+        coupling=task.coupling, feedthrough=task.feedthrough,
     )
     ex, error = outcome.execution, outcome.error
     row: dict[str, Any] = {"steps_done": ex.k, "end_time": ex.time(ex.k)}

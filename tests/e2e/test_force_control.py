@@ -28,9 +28,10 @@ def _archive(name: str):
     return archive
 
 
-def _run(name: str, out, stop_time=None, sets=(), variables=CONTACT_VARIABLES) -> dict[str, np.ndarray]:
+def _run(name: str, out, stop_time=None, sets=(), variables=CONTACT_VARIABLES,
+         coupling: str = "auto") -> dict[str, np.ndarray]:
     result = run_scenario(_archive(name), RunOptions(stop_time=stop_time, output=out, progress=False,
-                                                     variables=variables, sets=list(sets)))
+                                                     variables=variables, sets=list(sets), coupling=coupling))
     data = np.genfromtxt(result.output, delimiter=",", names=True, deletechars="")
     return {n: data[n] for n in data.dtype.names}
 
@@ -112,8 +113,9 @@ def _contact_model(stiffness: float):
 
 @pytest.mark.parametrize(("stiffness", "stable"), [(1e9, True), (3e9, False)])
 def test_stiffness_beyond_the_linear_boundary_is_unstable_in_co_simulation(tmp_path, stiffness, stable):
-    """The sampled-data linear model (contact and controller held over h) puts the boundary between
-    1e9 N/m (multiplier 0.9992: the contact oscillation decays at 7.6 1/s) and 3e9 N/m (1.016: grows).
+    """The sampled-data linear model (contact and controller held over h, the master's `zoh`) puts the
+    boundary between 1e9 N/m (multiplier 0.9992: the contact oscillation decays at 7.6 1/s) and 3e9 N/m
+    (1.016: grows).
     The co-simulation: at 1e9 the force oscillation after the impact decays at that rate (+-40 %); at
     3e9 it never settles and the tool keeps bouncing off the surface."""
     gains, force_mode, lin, h = _contact_model(stiffness)
@@ -121,7 +123,8 @@ def test_stiffness_beyond_the_linear_boundary_is_unstable_in_co_simulation(tmp_p
     assert (rho < 1.0) == stable
     data = _run("contact_force", tmp_path / f"k{stiffness:.0e}.csv", stop_time=0.35,
                 sets=[f"environment.stiffness={stiffness!r}"],
-                variables=["environment.normal_force", "setpoint.*_d", "platform.z"])
+                variables=["environment.normal_force", "setpoint.*_d", "platform.z"],
+                coupling="zoh")  # the hold the sampled-data model assumes
     t, force = data["time"], data["environment.normal_force"]
     windows = [(t > a) & (t <= a + 0.05) for a in (0.2, 0.25, 0.3)]
     ptp = [float(np.ptp(force[w])) for w in windows]
