@@ -19,10 +19,11 @@ each master algorithm:
   the wall time inside each FMU type (summed over its instances), in the recorder, in other
   observers, and in the master (the rest); see bench/cosim_timing.py;
 * libcosim and Ecos (bench/cosim_engines.py) on the same archive, step and stop time, once per
-  scenario, in a new process each, with the ratio ours / theirs: the warm `harness run`'s own wall
-  time (initialise .. terminate, in its new process) against their stepping wall (after loading and
-  instantiating); the in-process warm run's ratio is printed too. They record nothing, we record
-  every output.
+  scenario, in a new process each, with two ratios ours / theirs: the whole process (the warm
+  `harness run` process against theirs, each timed from outside: the same work from start to
+  answer) and the run (the warm `harness run`'s own wall time, initialise .. terminate, against their
+  stepping wall after loading and instantiating; Ecos initialises before it); the in-process warm
+  run's ratio is printed too. They record nothing, we record every output.
 
 The machine's load average (os.getloadavg) is recorded at the start and the end of each scenario:
 figures from a busy machine are not comparable. `--json FILE` writes everything measured;
@@ -155,7 +156,9 @@ def breakdown(archive: Path, algorithm: str, stop: float | None, step: float | N
 
 
 def _engine(res: EngineTime | str) -> dict:
-    return {"error": res} if isinstance(res, str) else {"setup": res.setup, "wall": res.wall}
+    if isinstance(res, str):
+        return {"error": res}
+    return {"setup": res.setup, "wall": res.wall, "process": res.process}
 
 
 def bench_scenario(archive: Path, algorithms: Sequence[str], stop: float | None, step: float | None,
@@ -245,6 +248,10 @@ def print_engines(entry: dict) -> None:
                            for a, row in entry["algorithms"].items())
         setup = f"set-up {res['setup']:.2f} s; " if "setup" in res else ""
         print(f"  {label:10s} wall {res['wall']:7.2f} s ({setup}ours / theirs: {ratios})")
+        if "process" in res:
+            whole = ", ".join(f"{a} {row['cli_warm']['process_wall'] / res['process']:.2f}"
+                              for a, row in entry["algorithms"].items() if "process_wall" in row["cli_warm"])
+            print(f"  {'':10s} whole process {res['process']:7.2f} s (ours / theirs: {whole})")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,6 +1,9 @@
 """Other engines on the same archive and step, each in its own process: libcosim (libcosimpy) and Ecos
 (ecospy). Both step every component from the previous communication point's values (Jacobi) and record
-nothing here (no observer, no listener); the wall time is that of stepping, set-up shown apart.
+nothing here (no observer, no listener). Three times each: the whole process (Python's start, the
+engine's import, loading, instantiating, initialising, stepping, terminating: what a user waits for,
+timed from outside as `harness run`'s process is), the set-up (load and instantiate; Ecos: and
+initialise) and the stepping (libcosim: its first call initialises).
 
 `run_libcosim` / `run_ecos` return an `EngineTime` or a one-line reason why the engine could not run
 (not installed, failed, timed out), which the bench prints instead of the figure.
@@ -11,6 +14,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import tempfile
+import time
 import zipfile
 from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, distribution
@@ -58,6 +62,7 @@ sim.free()
 class EngineTime:
     setup: float  # s: loading the archive and instantiating (Ecos: and initialising)
     wall: float  # s: stepping from the start to the stop time
+    process: float  # s: the whole process, timed from outside
 
 
 def _missing(*packages: str) -> str | None:
@@ -70,11 +75,13 @@ def _missing(*packages: str) -> str | None:
 
 
 def _run(script: str, args: list[str]) -> EngineTime | str:
+    t0 = time.perf_counter()
     try:
         proc = subprocess.run([sys.executable, "-c", script, *args], capture_output=True, text=True,
                               timeout=TIMEOUT)
     except subprocess.TimeoutExpired:
         return f"timed out after {TIMEOUT:g} s"
+    process = time.perf_counter() - t0
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("BENCH ")]
     if not lines:
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or [f"exit {proc.returncode}"]
@@ -82,7 +89,7 @@ def _run(script: str, args: list[str]) -> EngineTime | str:
     _, setup, wall, ok = lines[-1].split()
     if ok != "True":
         return "simulate_until returned False"
-    return EngineTime(float(setup), float(wall))
+    return EngineTime(float(setup), float(wall), process)
 
 
 def run_libcosim(archive: Path, stop: float, step: float) -> EngineTime | str:

@@ -46,7 +46,7 @@ def _hand_made() -> dict:
             "observer PlausibilityGuard": {"seconds": 0.0001, "calls": 1001}}},
     }
     scenario = {"scenario": "s", "step": 1e-4, "start": 0.0, "stop": 0.1, "n_steps": 1000,
-                "algorithms": {"jacobi": row}, "libcosim": {"setup": 1.0, "wall": 0.4},
+                "algorithms": {"jacobi": row}, "libcosim": {"setup": 1.0, "wall": 0.4, "process": 2.0},
                 "ecos": {"error": "failed: no"}, "load_start": [3.25, 1, 1]}
     return {"machine": {"date": "d", "cpus": 2, "load_start": [1.0, 1, 1], "load_end": [2.0, 1, 1]},
             "settings": {"stop_time": 0.1, "harness_args": ["--coupling", "x"]}, "scenarios": [scenario]}
@@ -56,9 +56,11 @@ def test_cells_from_a_hand_made_result():
     (row,) = table_rows(_hand_made())
     assert len(row) == len(COLUMNS)
     # real-time factor = process wall / 0.1 s; 0.2 s / 1000 steps; shares of 0.2 s (the guard's
-    # 0.05 % is below the 0.5 % shown); libcosim: warm harness run's own 0.2 s against its 0.4 s
+    # 0.05 % is below the 0.5 % shown); libcosim: the warm process's 0.5 s against its 2.0 s, the warm
+    # harness run's own 0.2 s against its 0.4 s of stepping
     assert row == ["s", "0.0001 s", "jacobi", "10.00 / 5.00", "200 us",
-                   "HydraulicActuator 50 %, recorder 10 %, master 40 %", "0.40 s (0.50)", "failed", "3.2"]
+                   "HydraulicActuator 50 %, recorder 10 %, master 40 %", "2.00 s (0.25); 0.40 s (0.50)",
+                   "failed", "3.2"]
     text = markdown_table(_hand_made())
     assert "load average 1.0 at the start and 2.0 at the end" in text and "--coupling x" in text
 
