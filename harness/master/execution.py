@@ -19,7 +19,8 @@ Call order:
   of (set inputs from the connections, publish outputs) until a pass changes no output ->
   `exit_initialization_mode` -> all outputs published -> observers' `sample(0, t0)`.
 * base step k (k = 0, 1, ...): manipulators' `step_commencing(k, t_k)` (k >= 1; k = 0 ran in
-  initialization) -> `algorithm.step(k)` -> `k` becomes k + 1 -> observers' `sample(k + 1, t_{k+1})`.
+  initialization) -> `algorithm.step(k)` (its last act: the feed-through components re-read on the
+  t_{k+1} values, unless `feedthrough="off"`) -> `k` becomes k + 1 -> observers' `sample(k + 1, t_{k+1})`.
 * `Execution.terminate()`: observers' `finish()` -> every component `terminate` and `free`.
 
 Inside `algorithm.step(k)`, "pull" (`Execution.pull`) means: copy the published source outputs
