@@ -115,7 +115,7 @@ def test_ecos_command_line_recipe(tmp_path):
     out = tmp_path / "jacobi.csv"
     names = ["platform.z", "platform.x", "controller.ff_z"]
     run = run_cli("run", archive, "--algorithm", "jacobi", "--coupling", "zoh", "--feedthrough", "off",
-                  "--stop-time", repr(stop), "--output", out,
+                  "--step", "1e-4", "--stop-time", repr(stop), "--output", out,
                   "--quiet", "--variables", ",".join(names))
     assert run.returncode == 0, run.stderr
     ours = read_csv(out)

@@ -2,6 +2,7 @@
 consistent feed-through values and runs the same trajectory, bit for bit, as a plain
 set / doStep / get master: in process (the FMU classes) and through the built FMUs (fmpy)."""
 
+import dataclasses
 import zipfile
 
 import numpy as np
@@ -10,13 +11,17 @@ from rereading_master import AdapterInstance, FmpyInstance, network_from_folder,
 
 from buildtools.build import scenario_path
 
-#: steps of each scenario's base step: past the feed-forward window (0.03 .. 0.08 s) and into the move
-STEPS = {"step_rate": 240, "step_force": 900, "step_force_ff": 900}
+#: (steps, step in s): past the feed-forward window (0.03 .. 0.08 s) and into the move, at the step
+#: where this plain Jacobi master with the hold is accurate (the archives' own steps are set for the
+#: default coupling and feed-through resolution, README Accuracy)
+STEPS = {"step_rate": (240, 5e-4), "step_force": (900, 1e-4), "step_force_ff": (900, 1e-4)}
 
 
 def _assert_same_run(network, backend, scenario):
-    plain = run(network, backend, STEPS[scenario], reread=False)
-    rereading = run(network, backend, STEPS[scenario], reread=True)
+    n, step = STEPS[scenario]
+    network = dataclasses.replace(network, step=step)
+    plain = run(network, backend, n, reread=False)
+    rereading = run(network, backend, n, reread=True)
     assert rereading.findings[:5] == [], f"{len(rereading.findings)} findings"
     assert plain.columns == rereading.columns
     assert np.array_equal(plain.rows, rereading.rows)  # bit for bit (no NaN in a good run)

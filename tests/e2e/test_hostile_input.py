@@ -374,7 +374,7 @@ needs_build = pytest.mark.skipif(not BUILD.is_file(), reason="needs build/ssp/st
     [
         (("--set", "platform.top_mass=0"), 2, ("component platform", "top_mass must be positive")),
         (("--set", "actuator2.h_sub=1e-300"), 2, ("component actuator2", "h_sub", "internal sub-steps")),
-        (("--step", "0.1", "--stop-time", "0.4"), 1, ("--step", "1e+03 x the archive's base step")),
+        (("--step", "0.1", "--stop-time", "0.4"), 1, ("--step", "200 x the archive's base step")),
         (("--step", "1.0", "--stop-time", "0.002"), 1, ("step 1 s is longer than the run",)),
         (("--set", "actuator1.force_sensor=4294967296"), 1, ("--set", "32-bit range")),
     ],

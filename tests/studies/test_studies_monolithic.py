@@ -208,13 +208,30 @@ def test_rhs_pieces_equal_the_fmu_classes(name: str, request: pytest.FixtureRequ
 )
 def test_cosimulation_converges_to_it_at_first_order(name, algorithm, steps, request):
     """The key cross-check that both sides are the same system: the co-simulation error against the
-    monolithic solution halves with the step (zero-order hold: first order) instead of levelling off."""
+    monolithic solution halves with the step (the hold, feed-through read after doStep as libcosim and
+    Ecos do: first order) instead of levelling off."""
     archive = request.getfixturevalue(name)
     ref = MonolithicModel(read_system(archive)).simulate(0.15)
-    errors = [cosim_error(archive, ref, h, algorithm, 0.15).err_z for h in steps]
+    errors = [cosim_error(archive, ref, h, algorithm, 0.15, coupling="zoh", feedthrough="off").err_z
+              for h in steps]
     ratios = [errors[i] / errors[i + 1] for i in range(len(errors) - 1)]
     assert all(1.6 < r < 2.6 for r in ratios), (errors, ratios)
     assert errors[-1] < 20e-6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_the_default_coupling_converges_faster_than_first_order_on_the_force_scheme(algorithm, request):
+    """The midpoint with the controllers resolved at each communication point (the defaults): on the
+    force move the error falls by more than 2.8 per halving of the step over the steps it is used at
+    (the midpoint's second order; measured 3.3-3.4 from 2e-4 to 1e-4 s), where the hold gives 2.
+    Below, a first-order remainder shows (2.6-2.8 from 1e-4 to 5e-5 s, at 0.2-0.6 um)."""
+    archive = request.getfixturevalue("step_force")
+    ref = MonolithicModel(read_system(archive)).simulate(0.15)
+    errors = [cosim_error(archive, ref, h, algorithm, 0.15).err_z for h in (4e-4, 2e-4, 1e-4)]
+    ratios = [errors[i] / errors[i + 1] for i in range(len(errors) - 1)]
+    assert all(r > 2.8 for r in ratios), (errors, ratios)
+    assert errors[0] < 20e-6
 
 
 # ------------------------------------------------------------------------------ (4) wiring
