@@ -11,6 +11,20 @@ operations: "pull" sets the connected inputs of a component (its `Coupling` deci
   pull and do_step; if its step ends at t_{k+1}, publish. A component later in the order sees the
   t_{k+1} outputs of the earlier ones.
 
+Feed-through resolution (`feedthrough="resolve"`, the default): at the end of base step k, every
+component with direct feed-through (an output depending directly on a connected input,
+`graph.feedthrough_order`) whose step ends at t_{k+1} gets its inputs set from the published t_{k+1}
+values (held, then the overrides) and its outputs re-read, in the Gauss-Seidel order (a chain of
+such components resolves from its start). A static law (a controller, a contact) then publishes the
+law at t_{k+1} for its inputs at t_{k+1}, as FMI 2.0 direct dependencies mean, instead of what its
+doStep computed from the inputs it stepped on; the observers record these, and the next step's
+couplings start from them. Without it (`feedthrough="off"`, libcosim's and Ecos's fixed-step
+masters) such an output lags its inputs by a step under Jacobi (a step of delay in every control
+loop), and under Gauss-Seidel with an averaging coupling it is the law at the step average its
+doStep saw. (Re-reading under Gauss-Seidel right after the component's own publish, so that the
+later components of the same sweep see it, was measured too: no change on the force scenarios, the
+rate scheme's error at 1e-3 s 4.8 -> 8.5 um; README "Accuracy".)
+
 A component with decimation N steps at base steps k with k % N == 0, from t_k over N*h, and
 publishes at the end of its step, i.e. during base step k with (k + 1) % N == 0.
 
@@ -20,7 +34,7 @@ built without one) copies the published source outputs, then the manipulators' o
 midpoint, quadratic and their variants) are `Coupling` subclasses whose `bind` returns their own
 pull function; they keep a history of published values and read the current base step from
 `execution.k` (equal to k during `step(k)`). The algorithms take one as `coupling=`;
-`harness.run` picks it from `--coupling` ("auto": the hold for Gauss-Seidel, the midpoint for Jacobi).
+`harness.run` picks it from `--coupling` ("auto": the midpoint for both algorithms).
 """
 
 from __future__ import annotations
@@ -29,10 +43,15 @@ from collections.abc import Callable
 from functools import partial
 from typing import TYPE_CHECKING
 
-from harness.master.graph import gauss_seidel_order
+from harness.master.graph import feedthrough_order, gauss_seidel_order
 
 if TYPE_CHECKING:
     from harness.master.execution import Execution
+
+
+#: "resolve": feed-through outputs re-read at every communication point; "off": only after doStep
+FEEDTHROUGH_MODES = ("resolve", "off")
+DEFAULT_FEEDTHROUGH = "resolve"
 
 
 class Coupling:
@@ -65,10 +84,13 @@ class Algorithm:
 
     name = "algorithm"
 
-    def __init__(self, coupling: Coupling | None = None) -> None:
+    def __init__(self, coupling: Coupling | None = None, feedthrough: str = DEFAULT_FEEDTHROUGH) -> None:
+        if feedthrough not in FEEDTHROUGH_MODES:
+            raise ValueError(f"unknown feedthrough {feedthrough!r} (one of {', '.join(FEEDTHROUGH_MODES)})")
         self.order: list[str] = []
         self.execution: Execution | None = None
         self.coupling = coupling or ZeroOrderHold()
+        self.feedthrough = feedthrough
 
     def setup(self, execution: Execution) -> None:
         self.execution = execution
@@ -91,6 +113,18 @@ class Algorithm:
         ]
         self._uniform = all(n == 1 for *_, n in self._plan)
         self._start, self._h = execution.start_time, execution.step_size
+        wiring = execution.wiring
+        resolved = (feedthrough_order(execution.slaves, execution.connections)
+                    if self.feedthrough == "resolve" else [])
+        self._resolved = [(wiring[n].pull_inputs, wiring[n].publish, wiring[n].decimation) for n in resolved]
+
+    def resolve_feedthrough(self, k: int) -> None:
+        """End of base step k: the feed-through components whose step ends at t_{k+1} re-read on the
+        t_{k+1} inputs (held, then the overrides), in the Gauss-Seidel order."""
+        for pull, publish, n in self._resolved:
+            if n == 1 or (k + 1) % n == 0:
+                pull()
+                publish()
 
     def _order(self, execution: Execution) -> list[str]:
         """The stepping order: declaration order."""
@@ -117,6 +151,7 @@ class Jacobi(Algorithm):
                 do_step(t, h)
             for _pull, _do_step, publish, _n in plan:
                 publish()
+            self.resolve_feedthrough(k)
             return
         for pull, do_step, _publish, n in plan:
             if k % n == 0:
@@ -125,6 +160,7 @@ class Jacobi(Algorithm):
         for _pull, _do_step, publish, n in plan:
             if (k + 1) % n == 0:
                 publish()
+        self.resolve_feedthrough(k)
 
 
 class GaussSeidel(Algorithm):
@@ -145,6 +181,7 @@ class GaussSeidel(Algorithm):
                 pull()
                 do_step(t, h)
                 publish()
+            self.resolve_feedthrough(k)
             return
         for pull, do_step, publish, n in self._plan:
             if n == 1:
@@ -157,6 +194,7 @@ class GaussSeidel(Algorithm):
                 do_step(t, n * h)
             if (k + 1) % n == 0:
                 publish()
+        self.resolve_feedthrough(k)
 
 
 ALGORITHMS: dict[str, type[Algorithm]] = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}

@@ -40,8 +40,12 @@ def _chain(make, algorithm) -> tuple[Execution, list]:
     return ex, log
 
 
+def _plain_jacobi() -> Jacobi:
+    return Jacobi(feedthrough="off")
+
+
 @pytest.mark.parametrize("make", [MockSlave, _OwnBuffer])
-@pytest.mark.parametrize("algorithm", [GaussSeidel, Jacobi])
+@pytest.mark.parametrize("algorithm", [GaussSeidel, _plain_jacobi, Jacobi])
 def test_published_outputs_are_the_joint_buffer_with_or_without_the_values_parameter(make, algorithm):
     ex, _log = _chain(make, algorithm)
     ex.initialize()
@@ -52,7 +56,8 @@ def test_published_outputs_are_the_joint_buffer_with_or_without_the_values_param
         ex.step()
         seen.append([joint[ex.joint_index(n, "y")] for n in ("src", "g2", "g3")])
         assert [ex.published(n, "y") for n in ("src", "g2", "g3")] == seen[-1]
-    if algorithm is GaussSeidel:  # each sees the newest value of the one before it
+    if algorithm is not _plain_jacobi:  # each sees the newest value of the one before it (Jacobi:
+        # the gains, feed-through, are re-read at each communication point)
         assert seen == [[k, 2.0 * k, 6.0 * k] for k in (1.0, 2.0, 3.0, 4.0)]
     else:  # each sees the value of the previous point: a delay of one step per link
         assert seen == [[1.0, 0.0, 0.0], [2.0, 2.0, 0.0], [3.0, 4.0, 6.0], [4.0, 6.0, 12.0]]
@@ -61,7 +66,7 @@ def test_published_outputs_are_the_joint_buffer_with_or_without_the_values_param
 
 
 def test_an_override_set_and_released_mid_run_reaches_the_bound_plan():
-    ex, log = _chain(MockSlave, GaussSeidel)
+    ex, log = _chain(MockSlave, lambda: GaussSeidel(feedthrough="off"))  # one set of g3 per step
     ex.initialize()
     ex.step()
     ex.override("g3", "u", 10.0)
