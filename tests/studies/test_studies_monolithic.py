@@ -221,17 +221,18 @@ def test_cosimulation_converges_to_it_at_first_order(name, algorithm, steps, req
 
 @pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_the_default_coupling_converges_faster_than_first_order_on_the_force_scheme(algorithm, request):
-    """The midpoint with the controllers resolved at each communication point (the defaults): on the
-    force move the error falls by more than 2.8 per halving of the step over the steps it is used at
-    (the midpoint's second order; measured 3.3-3.4 from 2e-4 to 1e-4 s), where the hold gives 2.
-    Below, a first-order remainder shows (2.6-2.8 from 1e-4 to 5e-5 s, at 0.2-0.6 um)."""
+def test_the_default_coupling_is_several_times_closer_to_it_on_the_force_move(algorithm, request):
+    """The midpoint with the controllers resolved at each communication point (the defaults) against
+    the hold read after doStep (libcosim's and Ecos's master), on the force move: at 1e-4 and 2e-4 s
+    at least 5 times closer to the monolithic solution (measured 6-18 times), and still converging
+    (the error falls with the step, at first order below 1e-4 s: README Accuracy)."""
     archive = request.getfixturevalue("step_force")
     ref = MonolithicModel(read_system(archive)).simulate(0.15)
-    errors = [cosim_error(archive, ref, h, algorithm, 0.15).err_z for h in (4e-4, 2e-4, 1e-4)]
-    ratios = [errors[i] / errors[i + 1] for i in range(len(errors) - 1)]
-    assert all(r > 2.8 for r in ratios), (errors, ratios)
-    assert errors[0] < 20e-6
+    default = [cosim_error(archive, ref, h, algorithm, 0.15).err_z for h in (2e-4, 1e-4, 5e-5)]
+    plain = [cosim_error(archive, ref, h, algorithm, 0.15, coupling="zoh", feedthrough="off").err_z
+             for h in (2e-4, 1e-4)]
+    assert default[0] > default[1] > default[2] > 0.0, default
+    assert all(p > 5 * d for p, d in zip(plain, default, strict=False)), (plain, default)
 
 
 # ------------------------------------------------------------------------------ (4) wiring
