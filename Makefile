@@ -18,6 +18,7 @@ venv: $(STAMP)
 
 build: $(STAMP)
 	$(BIN)/harness build
+	$(BIN)/python -m compileall -q harness fmus buildtools studies
 
 # the default scenario: the paper's move under the force scheme with gravity feed-forward
 run: build

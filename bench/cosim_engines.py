@@ -11,6 +11,7 @@ initialise) and the stepping (libcosim: its first call initialises).
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -75,10 +76,13 @@ def _missing(*packages: str) -> str | None:
 
 
 def _run(script: str, args: list[str]) -> EngineTime | str:
+    # as `harness run` sets for itself (harness/cli.py): our FMUs' small LAPACK calls (the
+    # servovalve's 2x2 expm) are ~100x slower with OpenBLAS's worker threads
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
     t0 = time.perf_counter()
     try:
         proc = subprocess.run([sys.executable, "-c", script, *args], capture_output=True, text=True,
-                              timeout=TIMEOUT)
+                              timeout=TIMEOUT, env=env)
     except subprocess.TimeoutExpired:
         return f"timed out after {TIMEOUT:g} s"
     process = time.perf_counter() - t0
