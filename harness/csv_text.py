@@ -120,7 +120,7 @@ def _mul_shift64(m: np.uint64, lo: np.uint64, hi: np.uint64, j: int) -> np.uint6
     return (s_lo >> _U(s)) | (s_hi << _U(64 - s))
 
 
-def _shortest(bits: np.uint64, inv_split: np.ndarray, split: np.ndarray) -> tuple[np.uint64, int]:
+def _shortest(bits: np.uint64) -> tuple[np.uint64, int]:
     """Ryu d2d: (digits, exponent) with digits * 10**exponent the shortest round-trip decimal of a
     finite nonzero double given by its IEEE bits (sign ignored)."""
     ieee_mantissa = bits & _U((1 << 52) - 1)
@@ -142,8 +142,8 @@ def _shortest(bits: np.uint64, inv_split: np.ndarray, split: np.ndarray) -> tupl
         e10 = q
         k = _POW5_INV_BITCOUNT + _pow5bits(q) - 1
         i = -e2 + q + k
-        lo = inv_split[q, 0]
-        hi = inv_split[q, 1]
+        lo = POW5_INV_SPLIT[q, 0]
+        hi = POW5_INV_SPLIT[q, 1]
         vr = _mul_shift64(_U(4) * m2, lo, hi, i)
         vp = _mul_shift64(_U(4) * m2 + _U(2), lo, hi, i)
         vm = _mul_shift64(_U(4) * m2 - _U(1) - mm_shift, lo, hi, i)
@@ -160,8 +160,8 @@ def _shortest(bits: np.uint64, inv_split: np.ndarray, split: np.ndarray) -> tupl
         i = -e2 - q
         k = _pow5bits(i) - _POW5_BITCOUNT
         j = q - k
-        lo = split[i, 0]
-        hi = split[i, 1]
+        lo = POW5_SPLIT[i, 0]
+        hi = POW5_SPLIT[i, 1]
         vr = _mul_shift64(_U(4) * m2, lo, hi, j)
         vp = _mul_shift64(_U(4) * m2 + _U(2), lo, hi, j)
         vm = _mul_shift64(_U(4) * m2 - _U(1) - mm_shift, lo, hi, j)
@@ -229,141 +229,239 @@ def _shortest(bits: np.uint64, inv_split: np.ndarray, split: np.ndarray) -> tupl
     return output, e10 + removed
 
 
-#: "00" .. "99" as ASCII codes, two digits written per division
+#: "00" .. "99" as ASCII codes, two digits written per division (and the same as native uint16)
 _DIGIT_PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), dtype=np.uint8).copy()
+_DIGIT_PAIRS16 = _DIGIT_PAIRS.view(np.uint16)
 _POW10 = np.array([10**i for i in range(20)], dtype=np.uint64)
+_SIGN = _U(1 << 63)
+_EXPONENT = _U(0x7FF << 52)
+
+# The writers below address the output buffer by its raw address (`_put8`, `_put16`, `_put64`,
+# `_get64`: compiled intrinsics), never as an array: an array passed down into an inlined helper
+# costs numba two atomic reference-count updates per call, which cost more than the digits.
+# They run compiled only (without numba the recorder writes `repr`).
 
 
-def _put_digits(buf: np.ndarray, end: int, value: np.uint64, count: int, pairs: np.ndarray) -> np.uint64:
-    """The `count` low decimal digits of value into buf[end - count:end]; the value left above them."""
+def _put_digits(end: int, value: np.uint64, count: int) -> np.uint64:
+    """The `count` low decimal digits of value into the bytes just before address `end`; the
+    value left above them. Eight digits at a time are split off, then written in pairs."""
     hundred = _U(100)
+    while count >= 8:
+        q = value // _U(100_000_000)
+        chunk = value - _U(100_000_000) * q
+        value = q
+        for _ in range(4):
+            c = chunk // hundred
+            _put16(end - 2, _DIGIT_PAIRS16[int(chunk - hundred * c)])
+            chunk = c
+            end -= 2
+        count -= 8
     while count >= 2:
         q = value // hundred
-        r = 2 * int(value - hundred * q)
-        buf[end - 1] = pairs[r + 1]
-        buf[end - 2] = pairs[r]
+        _put16(end - 2, _DIGIT_PAIRS16[int(value - hundred * q)])
         end -= 2
         count -= 2
         value = q
     if count:
         q = value // _U(10)
-        buf[end - 1] = 48 + int(value - _U(10) * q)
+        _put8(end - 1, 48 + int(value - _U(10) * q))
         value = q
     return value
 
 
-def _put_double(x: float, bits: np.uint64, buf: np.ndarray, pos: int, t: tuple) -> int:
-    """Write repr(x) (`bits`: its IEEE bits) into buf at pos; the new position. `t`: the tables
-    (POW5_INV_SPLIT, POW5_SPLIT, _DIGIT_PAIRS, _POW10), passed down rather than global arrays."""
-    inv_split, split, pairs, pow10 = t
-    if x != x:
-        buf[pos] = 110  # n
-        buf[pos + 1] = 97  # a
-        buf[pos + 2] = 110
+def _put_zeros(address: int, count: int) -> None:
+    for i in range(count):
+        _put8(address + i, 48)
+
+
+def _put_double(base: int, pos: int, bits: np.uint64) -> int:
+    """Write repr of the double with IEEE bits `bits` at base + pos; the new position."""
+    magnitude = bits & ~_SIGN
+    if magnitude > _EXPONENT:  # nan (of any sign and payload)
+        _put8(base + pos, 110)  # n
+        _put8(base + pos + 1, 97)  # a
+        _put8(base + pos + 2, 110)
         return pos + 3
-    if bits >> _U(63):
-        buf[pos] = 45  # -
+    if bits & _SIGN:
+        _put8(base + pos, 45)  # -
         pos += 1
-    if x == np.inf or x == -np.inf:
-        buf[pos] = 105  # i
-        buf[pos + 1] = 110  # n
-        buf[pos + 2] = 102  # f
+    if magnitude == _EXPONENT:
+        _put8(base + pos, 105)  # i
+        _put8(base + pos + 1, 110)  # n
+        _put8(base + pos + 2, 102)  # f
         return pos + 3
-    if x == 0.0:
-        buf[pos] = 48
-        buf[pos + 1] = 46
-        buf[pos + 2] = 48
+    if magnitude == _U(0):
+        _put8(base + pos, 48)
+        _put8(base + pos + 1, 46)
+        _put8(base + pos + 2, 48)
         return pos + 3
-    output, exp = _shortest(bits & _U((1 << 63) - 1), inv_split, split)
+    output, exp = _shortest(magnitude)
     n = 17  # the number of digits; most doubles of a simulation need 16 or 17
-    while n > 1 and output < pow10[n - 1]:
+    while n > 1 and output < _POW10[n - 1]:
         n -= 1
     decpt = n + exp  # as in Python's float formatting: the digits are 0.d1d2... * 10**decpt
+    at = base + pos
     if -4 < decpt <= 16:
         if decpt <= 0:  # 0.000ddd
-            buf[pos] = 48
-            buf[pos + 1] = 46
-            pos += 2
-            for _ in range(-decpt):
-                buf[pos] = 48
-                pos += 1
-            _put_digits(buf, pos + n, output, n, pairs)
-            return pos + n
+            _put8(at, 48)
+            _put8(at + 1, 46)
+            _put_zeros(at + 2, -decpt)
+            width = 2 - decpt + n
+            _put_digits(at + width, output, n)
+            return pos + width
         if decpt >= n:  # ddd000.0
-            _put_digits(buf, pos + n, output, n, pairs)
-            pos += n
-            for _ in range(decpt - n):
-                buf[pos] = 48
-                pos += 1
-            buf[pos] = 46
-            buf[pos + 1] = 48
-            return pos + 2
-        rest = _put_digits(buf, pos + n + 1, output, n - decpt, pairs)  # dd.ddd
-        buf[pos + decpt] = 46
-        _put_digits(buf, pos + decpt, rest, decpt, pairs)
+            _put_digits(at + n, output, n)
+            _put_zeros(at + n, decpt - n)
+            _put8(at + decpt, 46)
+            _put8(at + decpt + 1, 48)
+            return pos + decpt + 2
+        rest = _put_digits(at + n + 1, output, n - decpt)  # dd.ddd
+        _put8(at + decpt, 46)
+        _put_digits(at + decpt, rest, decpt)
         return pos + n + 1
     if n > 1:  # d.ddde+XX
-        lead = _put_digits(buf, pos + n + 1, output, n - 1, pairs)
-        buf[pos + 1] = 46
-        buf[pos] = 48 + int(lead)
+        lead = _put_digits(at + n + 1, output, n - 1)
+        _put8(at + 1, 46)
+        _put8(at, 48 + int(lead))
         pos += n + 1
     else:
-        buf[pos] = 48 + int(output)
+        _put8(at, 48 + int(output))
         pos += 1
-    buf[pos] = 101  # e
+    at = base + pos
+    _put8(at, 101)  # e
     e = decpt - 1
     if e < 0:
-        buf[pos + 1] = 45
+        _put8(at + 1, 45)
         e = -e
     else:
-        buf[pos + 1] = 43
+        _put8(at + 1, 43)
     pos += 2
     if e >= 100:
-        buf[pos] = 48 + e // 100
+        _put8(base + pos, 48 + e // 100)
         pos += 1
-    buf[pos] = 48 + (e // 10) % 10
-    buf[pos + 1] = 48 + e % 10
+    _put16(base + pos, _DIGIT_PAIRS16[e % 100])
     return pos + 2
 
 
-def _format_block(times: np.ndarray, time_bits: np.ndarray, values: np.ndarray, value_bits: np.ndarray,
-                  buf: np.ndarray, t: tuple) -> int:
+def _format_block(time_bits: np.ndarray, value_bits: np.ndarray, buf: np.ndarray) -> int:
+    """The CSV rows of a block into buf; their length. A value equal to the one above it (a
+    constant input or parameter) is a copy of the text above, not formatted again."""
+    n, m = value_bits.shape
+    base = _address(buf)
+    above_bits = np.empty(m, dtype=np.uint64)
+    above_at = np.empty(m, dtype=np.int64)
+    above_len = np.empty(m, dtype=np.int64)
     pos = 0
-    n, m = values.shape
     for r in range(n):
-        pos = _put_double(times[r], time_bits[r], buf, pos, t)
+        pos = _put_double(base, pos, time_bits[r])
         for c in range(m):
-            buf[pos] = 44  # ,
-            pos = _put_double(values[r, c], value_bits[r, c], buf, pos + 1, t)
-        buf[pos] = 10  # \n
+            _put8(base + pos, 44)  # ,
+            pos += 1
+            bits = value_bits[r, c]
+            if r and bits == above_bits[c]:
+                src = base + above_at[c]
+                dst = base + pos
+                _put64(dst, _get64(src))  # 24 bytes (the widest text): no loop, no branch
+                _put64(dst + 8, _get64(src + 8))
+                _put64(dst + 16, _get64(src + 16))
+                above_at[c] = pos
+                pos += above_len[c]
+            else:
+                end = _put_double(base, pos, bits)
+                above_bits[c] = bits
+                above_at[c] = pos
+                above_len[c] = end - pos
+                pos = end
+        _put8(base + pos, 10)  # \n
         pos += 1
     return pos
 
 
 if AVAILABLE:
-    # the helpers inlined into the block loop (no call, no reference counting of the tables)
+    from llvmlite import ir as _ir
+    from numba import types as _types
+    from numba.extending import intrinsic as _intrinsic
+
+    def _pointer(builder, address, bits):
+        return builder.inttoptr(address, _ir.IntType(bits).as_pointer())
+
+    def _store(bits):
+        def store(typingctx, address, value):
+            def codegen(context, builder, signature, args):
+                value = builder.trunc(args[1], _ir.IntType(bits)) if bits < 64 else args[1]
+                builder.store(value, _pointer(builder, args[0], bits), align=1)
+                return context.get_dummy_value()
+
+            return _types.void(_types.int64, _types.int64 if bits < 64 else _types.uint64), codegen
+
+        return _intrinsic(store)
+
+    _put8 = _store(8)
+    _put16 = _store(16)
+    _put64 = _store(64)
+
+    @_intrinsic
+    def _get64(typingctx, address):
+        def codegen(context, builder, signature, args):
+            return builder.load(_pointer(builder, args[0], 64), align=1)
+
+        return _types.uint64(_types.int64), codegen
+
+    @_intrinsic
+    def _address(typingctx, array):
+        def codegen(context, builder, signature, args):
+            data = context.make_array(signature.args[0])(context, builder, args[0]).data
+            return builder.ptrtoint(data, _ir.IntType(64))
+
+        return _types.int64(array), codegen
+
+    @_intrinsic
+    def _mul_shift64_native(typingctx, m, lo, hi, j):
+        """`_mul_shift64` with LLVM's 128-bit integers (one 64x64->128 multiply per half)."""
+
+        def codegen(context, builder, signature, args):
+            m, lo, hi, j = args
+            i128 = _ir.IntType(128)
+            m128 = builder.zext(m, i128)
+            low = builder.mul(m128, builder.zext(lo, i128))
+            high = builder.mul(m128, builder.zext(hi, i128))
+            total = builder.add(builder.lshr(low, _ir.Constant(i128, 64)), high)
+            shift = builder.zext(builder.sub(j, _ir.Constant(j.type, 64)), i128)
+            return builder.trunc(builder.lshr(total, shift), _ir.IntType(64))
+
+        return _types.uint64(_types.uint64, _types.uint64, _types.uint64, _types.int64), codegen
+
+    # the helpers inlined into the block loop
     _inline = numba.njit(cache=True, nogil=True, inline="always")
     _pow5bits = _inline(_pow5bits)
     _log10_pow2 = _inline(_log10_pow2)
     _log10_pow5 = _inline(_log10_pow5)
     _pow5_factor = _inline(_pow5_factor)
-    _mul_shift64 = _inline(_mul_shift64)
+    _mul_shift64 = _mul_shift64_native
     _shortest = _inline(_shortest)
     _put_digits = _inline(_put_digits)
+    _put_zeros = _inline(_put_zeros)
     _put_double = _inline(_put_double)
     _format_block = numba.njit(cache=True, nogil=True)(_format_block)
 
+#: the bytes a block may need beyond its text: the 24-byte copy of a repeated value
+_SLACK = 32
 
-_TABLES = (POW5_INV_SPLIT, POW5_SPLIT, _DIGIT_PAIRS, _POW10)
 
-
-def format_block(times: np.ndarray, values: np.ndarray, buf: np.ndarray | None = None) -> bytes:
-    """CSV lines of a float64 block: each row `repr(time),repr(v0),...` and a newline."""
+def format_into(times: np.ndarray, values: np.ndarray,
+                buf: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """The CSV lines of a float64 block written into buf (a uint8 array, grown if too small):
+    (the buffer, the length of the text)."""
     n, m = values.shape
-    size = n * (m + 1) * MAX_CHARS
+    size = n * (m + 1) * MAX_CHARS + _SLACK
     if buf is None or len(buf) < size:
         buf = np.empty(size, dtype=np.uint8)
     times = np.ascontiguousarray(times, dtype=np.float64)
     values = np.ascontiguousarray(values, dtype=np.float64)
-    end = _format_block(times, times.view(np.uint64), values, values.view(np.uint64), buf, _TABLES)
+    return buf, _format_block(times.view(np.uint64), values.view(np.uint64), buf)
+
+
+def format_block(times: np.ndarray, values: np.ndarray, buf: np.ndarray | None = None) -> bytes:
+    """CSV lines of a float64 block: each row `repr(time),repr(v0),...` and a newline."""
+    buf, end = format_into(times, values, buf)
     return buf[:end].tobytes()
