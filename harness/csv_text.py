@@ -16,18 +16,12 @@ the recorder formats with `repr` (same bytes, slower). The equality with `repr` 
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-AVAILABLE = False
-if os.environ.get("STEWART_NO_NUMBA", "").strip() in ("", "0"):
-    try:
-        import numba
+from harness.raw_memory import AVAILABLE
 
-        AVAILABLE = True
-    except Exception:  # ImportError, or a broken llvmlite
-        AVAILABLE = False
+if AVAILABLE:
+    import numba
 
 _POW5_INV_BITCOUNT = 125
 _POW5_BITCOUNT = 125
@@ -212,7 +206,17 @@ def _shortest(bits: np.uint64) -> tuple[np.uint64, int]:
         up = (vr == vm and (not accept_bounds or not vm_trailing)) or last_removed >= 5
         output = vr + (_U(1) if up else _U(0))
     else:
+        # the common case (Ryu's specialisation): two digits at a time first
         round_up = False
+        vp_div = vp // _U(100)
+        vm_div = vm // _U(100)
+        if vp_div > vm_div:
+            vr_div = vr // _U(100)
+            round_up = vr - _U(100) * vr_div >= _U(50)
+            vr = vr_div
+            vp = vp_div
+            vm = vm_div
+            removed += 2
         while True:
             vp_div = vp // ten
             vm_div = vm // ten
@@ -237,24 +241,27 @@ _SIGN = _U(1 << 63)
 _EXPONENT = _U(0x7FF << 52)
 
 # The writers below address the output buffer by its raw address (`_put8`, `_put16`, `_put64`,
-# `_get64`: compiled intrinsics), never as an array: an array passed down into an inlined helper
-# costs numba two atomic reference-count updates per call, which cost more than the digits.
-# They run compiled only (without numba the recorder writes `repr`).
+# `_get64`: compiled intrinsics of harness.raw_memory), never as an array (see there why). They
+# run compiled only (without numba the recorder writes `repr`).
 
 
 def _put_digits(end: int, value: np.uint64, count: int) -> np.uint64:
     """The `count` low decimal digits of value into the bytes just before address `end`; the
     value left above them. Eight digits at a time are split off, then written in pairs."""
     hundred = _U(100)
-    while count >= 8:
+    while count >= 8:  # two halves of four digits, two pairs each (short dependency chains)
         q = value // _U(100_000_000)
         chunk = value - _U(100_000_000) * q
         value = q
-        for _ in range(4):
-            c = chunk // hundred
-            _put16(end - 2, _DIGIT_PAIRS16[int(chunk - hundred * c)])
-            chunk = c
-            end -= 2
+        high = chunk // _U(10_000)
+        low = chunk - _U(10_000) * high
+        high_pair = high // hundred
+        low_pair = low // hundred
+        _put16(end - 2, _DIGIT_PAIRS16[int(low - hundred * low_pair)])
+        _put16(end - 4, _DIGIT_PAIRS16[int(low_pair)])
+        _put16(end - 6, _DIGIT_PAIRS16[int(high - hundred * high_pair)])
+        _put16(end - 8, _DIGIT_PAIRS16[int(high_pair)])
+        end -= 8
         count -= 8
     while count >= 2:
         q = value // hundred
@@ -382,38 +389,11 @@ if AVAILABLE:
     from numba import types as _types
     from numba.extending import intrinsic as _intrinsic
 
-    def _pointer(builder, address, bits):
-        return builder.inttoptr(address, _ir.IntType(bits).as_pointer())
-
-    def _store(bits):
-        def store(typingctx, address, value):
-            def codegen(context, builder, signature, args):
-                value = builder.trunc(args[1], _ir.IntType(bits)) if bits < 64 else args[1]
-                builder.store(value, _pointer(builder, args[0], bits), align=1)
-                return context.get_dummy_value()
-
-            return _types.void(_types.int64, _types.int64 if bits < 64 else _types.uint64), codegen
-
-        return _intrinsic(store)
-
-    _put8 = _store(8)
-    _put16 = _store(16)
-    _put64 = _store(64)
-
-    @_intrinsic
-    def _get64(typingctx, address):
-        def codegen(context, builder, signature, args):
-            return builder.load(_pointer(builder, args[0], 64), align=1)
-
-        return _types.uint64(_types.int64), codegen
-
-    @_intrinsic
-    def _address(typingctx, array):
-        def codegen(context, builder, signature, args):
-            data = context.make_array(signature.args[0])(context, builder, args[0]).data
-            return builder.ptrtoint(data, _ir.IntType(64))
-
-        return _types.int64(array), codegen
+    from harness.raw_memory import address as _address
+    from harness.raw_memory import get64 as _get64
+    from harness.raw_memory import put8 as _put8
+    from harness.raw_memory import put16 as _put16
+    from harness.raw_memory import put64 as _put64
 
     @_intrinsic
     def _mul_shift64_native(typingctx, m, lo, hi, j):

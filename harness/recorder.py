@@ -34,7 +34,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from harness import csv_text
+from harness import csv_text, row_gather
 from harness.errors import HarnessError
 from harness.master import Execution
 
@@ -90,6 +90,9 @@ class Recorder:
         self._arrays: list[np.ndarray] = []
         self._flat_index: np.ndarray | None = None
         self._identity = False
+        self._plan: np.ndarray | None = None  # the compiled row copy's plan (harness.row_gather)
+        self._row0 = 0  # the address of the block's first row, and a row's size in bytes
+        self._row_bytes = 0
         self._probes = False
         self._times = np.empty(0)
         self._values = np.empty((0, 0))
@@ -154,6 +157,10 @@ class Recorder:
         self._values = np.empty((block, len(self.variables)), dtype=dtype)
         # the common case: the columns are the watched arrays one after the other
         self._identity = bool(np.array_equal(self._flat_index, np.arange(len(self._cat))))
+        if dtype == np.float64 and row_gather.gather is not None:
+            self._plan = row_gather.plan(arrays, plan)
+            self._row0 = self._values.ctypes.data
+            self._row_bytes = self._values.strides[0]
 
     def sample(self, k: int, t: float) -> None:
         if k % self.every:
@@ -164,7 +171,9 @@ class Recorder:
             self._ex.refresh_probes()
         n = self._n
         self._times[n] = t
-        if self._identity:
+        if self._plan is not None:
+            row_gather.gather(self._plan, self._row0 + n * self._row_bytes)
+        elif self._identity:
             np.concatenate(self._arrays, out=self._values[n])
         elif self._arrays:
             np.concatenate(self._arrays, out=self._cat)
@@ -238,10 +247,8 @@ class _CsvSink:
 
     def write(self, times: np.ndarray, values: np.ndarray) -> None:
         if csv_text.AVAILABLE and values.dtype == np.float64:
-            size = len(times) * (values.shape[1] + 1) * csv_text.MAX_CHARS
-            if self._buf is None or len(self._buf) < size:
-                self._buf = np.empty(size, dtype=np.uint8)
-            self._file.write(csv_text.format_block(times, values, self._buf))
+            self._buf, end = csv_text.format_into(times, values, self._buf)
+            self._file.write(memoryview(self._buf)[:end])
         else:
             self._file.write(format_rows(times, values, self._row).encode("ascii"))
 
