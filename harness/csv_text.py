@@ -238,6 +238,7 @@ _DIGIT_PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), d
 _DIGIT_PAIRS16 = _DIGIT_PAIRS.view(np.uint16)
 _POW10 = np.array([10**i for i in range(20)], dtype=np.uint64)
 _SIGN = _U(1 << 63)
+_ZEROS_AFTER_POINT = np.frombuffer(b"0.000000", dtype=np.uint64)[0]
 _EXPONENT = _U(0x7FF << 52)
 
 # The writers below address the output buffer by its raw address (`_put8`, `_put16`, `_put64`,
@@ -281,6 +282,59 @@ def _put_zeros(address: int, count: int) -> None:
         _put8(address + i, 48)
 
 
+def _digit_count(value: np.uint64) -> int:
+    """The number of decimal digits of 0 < value < 10**17 (from its bit length, one compare)."""
+    t = ((64 - _leading_zeros(value)) * 1233) >> 12  # floor(bit length * log10(2)), or one less
+    return t + (1 if value >= _POW10[t] else 0)
+
+
+def _put_17_digits(at: int, value: np.uint64) -> None:
+    """value < 10**17 as 17 digits with leading zeros at address at."""
+    high = value // _U(100_000_000)
+    _put_8_digits(at + 9, value - _U(100_000_000) * high)
+    top = high // _U(100_000_000)
+    _put_8_digits(at + 1, high - _U(100_000_000) * top)
+    _put8(at, 48 + int(top))
+
+
+def _put_8_digits(at: int, chunk: np.uint64) -> None:
+    hundred = _U(100)
+    high = chunk // _U(10_000)
+    low = chunk - _U(10_000) * high
+    high_pair = high // hundred
+    low_pair = low // hundred
+    _put16(at + 6, _DIGIT_PAIRS16[int(low - hundred * low_pair)])
+    _put16(at + 4, _DIGIT_PAIRS16[int(low_pair)])
+    _put16(at + 2, _DIGIT_PAIRS16[int(high - hundred * high_pair)])
+    _put16(at, _DIGIT_PAIRS16[int(high_pair)])
+
+
+def _put_positional(at: int, output: np.uint64, n: int, decpt: int) -> int:
+    """`0.000ddd` (-4 < decpt <= 0) or `dd.ddd` (0 < decpt < n) of the n digits of output at
+    address at; the width. Fixed-size moves chosen by selects rather than branches: the digits are
+    written as 17 at a scratch place 48 bytes ahead, then their last n moved into place; for
+    dd.ddd the digits after the first decpt are moved one byte right and the point put between."""
+    _put64(at, _ZEROS_AFTER_POINT)  # "0.000000"
+    scratch = at + 48
+    _put_17_digits(scratch, output)
+    first = scratch + 17 - n
+    fraction = decpt > 0
+    digits_at = at if fraction else at + 2 - decpt
+    _put64(digits_at, _get64(first))
+    _put64(digits_at + 8, _get64(first + 8))
+    _put8(digits_at + 16, int(_get64(first + 16) & _U(0xFF)))
+    # dd.ddd: the (at most 16) fraction digits one byte right, then the point (for 0.000ddd the
+    # same bytes are stored back where they are, and the point over the point)
+    move_from = at + decpt if fraction else at
+    move_to = move_from + 1 if fraction else at
+    low = _get64(move_from)
+    high = _get64(move_from + 8)
+    _put64(move_to, low)
+    _put64(move_to + 8, high)
+    _put8(at + decpt if fraction else at + 1, 46)
+    return n + 1 if fraction else 2 - decpt + n
+
+
 def _put_double(base: int, pos: int, bits: np.uint64) -> int:
     """Write repr of the double with IEEE bits `bits` at base + pos; the new position."""
     magnitude = bits & ~_SIGN
@@ -289,9 +343,8 @@ def _put_double(base: int, pos: int, bits: np.uint64) -> int:
         _put8(base + pos + 1, 97)  # a
         _put8(base + pos + 2, 110)
         return pos + 3
-    if bits & _SIGN:
-        _put8(base + pos, 45)  # -
-        pos += 1
+    _put8(base + pos, 45)  # -, kept only if negative (no branch: signs of samples are random)
+    pos += int(bits >> _U(63))
     if magnitude == _EXPONENT:
         _put8(base + pos, 105)  # i
         _put8(base + pos + 1, 110)  # n
@@ -303,11 +356,11 @@ def _put_double(base: int, pos: int, bits: np.uint64) -> int:
         _put8(base + pos + 2, 48)
         return pos + 3
     output, exp = _shortest(magnitude)
-    n = 17  # the number of digits; most doubles of a simulation need 16 or 17
-    while n > 1 and output < _POW10[n - 1]:
-        n -= 1
+    n = _digit_count(output)
     decpt = n + exp  # as in Python's float formatting: the digits are 0.d1d2... * 10**decpt
     at = base + pos
+    if -4 < decpt < n:  # 0.000ddd or dd.ddd: the common layout, without branches
+        return pos + _put_positional(at, output, n, decpt)
     if -4 < decpt <= 16:
         if decpt <= 0:  # 0.000ddd
             _put8(at, 48)
@@ -391,6 +444,7 @@ if AVAILABLE:
 
     from harness.raw_memory import address as _address
     from harness.raw_memory import get64 as _get64
+    from harness.raw_memory import leading_zeros as _leading_zeros
     from harness.raw_memory import put8 as _put8
     from harness.raw_memory import put16 as _put16
     from harness.raw_memory import put64 as _put64
@@ -421,11 +475,15 @@ if AVAILABLE:
     _shortest = _inline(_shortest)
     _put_digits = _inline(_put_digits)
     _put_zeros = _inline(_put_zeros)
+    _digit_count = _inline(_digit_count)
+    _put_8_digits = _inline(_put_8_digits)
+    _put_17_digits = _inline(_put_17_digits)
+    _put_positional = _inline(_put_positional)
     _put_double = _inline(_put_double)
     _format_block = numba.njit(cache=True, nogil=True)(_format_block)
 
 #: the bytes a block may need beyond its text: the 24-byte copy of a repeated value
-_SLACK = 32
+_SLACK = 96
 
 
 def format_into(times: np.ndarray, values: np.ndarray,

@@ -78,3 +78,12 @@ if AVAILABLE:
             return builder.ptrtoint(data, ir.IntType(64))
 
         return types.int64(array), codegen
+
+    @intrinsic
+    def leading_zeros(typingctx, value):
+        """The number of leading zero bits of a uint64 (64 for 0)."""
+
+        def codegen(context, builder, signature, args):
+            return builder.zext(builder.ctlz(args[0], ir.Constant(ir.IntType(1), 0)), ir.IntType(64))
+
+        return types.int64(types.uint64), codegen
