@@ -93,6 +93,9 @@ class Recorder:
         self._plan: np.ndarray | None = None  # the compiled row copy's plan (harness.row_gather)
         self._row0 = 0  # the address of the block's first row, and a row's size in bytes
         self._row_bytes = 0
+        self._time0 = 0  # the address of the block's first time
+        self._gather = row_gather.gather
+        self._block_rows = 0
         self._probes = False
         self._times = np.empty(0)
         self._values = np.empty((0, 0))
@@ -161,6 +164,9 @@ class Recorder:
             self._plan = row_gather.plan(arrays, plan)
             self._row0 = self._values.ctypes.data
             self._row_bytes = self._values.strides[0]
+            self._time0 = self._times.ctypes.data
+            self._gather = row_gather.gather
+        self._block_rows = block
 
     def sample(self, k: int, t: float) -> None:
         if k % self.every:
@@ -170,17 +176,18 @@ class Recorder:
         if self._probes:
             self._ex.refresh_probes()
         n = self._n
-        self._times[n] = t
         if self._plan is not None:
-            row_gather.gather(self._plan, self._row0 + n * self._row_bytes)
-        elif self._identity:
-            np.concatenate(self._arrays, out=self._values[n])
-        elif self._arrays:
-            np.concatenate(self._arrays, out=self._cat)
-            self._values[n] = self._cat[self._flat_index]
+            self._gather(self._plan, self._row0 + n * self._row_bytes, self._time0 + 8 * n, t)
+        else:  # numpy: without numba, or a dtype the compiled copy does not know
+            self._times[n] = t
+            if self._identity and self._arrays:
+                np.concatenate(self._arrays, out=self._values[n])
+            elif self._arrays:
+                np.concatenate(self._arrays, out=self._cat)
+                self._values[n] = self._cat[self._flat_index]
         self._n = n + 1
         self.rows += 1
-        if self._n == len(self._times) or _time.monotonic() - self._last_flush > self.flush_seconds:
+        if self._n == self._block_rows or _time.monotonic() - self._last_flush > self.flush_seconds:
             self.flush()
 
     def flush(self) -> None:

@@ -2,10 +2,10 @@
 
 The recorder samples the same value arrays at every row (the master's preallocated output and
 probe blocks, updated in place), so the source of each column is a fixed address: `plan` packs
-(address, kind) per column once, and `gather(plan, row_address)` copies a row in one compiled
-call, converting Integer and Boolean values to float64 as numpy's concatenation into a float64
-row does. The recorder holds the arrays (they stay alive) and uses numpy when `plan` is None.
-"""
+(address, kind) per column once, and `gather(plan, row_address, time_address, time)` stores the
+time and copies a row in one compiled call, converting Integer and Boolean values to float64 as
+numpy's concatenation into a float64 row does. The recorder holds the arrays (they stay alive)
+and uses numpy when `plan` is None."""
 
 from __future__ import annotations
 
@@ -33,7 +33,8 @@ def plan(arrays: Sequence[np.ndarray], columns: Sequence[tuple[int, int]]) -> np
     return rows
 
 
-def _gather(plan: np.ndarray, row_address: int) -> None:
+def _gather(plan: np.ndarray, row_address: int, time_address: int, time: float) -> None:
+    put_float64(time_address, time)
     for c in range(plan.shape[0]):
         source = plan[c, 0]
         kind = plan[c, 1]
