@@ -91,9 +91,6 @@ class Recorder:
         self._flat_index: np.ndarray | None = None
         self._identity = False
         self._plan: np.ndarray | None = None  # the compiled row copy's plan (harness.row_gather)
-        self._row0 = 0  # the address of the block's first row, and a row's size in bytes
-        self._row_bytes = 0
-        self._time0 = 0  # the address of the block's first time
         self._gather = row_gather.gather
         self._block_rows = 0
         self._probes = False
@@ -161,10 +158,7 @@ class Recorder:
         # the common case: the columns are the watched arrays one after the other
         self._identity = bool(np.array_equal(self._flat_index, np.arange(len(self._cat))))
         if dtype == np.float64 and row_gather.gather is not None:
-            self._plan = row_gather.plan(arrays, plan)
-            self._row0 = self._values.ctypes.data
-            self._row_bytes = self._values.strides[0]
-            self._time0 = self._times.ctypes.data
+            self._plan = row_gather.plan(arrays, plan, self._times, self._values)
             self._gather = row_gather.gather
         self._block_rows = block
 
@@ -177,7 +171,7 @@ class Recorder:
             self._ex.refresh_probes()
         n = self._n
         if self._plan is not None:
-            self._gather(self._plan, self._row0 + n * self._row_bytes, self._time0 + 8 * n, t)
+            self._gather(self._plan, n, t)
         else:  # numpy: without numba, or a dtype the compiled copy does not know
             self._times[n] = t
             if self._identity and self._arrays:
