@@ -97,3 +97,32 @@ def test_tables_match_ryus_published_entries():
     assert csv_text.POW5_INV_SPLIT[1].tolist() == [11068046444225730970, 1844674407370955161]
     assert csv_text.POW5_SPLIT[0].tolist() == [0, 1152921504606846976]
     assert csv_text.POW5_SPLIT[1].tolist() == [0, 1441151880758558720]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 8), st.integers(1, 6), st.data())
+def test_values_repeating_the_row_above_are_the_same_text(n_rows, n_cols, data):
+    """A value equal to the one above it is copied from the text above (the formatter's fast path):
+    columns drawn from a few values, so that runs, alternations and changes all occur."""
+    pool = data.draw(st.lists(doubles, min_size=1, max_size=3))
+    times = data.draw(st.lists(doubles, min_size=n_rows, max_size=n_rows))
+    rows = [[data.draw(st.sampled_from(pool)) for _ in range(n_cols)] for _ in times]
+    values = np.array(rows, dtype=np.float64)
+    assert csv_text.format_block(np.array(times, dtype=np.float64), values) == old_rows(times, rows)
+
+
+def test_constant_columns_of_every_edge_value_and_the_widest_text():
+    """Every edge value (nan and -0.0 included) and the 24-character texts held over many rows,
+    beside a changing column, in one block and across blocks of a buffer that is reused."""
+    widest = [-2.2250738585072014e-308, -1.2345678901234567e-100, -9.999999999999999e-05]
+    constants = [*EDGES, *widest]
+    n = 300
+    times = np.arange(n) * 1e-4
+    values = np.empty((n, len(constants) + 1))
+    values[:, :-1] = constants
+    values[:, -1] = np.sin(times * 1e3)
+    buf = None
+    for rows in (slice(0, 1), slice(0, n), slice(1, 7)):
+        buf, end = csv_text.format_into(times[rows], values[rows], buf)
+        assert buf[:end].tobytes() == old_rows(times[rows].tolist(), values[rows].tolist())
+    assert [len(repr(x)) for x in widest] == [24, 24, 22]
