@@ -5,12 +5,15 @@ several, the closest), laid out as `repr` does: positional when the decimal expo
 [-4, 16), else `d.ddde+XX` with at least two exponent digits; `inf`, `-inf`, `nan`, `-0.0`.
 The shortest digits come from the Ryu algorithm (Ulf Adams, "Ryu: fast float-to-string
 conversion", PLDI 2018; the d2s routine with its full tables, which are computed here from their
-definition with Python integers), in numba's uint64 arithmetic; its 128-bit products are
-emulated with 32-bit limbs.
+definition with Python integers), in numba's uint64 arithmetic and LLVM's 128-bit products.
 
-`format_block(times, values)` gives the CSV lines of a block (time then the values, `,` between,
-`\\n` after each row). numba missing or disabled (`STEWART_NO_NUMBA=1`): `AVAILABLE` is False and
-the recorder formats with `repr` (same bytes, slower). The equality with `repr` is a property test
+`format_into(times, values, buf)` writes the CSV lines of a block (time then the values, `,`
+between, `\\n` after each row) into one uint8 buffer in one compiled call, with no Python object
+per value; `format_block` gives them as bytes. A value equal to the one above it in its column
+(a constant input or parameter) is a copy of the text above. The common layouts (`0.000ddd`,
+`dd.ddd`) are written without branches on the data (random signs and magnitudes mispredict).
+numba missing or disabled (`STEWART_NO_NUMBA=1`): `AVAILABLE` is False and the recorder formats
+with `repr` (same bytes, slower). The equality with `repr` is a property test
 (tests/master/test_recorder_text.py).
 """
 
@@ -74,44 +77,6 @@ def _pow5_factor(value: np.uint64) -> int:
         value = q
         count += 1
     return count
-
-
-def _mul_shift64(m: np.uint64, lo: np.uint64, hi: np.uint64, j: int) -> np.uint64:
-    """((m * (hi * 2**64 + lo)) >> j) for 64 <= j < 192, with 32-bit limbs."""
-    mask = _U(0xFFFFFFFF)
-    m_lo = m & mask
-    m_hi = m >> _U(32)
-    # high 64 bits of m * lo
-    a_lo = lo & mask
-    a_hi = lo >> _U(32)
-    b00 = m_lo * a_lo
-    b01 = m_lo * a_hi
-    b10 = m_hi * a_lo
-    b11 = m_hi * a_hi
-    mid1 = b10 + (b00 >> _U(32))
-    mid2 = b01 + (mid1 & mask)
-    p0_hi = b11 + (mid1 >> _U(32)) + (mid2 >> _U(32))
-    # m * hi as 128 bits
-    c_lo = hi & mask
-    c_hi = hi >> _U(32)
-    d00 = m_lo * c_lo
-    d01 = m_lo * c_hi
-    d10 = m_hi * c_lo
-    d11 = m_hi * c_hi
-    e1 = d10 + (d00 >> _U(32))
-    e2 = d01 + (e1 & mask)
-    p2_hi = d11 + (e1 >> _U(32)) + (e2 >> _U(32))
-    p2_lo = (e2 << _U(32)) | (d00 & mask)
-    # (p0_hi + p2) >> (j - 64)
-    s_lo = p2_lo + p0_hi
-    carry = _U(1) if s_lo < p2_lo else _U(0)
-    s_hi = p2_hi + carry
-    s = j - 64
-    if s == 0:
-        return s_lo
-    if s >= 64:
-        return s_hi >> _U(s - 64)
-    return (s_lo >> _U(s)) | (s_hi << _U(64 - s))
 
 
 def _shortest(bits: np.uint64) -> tuple[np.uint64, int]:
@@ -450,8 +415,8 @@ if AVAILABLE:
     from harness.raw_memory import put64 as _put64
 
     @_intrinsic
-    def _mul_shift64_native(typingctx, m, lo, hi, j):
-        """`_mul_shift64` with LLVM's 128-bit integers (one 64x64->128 multiply per half)."""
+    def _mul_shift64(typingctx, m, lo, hi, j):
+        """((m * (hi * 2**64 + lo)) >> j) for 64 <= j < 192, in LLVM's 128-bit integers."""
 
         def codegen(context, builder, signature, args):
             m, lo, hi, j = args
@@ -471,7 +436,6 @@ if AVAILABLE:
     _log10_pow2 = _inline(_log10_pow2)
     _log10_pow5 = _inline(_log10_pow5)
     _pow5_factor = _inline(_pow5_factor)
-    _mul_shift64 = _mul_shift64_native
     _shortest = _inline(_shortest)
     _put_digits = _inline(_put_digits)
     _put_zeros = _inline(_put_zeros)
