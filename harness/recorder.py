@@ -9,10 +9,11 @@ The format is chosen by the output's extension (`FORMATS`):
   group per block; Real columns float64, Integer int32, Boolean bool; each column's unit from the
   modelDescription in its field metadata (`unit`).
 
-`sample` copies the values into a preallocated block (no formatting); a full block, or one older
-than `flush_seconds` of wall time, is written (CSV: formatted in one pass and flushed), and so is
-the rest when the recorder finishes (also after a failure or an interruption), so an interrupted
-run keeps every complete row it computed.
+`sample` copies the values into a preallocated block (no formatting; one compiled call per row,
+harness.row_gather, or numpy without numba); a full block, or one older than `flush_seconds` of
+wall time, is written (CSV: formatted in one compiled pass into one reused byte buffer,
+harness.csv_text, written and flushed), and so is the rest when the recorder finishes (also
+after a failure or an interruption), so an interrupted run keeps every complete row it computed.
 
 The rows go to a temporary file in the output's folder, `<stem>.partial.<random><ext>`, never to
 the output itself: `commit(True)` renames it to the output (atomically, so two runs writing the
