@@ -1,10 +1,11 @@
 """Cost of the recorder per recorded row: 100 float columns, 10k rows, each output format.
 
-    python bench/recorder.py [--rows 10000] [--columns 100]
+    python bench/recorder.py [--rows 10000] [--columns 100] [--constant 0]
 
 A stand-in execution publishes the columns from ten components (ten arrays of outputs, as the
 master's output blocks, here views of one buffer); every row is new standard-normal doubles
-(copied into the buffer before each sample; that copy is timed separately and subtracted).
+(copied into the buffer before each sample; that copy is timed separately and subtracted), but
+for `--constant` columns that hold one value throughout (as inputs and parameters do).
 Measured: `sample` for every row plus `commit` (the last block's formatting, the file
 closed and renamed), in microseconds per row, wall and CPU time of this process (the CPU time is
 the steadier figure on a shared machine), after a first small run that pays the imports and the
@@ -57,13 +58,14 @@ class _Execution:
         pass
 
 
-def bench(suffix: str, rows: int, columns: int) -> tuple[float, float]:
+def bench(suffix: str, rows: int, columns: int, constant: int = 0) -> tuple[float, float]:
     """(wall, CPU) microseconds per row."""
     n_comp = 10
     per = columns // n_comp
     ex = _Execution(n_comp, per)
     variables = [(c, f"y{i}") for c in ex.by_name for i in range(per)]
     data = np.random.default_rng(0).standard_normal((rows, n_comp * per))
+    data[:, :constant] = data[0, :constant]
     with tempfile.TemporaryDirectory() as tmp:
         rec = _recorder.CsvRecorder(Path(tmp) / f"out{suffix}", variables)
         rec.attach(ex)
@@ -86,6 +88,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", type=int, default=10_000)
     parser.add_argument("--columns", type=int, default=100)
+    parser.add_argument("--constant", type=int, default=0, help="columns that never change")
     args = parser.parse_args()
     formats = getattr(_recorder, "FORMATS", {".csv": None})
     for suffix in formats:
@@ -98,9 +101,10 @@ def main() -> None:
         t0 = time.perf_counter()
         bench(suffix, 10, args.columns)  # imports, the compiled formatter's first load
         first = time.perf_counter() - t0
-        wall, cpu = bench(suffix, args.rows, args.columns)
+        wall, cpu = bench(suffix, args.rows, args.columns, args.constant)
+        constant = f", {args.constant} of them constant" if args.constant else ""
         print(f"{suffix:9s} {wall:7.2f} us/row wall, {cpu:7.2f} us/row CPU "
-              f"({args.columns} float columns, {args.rows} rows; first use {first:.2f} s)")
+              f"({args.columns} float columns{constant}, {args.rows} rows; first use {first:.2f} s)")
 
 
 if __name__ == "__main__":
