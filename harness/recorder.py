@@ -166,24 +166,33 @@ class Recorder:
     def sample(self, k: int, t: float) -> None:
         if k % self.every:
             return
-        if self._flat_index is None:
-            self._resolve()
         if self._probes:
             self._ex.refresh_probes()
         n = self._n
-        if self._plan is not None:
-            self._gather(self._plan, n, t)
-        else:  # numpy: without numba, or a dtype the compiled copy does not know
-            self._times[n] = t
-            if self._identity and self._arrays:
-                np.concatenate(self._arrays, out=self._values[n])
-            elif self._arrays:
-                np.concatenate(self._arrays, out=self._cat)
-                self._values[n] = self._cat[self._flat_index]
-        self._n = n + 1
+        plan = self._plan
+        if plan is not None:
+            self._gather(plan, n, t)
+        else:
+            self._copy_row(n, t)
+        self._n = n = n + 1
         self.rows += 1
-        if self._n == self._block_rows or _time.monotonic() - self._last_flush > self.flush_seconds:
+        if n == self._block_rows or _time.monotonic() - self._last_flush > self.flush_seconds:
             self.flush()
+
+    def _copy_row(self, n: int, t: float) -> None:
+        """Row n of the block by numpy (without numba, or a dtype the compiled copy does not
+        know); the first row also resolves the columns' arrays."""
+        if self._flat_index is None:
+            self._resolve()
+            if self._plan is not None:
+                self._gather(self._plan, n, t)
+                return
+        self._times[n] = t
+        if self._identity and self._arrays:
+            np.concatenate(self._arrays, out=self._values[n])
+        elif self._arrays:
+            np.concatenate(self._arrays, out=self._cat)
+            self._values[n] = self._cat[self._flat_index]
 
     def flush(self) -> None:
         if self._sink is None:
