@@ -287,7 +287,7 @@ def _put_positional(at: int, output: np.uint64, n: int, decpt: int) -> int:
     digits_at = at if fraction else at + 2 - decpt
     _put64(digits_at, _get64(first))
     _put64(digits_at + 8, _get64(first + 8))
-    _put8(digits_at + 16, int(_get64(first + 16) & _U(0xFF)))
+    _put8(digits_at + 16, int(_get8(first + 16)))
     # dd.ddd: the (at most 16) fraction digits one byte right, then the point (for 0.000ddd the
     # same bytes are stored back where they are, and the point over the point)
     move_from = at + decpt if fraction else at
@@ -409,6 +409,7 @@ if AVAILABLE:
 
     from harness.raw_memory import address as _address
     from harness.raw_memory import get64 as _get64
+    from harness.raw_memory import get_uint8 as _get8
     from harness.raw_memory import leading_zeros as _leading_zeros
     from harness.raw_memory import put8 as _put8
     from harness.raw_memory import put16 as _put16

@@ -5,6 +5,9 @@ address rather than pass arrays down: an array passed into an inlined helper cos
 atomic reference-count updates per call, which cost more than the work of a value. The caller
 keeps the arrays alive and the accesses in bounds. `AVAILABLE` is False without numba (or with
 `STEWART_NO_NUMBA=1`); nothing here is defined then, and the callers use their numpy paths.
+Values keep their native byte order (a word stored is the bytes loaded), so the callers' text is
+the same on any host. numba's cache of a caller is keyed on the caller's own file: after a
+change here, touch csv_text.py and row_gather.py (or remove their __pycache__).
 """
 
 from __future__ import annotations
