@@ -215,18 +215,10 @@ def _put_digits(end: int, value: np.uint64, count: int) -> np.uint64:
     """The `count` low decimal digits of value into the bytes just before address `end`; the
     value left above them. Eight digits at a time are split off, then written in pairs."""
     hundred = _U(100)
-    while count >= 8:  # two halves of four digits, two pairs each (short dependency chains)
+    while count >= 8:
         q = value // _U(100_000_000)
-        chunk = value - _U(100_000_000) * q
+        _put_8_digits(end - 8, value - _U(100_000_000) * q)
         value = q
-        high = chunk // _U(10_000)
-        low = chunk - _U(10_000) * high
-        high_pair = high // hundred
-        low_pair = low // hundred
-        _put16(end - 2, _DIGIT_PAIRS16[int(low - hundred * low_pair)])
-        _put16(end - 4, _DIGIT_PAIRS16[int(low_pair)])
-        _put16(end - 6, _DIGIT_PAIRS16[int(high - hundred * high_pair)])
-        _put16(end - 8, _DIGIT_PAIRS16[int(high_pair)])
         end -= 8
         count -= 8
     while count >= 2:
@@ -263,6 +255,8 @@ def _put_17_digits(at: int, value: np.uint64) -> None:
 
 
 def _put_8_digits(at: int, chunk: np.uint64) -> None:
+    """chunk < 10**8 as 8 digits at address at: two halves of four, two pairs each (short
+    dependency chains)."""
     hundred = _U(100)
     high = chunk // _U(10_000)
     low = chunk - _U(10_000) * high
