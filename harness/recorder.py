@@ -9,10 +9,11 @@ The format is chosen by the output's extension (`FORMATS`):
   group per block; Real columns float64, Integer int32, Boolean bool; each column's unit from the
   modelDescription in its field metadata (`unit`).
 
-`sample` copies the values into a preallocated block (no formatting); a full block, or one older
-than `flush_seconds` of wall time, is written (CSV: formatted in one pass and flushed), and so is
-the rest when the recorder finishes (also after a failure or an interruption), so an interrupted
-run keeps every complete row it computed.
+`sample` copies the values into a preallocated block (no formatting; one compiled call per row,
+harness.row_gather, or numpy without numba); a full block, or one older than `flush_seconds` of
+wall time, is written (CSV: formatted in one compiled pass into one reused byte buffer,
+harness.csv_text, written and flushed), and so is the rest when the recorder finishes (also
+after a failure or an interruption), so an interrupted run keeps every complete row it computed.
 
 The rows go to a temporary file in the output's folder, `<stem>.partial.<random><ext>`, never to
 the output itself: `commit(True)` renames it to the output (atomically, so two runs writing the
@@ -34,7 +35,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from harness import csv_text
+from harness import csv_text, row_gather
 from harness.errors import HarnessError
 from harness.master import Execution
 
@@ -90,6 +91,9 @@ class Recorder:
         self._arrays: list[np.ndarray] = []
         self._flat_index: np.ndarray | None = None
         self._identity = False
+        self._plan: np.ndarray | None = None  # the compiled row copy's plan (harness.row_gather)
+        self._gather = row_gather.gather
+        self._block_rows = 0
         self._probes = False
         self._times = np.empty(0)
         self._values = np.empty((0, 0))
@@ -154,25 +158,41 @@ class Recorder:
         self._values = np.empty((block, len(self.variables)), dtype=dtype)
         # the common case: the columns are the watched arrays one after the other
         self._identity = bool(np.array_equal(self._flat_index, np.arange(len(self._cat))))
+        if dtype == np.float64 and row_gather.gather is not None:
+            self._plan = row_gather.plan(arrays, plan, self._times, self._values)
+            self._gather = row_gather.gather
+        self._block_rows = block
 
     def sample(self, k: int, t: float) -> None:
         if k % self.every:
             return
-        if self._flat_index is None:
-            self._resolve()
         if self._probes:
             self._ex.refresh_probes()
         n = self._n
+        plan = self._plan
+        if plan is not None:
+            self._gather(plan, n, t)
+        else:
+            self._copy_row(n, t)
+        self._n = n = n + 1
+        self.rows += 1
+        if n == self._block_rows or _time.monotonic() - self._last_flush > self.flush_seconds:
+            self.flush()
+
+    def _copy_row(self, n: int, t: float) -> None:
+        """Row n of the block by numpy (without numba, or a dtype the compiled copy does not
+        know); the first row also resolves the columns' arrays."""
+        if self._flat_index is None:
+            self._resolve()
+            if self._plan is not None:
+                self._gather(self._plan, n, t)
+                return
         self._times[n] = t
-        if self._identity:
+        if self._identity and self._arrays:
             np.concatenate(self._arrays, out=self._values[n])
         elif self._arrays:
             np.concatenate(self._arrays, out=self._cat)
             self._values[n] = self._cat[self._flat_index]
-        self._n = n + 1
-        self.rows += 1
-        if self._n == len(self._times) or _time.monotonic() - self._last_flush > self.flush_seconds:
-            self.flush()
 
     def flush(self) -> None:
         if self._sink is None:
@@ -238,10 +258,8 @@ class _CsvSink:
 
     def write(self, times: np.ndarray, values: np.ndarray) -> None:
         if csv_text.AVAILABLE and values.dtype == np.float64:
-            size = len(times) * (values.shape[1] + 1) * csv_text.MAX_CHARS
-            if self._buf is None or len(self._buf) < size:
-                self._buf = np.empty(size, dtype=np.uint8)
-            self._file.write(csv_text.format_block(times, values, self._buf))
+            self._buf, end = csv_text.format_into(times, values, self._buf)
+            self._file.write(memoryview(self._buf)[:end])
         else:
             self._file.write(format_rows(times, values, self._row).encode("ascii"))
 
