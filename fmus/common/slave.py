@@ -43,8 +43,27 @@ from fmus.common.variables import UNIT_BASE, Variable, check_table, xml_real
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PLUMBING = frozenset(
     {"vars", "log_queue", "_in_init", "resources", "instance_name", "guid", "_has_feedthrough", "_names",
-     "_real_vrs", "_parameter_vrs", "_feedthrough_vrs", "_real_outputs"}
+     "_real_vrs", "_parameter_vrs", "_feedthrough_vrs", "_real_outputs", "_gather_inputs", "_vec_getters",
+     "_vec_names"}
 )
+
+
+def gatherer(names: Sequence[str]) -> Callable[[dict[str, Any]], tuple[Any, ...]]:
+    """`values -> tuple(values[n] for n in names)` in one C call (operator.itemgetter, which returns
+    a bare value instead of a 1-tuple for one name and cannot take none)."""
+    names = tuple(names)
+    if len(names) > 1:
+        return operator.itemgetter(*names)
+    if len(names) == 1:
+        return lambda values, name=names[0]: (values[name],)
+    return lambda values: ()
+
+
+def floats(values: Sequence[float] | np.ndarray) -> list[float]:
+    """`[float(x) for x in values]`, in one C call for a float64 array (`tolist`)."""
+    if isinstance(values, np.ndarray) and values.dtype == np.float64:
+        return values.tolist()
+    return [float(x) for x in values]
 
 
 class TableSlave(Fmi2Slave):
@@ -69,6 +88,9 @@ class TableSlave(Fmi2Slave):
         self._feedthrough_vrs = frozenset(i for i, v in enumerate(self.VARIABLES) if v.depends_on)
         self._real_outputs = [v.name for v in self.VARIABLES if v.causality == "output" and v.type == "Real"]
         self._stale = False
+        self._gather_inputs = gatherer(self._real_inputs)
+        self._vec_getters: dict[tuple[str, int], Callable[[dict[str, Any]], tuple[Any, ...]]] = {}
+        self._vec_names: dict[tuple[str, int], tuple[str, ...]] = {}
         for var in self.VARIABLES:
             self.register_variable(self._fmi_variable(var), nested=False)
 
@@ -90,12 +112,18 @@ class TableSlave(Fmi2Slave):
     # ----------------------------------------------------------------- helpers for subclasses
     def vec(self, name: str, n: int) -> np.ndarray:
         """The values of `name[1]`..`name[n]` as a float array."""
-        return np.array([self.values[f"{name}[{i + 1}]"] for i in range(n)], dtype=float)
+        gather = self._vec_getters.get((name, n))
+        if gather is None:
+            gather = self._vec_getters[(name, n)] = gatherer([f"{name}[{i + 1}]" for i in range(n)])
+        return np.array(gather(self.values), dtype=float)
 
     def set_vec(self, name: str, values: Sequence[float]) -> None:
-        """Write `name[1]`..`name[len(values)]`."""
-        for i, x in enumerate(values):
-            self.values[f"{name}[{i + 1}]"] = float(x)
+        """Write `name[1]`..`name[len(values)]` (as Python floats)."""
+        key = (name, len(values))
+        names = self._vec_names.get(key)
+        if names is None:
+            names = self._vec_names[key] = tuple(f"{name}[{i + 1}]" for i in range(key[1]))
+        self.values.update(zip(names, floats(values), strict=True))
 
     def fail(self, message: str) -> None:
         """Log an error message for the host (status fmi2Error)."""
@@ -119,7 +147,8 @@ class TableSlave(Fmi2Slave):
         self._set_up()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._set_up()  # a pending set-up that fails raises: fmi2Error
+        if self._dirty:
+            self._set_up()  # a pending set-up that fails raises: fmi2Error
         try:
             self._check_inputs()
             self.step(current_time, step_size)
@@ -144,6 +173,10 @@ class TableSlave(Fmi2Slave):
         self._dirty = False
 
     def _check_inputs(self) -> None:
+        # one sum tells whether all are finite (a NaN or an infinity makes it non-finite; finite
+        # values can only overflow it): the per-name loop runs only to name the culprit
+        if math.isfinite(sum(self._gather_inputs(self.values))):
+            return
         for name in self._real_inputs:
             if not math.isfinite(self.values[name]):
                 raise ModelError(f"input {name} is not finite ({self.values[name]})")

@@ -56,7 +56,7 @@ typedef struct {
 
 static PyObject *boot_namespace; /* globals of resources/fmi2_boot.py, one per FMU binary */
 /* interned names of the attributes looked up on every call (created with the boot namespace) */
-static PyObject *str_log_queue, *str_get_real, *str_set_real, *str_real_reader, *str_real_writer;
+static PyObject *str_log_queue, *str_get_real, *str_set_real, *str_real_reader, *str_real_writer, *str_do_step;
 
 /* ---------------------------------------------------------------------------------- logging */
 static int category_enabled(const Instance *c, const char *category) {
@@ -271,11 +271,12 @@ EXPORT int fmi2py_init(const char *resources, char *err, size_t errlen) {
     if (!str_set_real) str_set_real = PyUnicode_InternFromString("set_real");
     if (!str_real_reader) str_real_reader = PyUnicode_InternFromString("real_reader");
     if (!str_real_writer) str_real_writer = PyUnicode_InternFromString("real_writer");
+    if (!str_do_step) str_do_step = PyUnicode_InternFromString("do_step");
     char boot_path[PATH_MAX];
     snprintf(boot_path, sizeof boot_path, "%s/fmi2_boot.py", resources);
     FILE *f = fopen(boot_path, "rb");
     char *source = NULL;
-    if (!str_log_queue || !str_get_real || !str_set_real || !str_real_reader || !str_real_writer) {
+    if (!str_log_queue || !str_get_real || !str_set_real || !str_real_reader || !str_real_writer || !str_do_step) {
         PyErr_Clear();
         snprintf(err, errlen, "out of memory");
         if (f) fclose(f);
@@ -485,8 +486,14 @@ EXPORT fmi2Status fmi2py_DoStep(fmi2Component component, fmi2Real currentCommuni
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!c) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
-    PyObject *result = PyObject_CallMethod(c->slave, "do_step", "dd", currentCommunicationPoint,
-                                           communicationStepSize);
+    /* the hot call of every step: the interned method name, the two floats, no argument tuple */
+    PyObject *args[3] = {c->slave, PyFloat_FromDouble(currentCommunicationPoint),
+                         PyFloat_FromDouble(communicationStepSize)};
+    PyObject *result = (args[1] && args[2])
+                           ? PyObject_VectorcallMethod(str_do_step, args, 3 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL)
+                           : NULL;
+    Py_XDECREF(args[1]);
+    Py_XDECREF(args[2]);
     fmi2Status status = fmi2OK;
     if (result) {
         int accepted = PyObject_IsTrue(result);

@@ -186,8 +186,15 @@ class ActuatorInputs:
 
 def check_inputs(inputs: ActuatorInputs) -> None:
     """Raise ModelError naming the first non-finite input."""
-    for name in ("i", "xs_cmd", "L", "Ldot"):
-        value = getattr(inputs, name)
+    check_input_values(inputs.i, inputs.xs_cmd, inputs.L, inputs.Ldot)
+
+
+def check_input_values(i: float, xs_cmd: float, L: float, Ldot: float) -> None:
+    """`check_inputs` on plain numbers: one sum says whether all are finite (a NaN or an infinity
+    makes it non-finite; finite values can only overflow it), the loop runs only to name the culprit."""
+    if math.isfinite(i + xs_cmd + L + Ldot):
+        return
+    for name, value in (("i", i), ("xs_cmd", xs_cmd), ("L", L), ("Ldot", Ldot)):
         if not math.isfinite(value):
             raise ModelError(f"input {name} is not finite ({value})")
 
@@ -213,8 +220,13 @@ def derivatives(state: ActuatorState, inputs: ActuatorInputs, params: ActuatorPa
 def force(state: ActuatorState, L: float, Ldot: float, params: ActuatorParams) -> float:
     """Actuator force along the limb (N), positive extends: (b10) plus the end stops,
     F = p2 A2 - p1 A1 - c Ldot + F_stop(L, Ldot)."""
+    return force_value(state.p1, state.p2, L, Ldot, params)
+
+
+def force_value(p1: float, p2: float, L: float, Ldot: float, params: ActuatorParams) -> float:
+    """`force` on plain numbers (the chamber pressures p1, p2 in Pa)."""
     return (
-        hydraulic_force(state.p1, state.p2, params.A1, params.A2)
+        hydraulic_force(p1, p2, params.A1, params.A2)
         - params.c * Ldot
         + end_stop_force(L, Ldot, params.b1, params.b2, params.k_stop, params.c_stop)
     )
@@ -228,14 +240,30 @@ def measured_force(state: ActuatorState, L: float, Ldot: float, params: Actuator
     of the force scheme assumes this sensor. Chamber pressure transducers (force_sensor 2) give
     p2 A2 - p1 A1, which excludes the friction and the stops (they act outside the chambers).
     """
+    return measured_force_value(state.p1, state.p2, L, Ldot, params)
+
+
+def measured_force_value(p1: float, p2: float, L: float, Ldot: float, params: ActuatorParams) -> float:
+    """`measured_force` on plain numbers (the chamber pressures p1, p2 in Pa)."""
     if params.force_sensor == LOAD_CELL:
-        return force(state, L, Ldot, params)
-    return hydraulic_force(state.p1, state.p2, params.A1, params.A2)
+        return force_value(p1, p2, L, Ldot, params)
+    return hydraulic_force(p1, p2, params.A1, params.A2)
 
 
 def flows(state: ActuatorState, params: ActuatorParams) -> tuple[float, float]:
     """(Q1, Q2) (m^3/s): Q1 net flow out of chamber 1 into the valve, Q2 net valve flow into chamber 2."""
     return valve_flows(state.p1, state.p2, opening(state.xs, params.x_max), params.k)
+
+
+def output_values(
+    p1: float, p2: float, xs: float, L: float, Ldot: float, params: ActuatorParams
+) -> tuple[float, float, float, float]:
+    """(F, F_meas, Q1, Q2) of the state (p1, p2, xs) at limb length L and rate Ldot: `force`,
+    `measured_force` and `flows` in one call on plain numbers (the FMU's outputs after a step)."""
+    F = force_value(p1, p2, L, Ldot, params)
+    F_meas = F if params.force_sensor == LOAD_CELL else hydraulic_force(p1, p2, params.A1, params.A2)
+    Q1, Q2 = valve_flows(p1, p2, opening(xs, params.x_max), params.k)
+    return F, F_meas, Q1, Q2
 
 
 def equilibrium_pressures(F_hold: float, params: ActuatorParams) -> tuple[float, float]:
@@ -330,20 +358,34 @@ class ActuatorStepper:
         `advance_reference` (the same arithmetic in plain Python)."""
         if not self.compiled:
             return self.advance_reference(state, inputs, h)
-        check_inputs(inputs)
+        return ActuatorState(*self.advance_values(
+            state.p1, state.p2, state.xs, state.vs, inputs.i, inputs.xs_cmd, inputs.L, inputs.Ldot, h
+        ))
+
+    def advance_values(
+        self, p1: float, p2: float, xs: float, vs: float, i: float, xs_cmd: float, L: float, Ldot: float,
+        h: float,
+    ) -> tuple[float, float, float, float]:
+        """`advance` on plain numbers, without the state and input records (the FMU's hot path):
+        (p1, p2, xs, vs) after h from the state (p1, p2, xs, vs) with the inputs (i, xs_cmd, L, Ldot)."""
+        if not self.compiled:
+            s = self.advance_reference(ActuatorState(p1, p2, xs, vs), ActuatorInputs(i, xs_cmd, L, Ldot), h)
+            return s.p1, s.p2, s.xs, s.vs
+        check_input_values(i, xs_cmd, L, Ldot)
         if not (h > 0.0 and math.isfinite(h)):
             raise ModelError(f"step size h must be > 0 (got {h!r})")
         P = self.params
-        target = _spool_target(P.valve_type, inputs.i, inputs.xs_cmd, P.x_max, P.i_rated)
-        n, hs, (a, b, c, d) = self._step_plan(h)
+        target = _spool_target(P.valve_type, i, xs_cmd, P.x_max, P.i_rated)
+        plan = self._plan.get(h)
+        n, hs, (a, b, c, d) = plan if plan is not None else self._step_plan(h)
         status, p1, p2, xs, vs = advance_kernel(
-            float(state.p1), float(state.p2), float(state.xs), float(state.vs), float(target),
-            float(inputs.L), float(inputs.Ldot), n, hs, _GAMMA, float(P.x_max), self._servo,
+            float(p1), float(p2), float(xs), float(vs), float(target),
+            float(L), float(Ldot), n, hs, _GAMMA, float(P.x_max), self._servo,
             a, b, c, d, self._constants,
         )
         if status != STATUS_OK:
             raise ModelError(f"pressure integration failed (p1={p1}, p2={p2}); check the parameters")
-        return ActuatorState(p1, p2, xs, vs)
+        return p1, p2, xs, vs
 
     def advance_reference(self, state: ActuatorState, inputs: ActuatorInputs, h: float) -> ActuatorState:
         """`advance` in readable Python (the reference of the kernel and the no-numba fallback)."""
@@ -403,12 +445,16 @@ __all__ = [
     "ActuatorRates",
     "ActuatorState",
     "ActuatorStepper",
+    "check_input_values",
     "check_inputs",
     "derivatives",
     "equilibrium_pressures",
     "flows",
     "force",
+    "force_value",
     "initial_state",
     "measured_force",
+    "measured_force_value",
+    "output_values",
     "spool_target",
 ]

@@ -4,21 +4,26 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, gatherer
 from fmus.hydraulics.actuator import (
-    ActuatorInputs,
     ActuatorParams,
     ActuatorState,
     ActuatorStepper,
-    flows,
-    force,
-    measured_force,
+    force_value,
+    measured_force_value,
+    output_values,
 )
 from fmus.hydraulics.table import VARIABLES, actuator_parameters, initial_actuator_state
 
+_GATHER_INPUTS = gatherer(("i", "xs_cmd", "L", "Ldot"))  # the order of ActuatorStepper.advance_values
+_OUTPUTS = ("F", "F_meas", "Q1", "Q2", "p1", "p2", "xs")  # output_values, then the state's p1, p2, xs
+
 
 class HydraulicActuator(TableSlave):
-    """Cylinder + servovalve or proportional valve of one limb (instantiated once per limb)."""
+    """Cylinder + servovalve or proportional valve of one limb (instantiated once per limb).
+
+    The state is kept as the plain tuple `state_values` (p1, p2, xs, vs) and advanced with
+    `ActuatorStepper.advance_values`, so a step builds no records; `state` is its `ActuatorState`."""
 
     VARIABLES = VARIABLES
     description = "Hydraulic actuator of one Stewart platform limb: cylinder and valve (Nanua, App. B)"
@@ -26,8 +31,17 @@ class HydraulicActuator(TableSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.params: ActuatorParams | None = None
-        self.state: ActuatorState | None = None
+        self.state_values: tuple[float, float, float, float] | None = None
         self.stepper: ActuatorStepper | None = None
+
+    @property
+    def state(self) -> ActuatorState | None:
+        """The actuator state (None before the set-up)."""
+        return None if self.state_values is None else ActuatorState(*self.state_values)
+
+    @state.setter
+    def state(self, state: ActuatorState) -> None:
+        self.state_values = (state.p1, state.p2, state.xs, state.vs)
 
     def setup(self) -> None:
         v = self.values
@@ -38,22 +52,20 @@ class HydraulicActuator(TableSlave):
 
     def step(self, t: float, h: float) -> None:
         v = self.values
-        inputs = ActuatorInputs(v["i"], v["xs_cmd"], v["L"], v["Ldot"])
-        self.state = self.stepper.advance(self.state, inputs, h)
-        self._write_outputs()
+        i, xs_cmd, L, Ldot = _GATHER_INPUTS(v)
+        self.state_values = s = self.stepper.advance_values(*self.state_values, i, xs_cmd, L, Ldot, h)
+        v.update(zip(_OUTPUTS, (*output_values(s[0], s[1], s[2], L, Ldot, self.params), *s[:3]), strict=True))
 
     def _write_outputs(self) -> None:
-        v, s, p = self.values, self.state, self.params
-        v["F"] = force(s, v["L"], v["Ldot"], p)
-        v["F_meas"] = measured_force(s, v["L"], v["Ldot"], p)
-        v["p1"] = s.p1
-        v["p2"] = s.p2
-        v["xs"] = s.xs
-        v["Q1"], v["Q2"] = flows(s, p)
+        v = self.values
+        p1, p2, xs, _ = self.state_values
+        v.update(zip(_OUTPUTS, (*output_values(p1, p2, xs, v["L"], v["Ldot"], self.params), p1, p2, xs),
+                     strict=True))
 
     def feedthrough(self) -> None:
         """F and F_meas depend directly on L and Ldot (damping, end stops): refresh them for new inputs."""
-        if self.state is not None:
+        if self.state_values is not None:
             v = self.values
-            v["F"] = force(self.state, v["L"], v["Ldot"], self.params)
-            v["F_meas"] = measured_force(self.state, v["L"], v["Ldot"], self.params)
+            p1, p2 = self.state_values[0], self.state_values[1]
+            v["F"] = force_value(p1, p2, v["L"], v["Ldot"], self.params)
+            v["F_meas"] = measured_force_value(p1, p2, v["L"], v["Ldot"], self.params)

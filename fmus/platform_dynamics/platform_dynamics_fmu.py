@@ -9,7 +9,7 @@ import numpy as np
 
 from fmus.common.errors import ModelError
 from fmus.common.geometry_table import geometry_from_values
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, gatherer
 from fmus.common.substeps import substeps
 from fmus.common.vocabulary import EXTERNAL_WRENCH, STATE
 from fmus.platform_dynamics.rigid_body import MAX_H_CONDITION, RigidBodyModel
@@ -24,6 +24,7 @@ from fmus.platform_dynamics.table import (
 
 _STATE_OUTPUTS = STATE
 _OUTPUTS = (*_STATE_OUTPUTS, *LENGTH_OUTPUTS, *RATE_OUTPUTS)  # the layout of RigidBodyModel.advance
+_GATHER_FORCES, _GATHER_WRENCH = gatherer(FORCE_INPUTS), gatherer(EXTERNAL_WRENCH)
 DESCRIPTION = "Rigid-body dynamics of a 6-6 Stewart platform (Nanua 1990, compact 6x6 form)"
 
 
@@ -40,6 +41,7 @@ class PlatformDynamics(TableSlave):
         self.model: RigidBodyModel | None = None
         self.y = np.zeros(12)
         self.h_internal = 1e-3
+        self._substeps: tuple[float, float, int] = (math.nan, math.nan, 1)  # (h, h_internal, count)
 
     # ------------------------------------------------------------------ hooks
     def setup(self) -> None:
@@ -62,20 +64,19 @@ class PlatformDynamics(TableSlave):
         if not (math.isfinite(h) and h > 0.0):
             raise ModelError(f"communication step size must be positive, got {h}")
         v = self.values
-        forces = np.array([v[n] for n in FORCE_INPUTS], dtype=float)
-        wrench = np.array([v[n] for n in EXTERNAL_WRENCH], dtype=float)
-        n = substeps(h, self.h_internal, "h_internal")
+        forces = np.array(_GATHER_FORCES(v), dtype=float)
+        wrench = np.array(_GATHER_WRENCH(v), dtype=float)
+        if self._substeps[:2] != (h, self.h_internal):  # the same h at every step: counted once
+            self._substeps = (h, self.h_internal, substeps(h, self.h_internal, "h_internal"))
+        n = self._substeps[2]
         # n RK4 sub-steps + L, Ldot at the end (numba kernel, numpy fallback); raises ModelError
         # (state non-finite, singular pose) before anything is committed
         out = self.model.advance(self.y, forces, h / n, n, wrench)
         self.y = out[:12]  # committed only after the whole step succeeded
-        for name, value in zip(_OUTPUTS, out.tolist(), strict=True):
-            v[name] = value
+        v.update(zip(_OUTPUTS, out.tolist(), strict=True))
 
     # ------------------------------------------------------------------ outputs
     def _write_outputs(self) -> None:
         y = self.y
         L, Ldot = self.model.limb_lengths_and_rates(y[:6], y[6:])
-        v = self.values
-        for name, value in zip(_OUTPUTS, [*y.tolist(), *L.tolist(), *Ldot.tolist()], strict=True):
-            v[name] = value
+        self.values.update(zip(_OUTPUTS, [*y.tolist(), *L.tolist(), *Ldot.tolist()], strict=True))

@@ -8,10 +8,20 @@ import numpy as np
 
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, floats, gatherer
+from fmus.common.variables import names
 from fmus.common.vocabulary import COMMANDED_WRENCH, DESIRED_POSE, DESIRED_TWIST, POSE, TWIST
 from fmus.controllers.force_controller.force_control import ForceControlLaw, ForceLawOutput
 from fmus.controllers.force_controller.table import FORCE_CONTROLLER_VARIABLES, force_settings
+
+#: the law's inputs in the order of `ForceControlLaw.evaluate` (pose_d, twist_d, pose, twist, F_meas,
+#: L, Ldot, wrench_d), each gathered from the value table in one call
+_LAW_INPUTS = (DESIRED_POSE, DESIRED_TWIST, POSE, TWIST, names("F_meas", 6), names("L", 6),
+               names("Ldot", 6), COMMANDED_WRENCH)
+_GATHER = {group: gatherer(group) for group in _LAW_INPUTS}
+_GATHER_LAW_INPUTS = tuple(_GATHER[group] for group in _LAW_INPUTS)
+_LAW_OUTPUTS = (*names("xs", 6), *names("F_des", 6), "cond_H")  # ForceLawOutput xs, F_des, cond_H
+_FEEDFORWARD = tuple(f"ff_{a}" for a in POSE)
 
 
 class ForceController(TableSlave):
@@ -40,7 +50,7 @@ class ForceController(TableSlave):
         self.request_setup()
 
     def _get(self, names: tuple[str, ...]) -> np.ndarray:
-        return np.array([self.values[n] for n in names], dtype=float)
+        return np.array(_GATHER[names](self.values), dtype=float)
 
     def setup(self) -> None:
         v = self.values
@@ -60,27 +70,18 @@ class ForceController(TableSlave):
         self._evaluate(self.time, sample=False)
 
     def _evaluate(self, t: float, sample: bool) -> ForceLawOutput:
+        v = self.values
         out = self.law.evaluate(
             t,
-            self._get(DESIRED_POSE),
-            self._get(DESIRED_TWIST),
-            self._get(POSE),
-            self._get(TWIST),
-            self.vec("F_meas", 6),
-            self.vec("L", 6),
-            self.vec("Ldot", 6),
-            self._get(COMMANDED_WRENCH),
+            *[np.array(gather(v), dtype=float) for gather in _GATHER_LAW_INPUTS],
             sample=sample,
         )
-        self.set_vec("xs", out.xs)
-        self.set_vec("F_des", out.F_des)
-        self.values["cond_H"] = out.cond_H
+        v.update(zip(_LAW_OUTPUTS, [*floats(out.xs), *floats(out.F_des), out.cond_H], strict=True))
         return out
 
     def _sampled(self, out: ForceLawOutput) -> None:
         """After initialisation or a doStep: the feed-forward outputs and the conditioning warning."""
-        for a, value in zip(POSE, self.law.w_ff, strict=True):
-            self.values[f"ff_{a}"] = float(value)
+        self.values.update(zip(_FEEDFORWARD, floats(self.law.w_ff), strict=True))
         if out.cond_H > self.law.limits.warn and not self.cond_warned:
             self.warn(f"cond_H = {out.cond_H:.4g} > cond_H_warn = {self.law.limits.warn:.4g}")
         self.cond_warned = out.cond_H > self.law.limits.warn

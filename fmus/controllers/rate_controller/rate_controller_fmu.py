@@ -8,10 +8,15 @@ import numpy as np
 
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, floats, gatherer
+from fmus.common.variables import names
 from fmus.common.vocabulary import DESIRED_POSE, DESIRED_TWIST
 from fmus.controllers.rate_controller.rate_control import RateControlLaw
 from fmus.controllers.rate_controller.table import RATE_CONTROLLER_VARIABLES, rate_gains
+
+_GATHER_POSE_D, _GATHER_TWIST_D = gatherer(DESIRED_POSE), gatherer(DESIRED_TWIST)
+_GATHER_L, _GATHER_LDOT = gatherer(names("L", 6)), gatherer(names("Ldot", 6))
+_OUTPUTS = (*names("i", 6), *names("L_d", 6), *names("Ldot_d", 6))  # the law's (current, L_d, Ldot_d)
 
 
 class RateController(TableSlave):
@@ -39,9 +44,10 @@ class RateController(TableSlave):
         self._evaluate()
 
     def _evaluate(self) -> None:
-        pose_d = np.array([self.values[n] for n in DESIRED_POSE], dtype=float)
-        twist_d = np.array([self.values[n] for n in DESIRED_TWIST], dtype=float)
-        current, L_d, Ldot_d = self.law.evaluate(pose_d, twist_d, self.vec("L", 6), self.vec("Ldot", 6))
-        self.set_vec("i", current)
-        self.set_vec("L_d", L_d)
-        self.set_vec("Ldot_d", Ldot_d)
+        v = self.values
+        pose_d = np.array(_GATHER_POSE_D(v), dtype=float)
+        twist_d = np.array(_GATHER_TWIST_D(v), dtype=float)
+        L = np.array(_GATHER_L(v), dtype=float)
+        Ldot = np.array(_GATHER_LDOT(v), dtype=float)
+        current, L_d, Ldot_d = self.law.evaluate(pose_d, twist_d, L, Ldot)
+        v.update(zip(_OUTPUTS, [*floats(current), *floats(L_d), *floats(Ldot_d)], strict=True))

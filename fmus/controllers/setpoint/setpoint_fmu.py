@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, floats
 from fmus.common.vocabulary import DESIRED
 from fmus.controllers.setpoint.setpoint import SetpointParameters, setpoint
 from fmus.controllers.setpoint.table import SETPOINT_VARIABLES, setpoint_parameters
@@ -34,5 +34,4 @@ class Setpoint(TableSlave):
 
     def _write(self, t: float) -> None:
         pose, twist = setpoint(self.params, t)
-        for name, value in zip(DESIRED, (*pose, *twist), strict=True):
-            self.values[name] = float(value)
+        self.values.update(zip(DESIRED, [*floats(pose), *floats(twist)], strict=True))
