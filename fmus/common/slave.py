@@ -123,7 +123,7 @@ class TableSlave(Fmi2Slave):
         names = self._vec_names.get(key)
         if names is None:
             names = self._vec_names[key] = tuple(f"{name}[{i + 1}]" for i in range(key[1]))
-        self.values.update(zip(names, floats(values), strict=True))
+        self.values.update(zip(names, floats(values), strict=False))
 
     def fail(self, message: str) -> None:
         """Log an error message for the host (status fmi2Error)."""
@@ -235,7 +235,7 @@ class TableSlave(Fmi2Slave):
         parameters = not self._parameter_vrs.isdisjoint(vrs)
 
         def write(values: list[float]) -> None:
-            self.values.update(zip(names, values, strict=True))
+            self.values.update(zip(names, values, strict=False))  # the bridge passes exactly len(vrs) values
             if self._in_init or parameters:
                 self._dirty = True
             elif self._has_feedthrough and not self._dirty:

@@ -16,7 +16,6 @@ from fmus.hydraulics.actuator import (
 from fmus.hydraulics.table import VARIABLES, actuator_parameters, initial_actuator_state
 
 _GATHER_INPUTS = gatherer(("i", "xs_cmd", "L", "Ldot"))  # the order of ActuatorStepper.advance_values
-_OUTPUTS = ("F", "F_meas", "Q1", "Q2", "p1", "p2", "xs")  # output_values, then the state's p1, p2, xs
 
 
 class HydraulicActuator(TableSlave):
@@ -54,13 +53,19 @@ class HydraulicActuator(TableSlave):
         v = self.values
         i, xs_cmd, L, Ldot = _GATHER_INPUTS(v)
         self.state_values = s = self.stepper.advance_values(*self.state_values, i, xs_cmd, L, Ldot, h)
-        v.update(zip(_OUTPUTS, (*output_values(s[0], s[1], s[2], L, Ldot, self.params), *s[:3]), strict=True))
+        self._store(s[0], s[1], s[2], L, Ldot)
 
     def _write_outputs(self) -> None:
-        v = self.values
         p1, p2, xs, _ = self.state_values
-        v.update(zip(_OUTPUTS, (*output_values(p1, p2, xs, v["L"], v["Ldot"], self.params), p1, p2, xs),
-                     strict=True))
+        self._store(p1, p2, xs, self.values["L"], self.values["Ldot"])
+
+    def _store(self, p1: float, p2: float, xs: float, L: float, Ldot: float) -> None:
+        """Write every output of the state (p1, p2, xs) at the limb length L and rate Ldot."""
+        v = self.values
+        v["F"], v["F_meas"], v["Q1"], v["Q2"] = output_values(p1, p2, xs, L, Ldot, self.params)
+        v["p1"] = p1
+        v["p2"] = p2
+        v["xs"] = xs
 
     def feedthrough(self) -> None:
         """F and F_meas depend directly on L and Ldot (damping, end stops): refresh them for new inputs."""

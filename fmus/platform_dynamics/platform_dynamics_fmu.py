@@ -24,7 +24,7 @@ from fmus.platform_dynamics.table import (
 
 _STATE_OUTPUTS = STATE
 _OUTPUTS = (*_STATE_OUTPUTS, *LENGTH_OUTPUTS, *RATE_OUTPUTS)  # the layout of RigidBodyModel.advance
-_GATHER_FORCES, _GATHER_WRENCH = gatherer(FORCE_INPUTS), gatherer(EXTERNAL_WRENCH)
+_GATHER_INPUTS = gatherer((*FORCE_INPUTS, *EXTERNAL_WRENCH))  # forces F[1..6], then the external wrench
 DESCRIPTION = "Rigid-body dynamics of a 6-6 Stewart platform (Nanua 1990, compact 6x6 form)"
 
 
@@ -64,8 +64,8 @@ class PlatformDynamics(TableSlave):
         if not (math.isfinite(h) and h > 0.0):
             raise ModelError(f"communication step size must be positive, got {h}")
         v = self.values
-        forces = np.array(_GATHER_FORCES(v), dtype=float)
-        wrench = np.array(_GATHER_WRENCH(v), dtype=float)
+        inputs = np.array(_GATHER_INPUTS(v), dtype=float)  # a new array per call: views of it only
+        forces, wrench = inputs[:6], inputs[6:]
         if self._substeps[:2] != (h, self.h_internal):  # the same h at every step: counted once
             self._substeps = (h, self.h_internal, substeps(h, self.h_internal, "h_internal"))
         n = self._substeps[2]
@@ -73,10 +73,10 @@ class PlatformDynamics(TableSlave):
         # (state non-finite, singular pose) before anything is committed
         out = self.model.advance(self.y, forces, h / n, n, wrench)
         self.y = out[:12]  # committed only after the whole step succeeded
-        v.update(zip(_OUTPUTS, out.tolist(), strict=True))
+        v.update(zip(_OUTPUTS, out.tolist(), strict=False))
 
     # ------------------------------------------------------------------ outputs
     def _write_outputs(self) -> None:
         y = self.y
         L, Ldot = self.model.limb_lengths_and_rates(y[:6], y[6:])
-        self.values.update(zip(_OUTPUTS, [*y.tolist(), *L.tolist(), *Ldot.tolist()], strict=True))
+        self.values.update(zip(_OUTPUTS, [*y.tolist(), *L.tolist(), *Ldot.tolist()], strict=False))

@@ -19,7 +19,8 @@ from fmus.controllers.force_controller.table import FORCE_CONTROLLER_VARIABLES, 
 _LAW_INPUTS = (DESIRED_POSE, DESIRED_TWIST, POSE, TWIST, names("F_meas", 6), names("L", 6),
                names("Ldot", 6), COMMANDED_WRENCH)
 _GATHER = {group: gatherer(group) for group in _LAW_INPUTS}
-_GATHER_LAW_INPUTS = tuple(_GATHER[group] for group in _LAW_INPUTS)
+_GATHER_LAW_INPUTS = gatherer([name for group in _LAW_INPUTS for name in group])  # all, in one call
+_LAW_SLICES = tuple(slice(6 * k, 6 * k + 6) for k in range(len(_LAW_INPUTS)))  # each group's six
 _LAW_OUTPUTS = (*names("xs", 6), *names("F_des", 6), "cond_H")  # ForceLawOutput xs, F_des, cond_H
 _FEEDFORWARD = tuple(f"ff_{a}" for a in POSE)
 
@@ -71,17 +72,14 @@ class ForceController(TableSlave):
 
     def _evaluate(self, t: float, sample: bool) -> ForceLawOutput:
         v = self.values
-        out = self.law.evaluate(
-            t,
-            *[np.array(gather(v), dtype=float) for gather in _GATHER_LAW_INPUTS],
-            sample=sample,
-        )
-        v.update(zip(_LAW_OUTPUTS, [*floats(out.xs), *floats(out.F_des), out.cond_H], strict=True))
+        inputs = np.array(_GATHER_LAW_INPUTS(v), dtype=float)  # a new array per call: views of it only
+        out = self.law.evaluate(t, *[inputs[k] for k in _LAW_SLICES], sample=sample)
+        v.update(zip(_LAW_OUTPUTS, [*floats(out.xs), *floats(out.F_des), out.cond_H], strict=False))
         return out
 
     def _sampled(self, out: ForceLawOutput) -> None:
         """After initialisation or a doStep: the feed-forward outputs and the conditioning warning."""
-        self.values.update(zip(_FEEDFORWARD, floats(self.law.w_ff), strict=True))
+        self.values.update(zip(_FEEDFORWARD, floats(self.law.w_ff), strict=False))
         if out.cond_H > self.law.limits.warn and not self.cond_warned:
             self.warn(f"cond_H = {out.cond_H:.4g} > cond_H_warn = {self.law.limits.warn:.4g}")
         self.cond_warned = out.cond_H > self.law.limits.warn

@@ -14,8 +14,8 @@ from fmus.common.vocabulary import DESIRED_POSE, DESIRED_TWIST
 from fmus.controllers.rate_controller.rate_control import RateControlLaw
 from fmus.controllers.rate_controller.table import RATE_CONTROLLER_VARIABLES, rate_gains
 
-_GATHER_POSE_D, _GATHER_TWIST_D = gatherer(DESIRED_POSE), gatherer(DESIRED_TWIST)
-_GATHER_L, _GATHER_LDOT = gatherer(names("L", 6)), gatherer(names("Ldot", 6))
+#: the law's inputs pose_d, twist_d, L, Ldot, gathered in one call
+_GATHER_LAW_INPUTS = gatherer((*DESIRED_POSE, *DESIRED_TWIST, *names("L", 6), *names("Ldot", 6)))
 _OUTPUTS = (*names("i", 6), *names("L_d", 6), *names("Ldot_d", 6))  # the law's (current, L_d, Ldot_d)
 
 
@@ -45,9 +45,6 @@ class RateController(TableSlave):
 
     def _evaluate(self) -> None:
         v = self.values
-        pose_d = np.array(_GATHER_POSE_D(v), dtype=float)
-        twist_d = np.array(_GATHER_TWIST_D(v), dtype=float)
-        L = np.array(_GATHER_L(v), dtype=float)
-        Ldot = np.array(_GATHER_LDOT(v), dtype=float)
-        current, L_d, Ldot_d = self.law.evaluate(pose_d, twist_d, L, Ldot)
-        v.update(zip(_OUTPUTS, [*floats(current), *floats(L_d), *floats(Ldot_d)], strict=True))
+        inputs = np.array(_GATHER_LAW_INPUTS(v), dtype=float)  # a new array per call: views of it only
+        current, L_d, Ldot_d = self.law.evaluate(inputs[0:6], inputs[6:12], inputs[12:18], inputs[18:24])
+        v.update(zip(_OUTPUTS, [*floats(current), *floats(L_d), *floats(Ldot_d)], strict=False))

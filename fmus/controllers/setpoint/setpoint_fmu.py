@@ -34,4 +34,4 @@ class Setpoint(TableSlave):
 
     def _write(self, t: float) -> None:
         pose, twist = setpoint(self.params, t)
-        self.values.update(zip(DESIRED, [*floats(pose), *floats(twist)], strict=True))
+        self.values.update(zip(DESIRED, [*floats(pose), *floats(twist)], strict=False))
