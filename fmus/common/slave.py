@@ -150,7 +150,10 @@ class TableSlave(Fmi2Slave):
         if self._dirty:
             self._set_up()  # a pending set-up that fails raises: fmi2Error
         try:
-            self._check_inputs()
+            # one sum tells whether all inputs are finite (a NaN or an infinity makes it non-finite;
+            # finite values can only overflow it): the per-name check runs only to name the culprit
+            if not math.isfinite(sum(self._gather_inputs(self.values))):
+                self._check_inputs()
             self.step(current_time, step_size)
         except ModelError as err:  # refused, state kept: fmi2Discard
             self.fail(f"t={current_time:.9g} s: {err}")
@@ -173,10 +176,7 @@ class TableSlave(Fmi2Slave):
         self._dirty = False
 
     def _check_inputs(self) -> None:
-        # one sum tells whether all are finite (a NaN or an infinity makes it non-finite; finite
-        # values can only overflow it): the per-name loop runs only to name the culprit
-        if math.isfinite(sum(self._gather_inputs(self.values))):
-            return
+        """Raise ModelError naming the first Real input that is not finite."""
         for name in self._real_inputs:
             if not math.isfinite(self.values[name]):
                 raise ModelError(f"input {name} is not finite ({self.values[name]})")

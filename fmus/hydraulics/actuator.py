@@ -330,6 +330,7 @@ class ActuatorStepper:
         self._plan: dict[float, tuple[int, float, tuple[float, float, float, float]]] = {}
         self._constants = pack_constants(params.k)
         self._servo = params.valve_type == SERVO
+        self._valve = (params.valve_type, params.x_max, params.i_rated)  # the spool target's constants
         self.compiled = KERNEL_AVAILABLE
 
     def substeps(self, h: float) -> int:
@@ -371,16 +372,19 @@ class ActuatorStepper:
         if not self.compiled:
             s = self.advance_reference(ActuatorState(p1, p2, xs, vs), ActuatorInputs(i, xs_cmd, L, Ldot), h)
             return s.p1, s.p2, s.xs, s.vs
-        check_input_values(i, xs_cmd, L, Ldot)
-        if not (h > 0.0 and math.isfinite(h)):
-            raise ModelError(f"step size h must be > 0 (got {h!r})")
-        P = self.params
-        target = _spool_target(P.valve_type, i, xs_cmd, P.x_max, P.i_rated)
+        if not math.isfinite(i + xs_cmd + L + Ldot):  # see check_input_values
+            check_input_values(i, xs_cmd, L, Ldot)
         plan = self._plan.get(h)
-        n, hs, (a, b, c, d) = plan if plan is not None else self._step_plan(h)
+        if plan is None:  # a step size not seen yet (a refused one is never planned)
+            if not (h > 0.0 and math.isfinite(h)):
+                raise ModelError(f"step size h must be > 0 (got {h!r})")
+            plan = self._step_plan(h)
+        n, hs, (a, b, c, d) = plan
+        valve_type, x_max, i_rated = self._valve
+        target = _spool_target(valve_type, i, xs_cmd, x_max, i_rated)
         status, p1, p2, xs, vs = advance_kernel(
             float(p1), float(p2), float(xs), float(vs), float(target),
-            float(L), float(Ldot), n, hs, _GAMMA, float(P.x_max), self._servo,
+            float(L), float(Ldot), n, hs, _GAMMA, float(x_max), self._servo,
             a, b, c, d, self._constants,
         )
         if status != STATUS_OK:

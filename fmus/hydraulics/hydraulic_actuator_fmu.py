@@ -52,8 +52,12 @@ class HydraulicActuator(TableSlave):
     def step(self, t: float, h: float) -> None:
         v = self.values
         i, xs_cmd, L, Ldot = _GATHER_INPUTS(v)
-        self.state_values = s = self.stepper.advance_values(*self.state_values, i, xs_cmd, L, Ldot, h)
-        self._store(s[0], s[1], s[2], L, Ldot)
+        state = self.state_values = self.stepper.advance_values(*self.state_values, i, xs_cmd, L, Ldot, h)
+        p1, p2, xs, _ = state
+        v["F"], v["F_meas"], v["Q1"], v["Q2"] = output_values(p1, p2, xs, L, Ldot, self.params)
+        v["p1"] = p1
+        v["p2"] = p2
+        v["xs"] = xs
 
     def _write_outputs(self) -> None:
         p1, p2, xs, _ = self.state_values
