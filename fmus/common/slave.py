@@ -8,6 +8,11 @@ A concrete FMU subclasses `TableSlave`, declares its `VARIABLES` table and imple
 * `step(t, h)`: advance the model from `t` to `t + h` with the inputs in `self.values` and write
   the outputs back.
 
+`self.values` (a `ValueTable`) reads and writes every variable by name; its Reals live in one
+float64 array, `self.reals`, indexed by value reference, which the export library reads and writes
+in place. Hot paths take groups from it with index arrays made once per FMU class (`real_index`,
+`real_slots`) instead of one name look-up per value.
+
 Both may raise `ModelError`. How the host sees it (FMI 2.0 status codes, through our export
 library, fmus/export/): a set-up failure (a bad parameter, an impossible start pose) is raised
 from the call that detected it -- fmi2ExitInitializationMode, or a get in initialization mode --
@@ -26,9 +31,8 @@ from __future__ import annotations
 
 import copy
 import math
-import operator
 import pickle
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, MutableMapping, Sequence
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -43,27 +47,88 @@ from fmus.common.variables import UNIT_BASE, Variable, check_table, xml_real
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _PLUMBING = frozenset(
     {"vars", "log_queue", "_in_init", "resources", "instance_name", "guid", "_has_feedthrough", "_names",
-     "_real_vrs", "_parameter_vrs", "_feedthrough_vrs", "_real_outputs", "_gather_inputs", "_vec_getters",
-     "_vec_names"}
+     "_real_vrs", "_parameter_vrs", "_feedthrough_vrs", "_real_outputs", "_input_slots", "_vec_slots",
+     "reals"}
 )
 
 
-def gatherer(names: Sequence[str]) -> Callable[[dict[str, Any]], tuple[Any, ...]]:
-    """`values -> tuple(values[n] for n in names)` in one C call (operator.itemgetter, which returns
-    a bare value instead of a 1-tuple for one name and cannot take none)."""
-    names = tuple(names)
-    if len(names) > 1:
-        return operator.itemgetter(*names)
-    if len(names) == 1:
-        return lambda values, name=names[0]: (values[name],)
-    return lambda values: ()
+class ValueTable(MutableMapping):
+    """The values of an FMU's variables by name. The Reals live in one float64 array, `reals`, at
+    their value reference (the variable's index in `VARIABLES`), so the export library reads and
+    writes them in place (no Python object per value) and adapters take groups as array slices; the
+    other types in a dict. Reading a Real by name gives a Python float. The array is made once and
+    never replaced (the bridge holds its buffer); a deep copy is a plain dict (the FMU state)."""
+
+    __slots__ = ("_reals", "_slot", "_other", "_names")
+
+    def __init__(self, variables: Sequence[Variable]) -> None:
+        self._names = [v.name for v in variables]
+        self._slot = {v.name: vr for vr, v in enumerate(variables) if v.type == "Real"}
+        self._reals = np.zeros(len(variables))
+        self._other: dict[str, Any] = {}
+        for v in variables:
+            if v.type == "Real":
+                self._reals[self._slot[v.name]] = v.start
+            else:
+                self._other[v.name] = v.start
+
+    @property
+    def reals(self) -> np.ndarray:
+        """The Real values, indexed by value reference (entries of other types unused, 0)."""
+        return self._reals
+
+    def slot(self, name: str) -> int:
+        """The index of the Real `name` in `reals` (KeyError for a name that is not a Real)."""
+        return self._slot[name]
+
+    def __getitem__(self, name: str) -> Any:
+        slot = self._slot.get(name)
+        if slot is None:
+            return self._other[name]
+        return self._reals.item(slot)
+
+    def __setitem__(self, name: str, value: Any) -> None:
+        slot = self._slot.get(name)
+        if slot is not None:
+            self._reals[slot] = value
+        else:
+            if name not in self._other:
+                self._names.append(name)
+            self._other[name] = value
+
+    def __delitem__(self, name: str) -> None:
+        raise TypeError("the variables of an FMU are fixed: none can be deleted")
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._slot or name in self._other
+
+    def __repr__(self) -> str:
+        return f"ValueTable({dict(self.items())!r})"
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> dict[str, Any]:
+        return copy.deepcopy(dict(self.items()), memo)
 
 
-def floats(values: Sequence[float] | np.ndarray) -> list[float]:
-    """`[float(x) for x in values]`, in one C call for a float64 array (`tolist`)."""
-    if isinstance(values, np.ndarray) and values.dtype == np.float64:
-        return values.tolist()
-    return [float(x) for x in values]
+def real_slots(variables: Sequence[Variable], names: Sequence[str]) -> slice | np.ndarray:
+    """Where the Reals `names` of the table `variables` sit in `ValueTable.reals`, in that order: a
+    slice when they are consecutive (cheaper to read and write), else an index array."""
+    slots = real_index(variables, names).tolist()
+    if slots and slots == list(range(slots[0], slots[0] + len(slots))):
+        return slice(slots[0], slots[0] + len(slots))
+    return np.array(slots, dtype=np.intp)
+
+
+def real_index(variables: Sequence[Variable], names: Sequence[str]) -> np.ndarray:
+    """The slots of the Reals `names` in `ValueTable.reals` as an index array: `reals[index]` is a
+    new array of their values (never a view of the table)."""
+    index = {v.name: vr for vr, v in enumerate(variables) if v.type == "Real"}
+    return np.array([index[n] for n in names], dtype=np.intp)
 
 
 class TableSlave(Fmi2Slave):
@@ -77,7 +142,8 @@ class TableSlave(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         check_table(self.VARIABLES)
-        self.values: dict[str, Any] = {v.name: v.start for v in self.VARIABLES}
+        self.values = ValueTable(self.VARIABLES)
+        self.reals = self.values.reals  # the Real values by value reference (never replaced)
         self._in_init = False
         self._dirty = True
         self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
@@ -88,9 +154,8 @@ class TableSlave(Fmi2Slave):
         self._feedthrough_vrs = frozenset(i for i, v in enumerate(self.VARIABLES) if v.depends_on)
         self._real_outputs = [v.name for v in self.VARIABLES if v.causality == "output" and v.type == "Real"]
         self._stale = False
-        self._gather_inputs = gatherer(self._real_inputs)
-        self._vec_getters: dict[tuple[str, int], Callable[[dict[str, Any]], tuple[Any, ...]]] = {}
-        self._vec_names: dict[tuple[str, int], tuple[str, ...]] = {}
+        self._input_slots = real_slots(self.VARIABLES, self._real_inputs)
+        self._vec_slots: dict[tuple[str, int], slice | np.ndarray] = {}
         for var in self.VARIABLES:
             self.register_variable(self._fmi_variable(var), nested=False)
 
@@ -110,20 +175,20 @@ class TableSlave(Fmi2Slave):
         Default: nothing (an FMU without feed-through outputs)."""
 
     # ----------------------------------------------------------------- helpers for subclasses
+    def _slots(self, name: str, n: int) -> slice | np.ndarray:
+        key = (name, n)
+        slots = self._vec_slots.get(key)
+        if slots is None:
+            slots = self._vec_slots[key] = real_slots(self.VARIABLES, [f"{name}[{i + 1}]" for i in range(n)])
+        return slots
+
     def vec(self, name: str, n: int) -> np.ndarray:
-        """The values of `name[1]`..`name[n]` as a float array."""
-        gather = self._vec_getters.get((name, n))
-        if gather is None:
-            gather = self._vec_getters[(name, n)] = gatherer([f"{name}[{i + 1}]" for i in range(n)])
-        return np.array(gather(self.values), dtype=float)
+        """The values of the Reals `name[1]`..`name[n]` as a new float array."""
+        return np.array(self.reals[self._slots(name, n)])
 
     def set_vec(self, name: str, values: Sequence[float]) -> None:
-        """Write `name[1]`..`name[len(values)]` (as Python floats)."""
-        key = (name, len(values))
-        names = self._vec_names.get(key)
-        if names is None:
-            names = self._vec_names[key] = tuple(f"{name}[{i + 1}]" for i in range(key[1]))
-        self.values.update(zip(names, floats(values), strict=False))
+        """Write the Reals `name[1]`..`name[len(values)]`."""
+        self.reals[self._slots(name, len(values))] = values
 
     def fail(self, message: str) -> None:
         """Log an error message for the host (status fmi2Error)."""
@@ -152,7 +217,7 @@ class TableSlave(Fmi2Slave):
         try:
             # one sum tells whether all inputs are finite (a NaN or an infinity makes it non-finite;
             # finite values can only overflow it): the per-name check runs only to name the culprit
-            if not math.isfinite(sum(self._gather_inputs(self.values))):
+            if not math.isfinite(sum(self.reals[self._input_slots].tolist())):
                 self._check_inputs()
             self.step(current_time, step_size)
         except ModelError as err:  # refused, state kept: fmi2Discard
@@ -182,8 +247,9 @@ class TableSlave(Fmi2Slave):
                 raise ModelError(f"input {name} is not finite ({self.values[name]})")
 
     # ----------------------------------------------------------------- value access
-    # Fast paths for Reals (the hot calls of every communication step): one dict access per value
-    # instead of pythonfmu's per-variable getter/setter closures; same semantics as those closures.
+    # Fast paths for Reals (the hot calls of every communication step): the values straight from and
+    # into the array of Reals instead of pythonfmu's per-variable getter/setter closures; same
+    # semantics as those closures.
     def get_real(self, vrs: list[int]) -> list[float]:
         if not self._real_vrs.issuperset(vrs):
             return super().get_real(vrs)  # raises TypeError naming the offending reference
@@ -191,57 +257,52 @@ class TableSlave(Fmi2Slave):
             self._set_up()
         elif self._stale and not self._feedthrough_vrs.isdisjoint(vrs):
             self._refresh_feedthrough()
-        names, values = self._names, self.values
-        return [float(values[names[vr]]) for vr in vrs]
+        return self.reals[list(vrs)].tolist()
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         if not self._real_vrs.issuperset(vrs):
             super().set_real(vrs, values)
             return
-        names, store = self._names, self.values
-        for vr, value in zip(vrs, values, strict=True):
-            store[names[vr]] = value
-        if self._in_init or not self._parameter_vrs.isdisjoint(vrs):
+        if len(vrs) != len(values):
+            raise ValueError(f"{len(values)} values for {len(vrs)} value references")
+        self.reals[list(vrs)] = values
+        self._wrote(not self._parameter_vrs.isdisjoint(vrs))
+
+    def _wrote(self, parameters: bool) -> None:
+        """After Reals were set: a parameter (or anything in initialisation) asks for a new set-up;
+        an input outside it makes the feed-through outputs stale (recomputed when they are read)."""
+        if self._in_init or parameters:
             self._dirty = True
         elif self._has_feedthrough and not self._dirty:
-            self._stale = True  # feed-through outputs are recomputed when they are read
+            self._stale = True
 
     # Prepared accessors for the export library (fmus/export/fmi2_python.c): a host passes the same
-    # value references at every step, so the bridge asks once per distinct array for a closure and
-    # then calls it alone. Same semantics as `get_real`/`set_real` above; None (references that are
-    # not all Reals) makes the bridge call those, which raise as they always did.
-    def real_reader(self, vrs: tuple[int, ...]) -> Callable[[], Sequence[float]] | None:
-        """A prepared `get_real(vrs)`: returns the values (the bridge converts each to a double)."""
+    # value references at every step, so the bridge asks once per distinct array for an accessor and
+    # then uses it alone: `(hook, reals)`, the array of Reals (`ValueTable.reals`, indexed by value
+    # reference) that the bridge reads or writes in place, and the hook it calls before reading or
+    # after writing. Same semantics as `get_real`/`set_real` above; None (references that are not all
+    # Reals) makes the bridge call those, which raise as they always did.
+    def real_reader(self, vrs: tuple[int, ...]) -> tuple[Callable[[], None], np.ndarray] | None:
+        """A prepared `get_real(vrs)`: the hook brings the outputs up to date (a pending set-up in
+        initialisation, stale feed-through outputs), then the bridge reads `reals[vr]`."""
         if not self._real_vrs.issuperset(vrs):
             return None
-        names = [self._names[vr] for vr in vrs]
-        gather = operator.itemgetter(*names) if len(names) > 1 else (lambda d, n=names[0]: (d[n],))
         feedthrough = not self._feedthrough_vrs.isdisjoint(vrs)
 
-        def read() -> Sequence[float]:
+        def before_read() -> None:
             if self._in_init and self._dirty:
                 self._set_up()
             elif feedthrough and self._stale:
                 self._refresh_feedthrough()
-            return gather(self.values)
 
-        return read
+        return before_read, self.reals
 
-    def real_writer(self, vrs: tuple[int, ...]) -> Callable[[list[float]], None] | None:
-        """A prepared `set_real(vrs, values)` (the bridge passes exactly len(vrs) values)."""
+    def real_writer(self, vrs: tuple[int, ...]) -> tuple[Callable[[], None], np.ndarray] | None:
+        """A prepared `set_real(vrs, values)`: the bridge writes `reals[vr]`, then calls the hook."""
         if not self._real_vrs.issuperset(vrs):
             return None
-        names = [self._names[vr] for vr in vrs]
         parameters = not self._parameter_vrs.isdisjoint(vrs)
-
-        def write(values: list[float]) -> None:
-            self.values.update(zip(names, values, strict=False))  # the bridge passes exactly len(vrs) values
-            if self._in_init or parameters:
-                self._dirty = True
-            elif self._has_feedthrough and not self._dirty:
-                self._stale = True
-
-        return write
+        return (lambda: self._wrote(parameters)), self.reals
 
     def _refresh_feedthrough(self) -> None:
         """Recompute the feed-through outputs; a ModelError leaves them NaN and is raised to the
@@ -297,8 +358,7 @@ class TableSlave(Fmi2Slave):
         values = restored.pop("values")
         for key, value in restored.items():
             setattr(self, key, value)
-        self.values.clear()  # in place: the registered getters and setters hold this dict
-        self.values.update(values)
+        self.values.update(values)  # in place: the getters, setters and the bridge hold this table
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, real_index, real_slots
 from fmus.common.vocabulary import ENVIRONMENT_WRENCH, POSE, TWIST
 from fmus.environment.contact import PlaneContact, Push
 from fmus.environment.kernel import (
@@ -22,6 +22,10 @@ from fmus.environment.kernel import (
 )
 from fmus.environment.table import ENVIRONMENT_VARIABLES, plane_contact, push_schedule
 
+_V = ENVIRONMENT_VARIABLES
+_POSE, _TWIST, _WRENCH = real_index(_V, POSE), real_index(_V, TWIST), real_slots(_V, ENVIRONMENT_WRENCH)
+_SCALARS = real_index(_V, ("penetration", "normal_force", "friction_force", "push"))
+_SCALAR_ENTRIES = np.array([PENETRATION, NORMAL_FORCE, FRICTION_FORCE, PUSH])  # in environment_outputs
 DESCRIPTION = "Compliant plane contact with Coulomb friction and a scheduled push on the top member"
 
 
@@ -64,15 +68,9 @@ class Environment(TableSlave):
         self._write()
 
     def _write(self) -> None:
-        v, pose, twist = self.values, self._pose, self._twist
-        for k, name in enumerate(POSE):
-            pose[k] = v[name]
-        for k, name in enumerate(TWIST):
-            twist[k] = v[name]
-        out = environment_outputs(self._packed, self.time, pose, twist, self._out).tolist()
-        for k, name in enumerate(ENVIRONMENT_WRENCH):
-            v[name] = out[WRENCH + k]
-        v["penetration"] = out[PENETRATION]
-        v["normal_force"] = out[NORMAL_FORCE]
-        v["friction_force"] = out[FRICTION_FORCE]
-        v["push"] = out[PUSH]
+        r, pose, twist = self.reals, self._pose, self._twist
+        pose[:] = r[_POSE]
+        twist[:] = r[_TWIST]
+        out = environment_outputs(self._packed, self.time, pose, twist, self._out)
+        r[_WRENCH] = out[WRENCH:WRENCH + 6]
+        r[_SCALARS] = out[_SCALAR_ENTRIES]

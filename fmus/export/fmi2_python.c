@@ -32,12 +32,19 @@
 
 /* The value references of the host's last call of one kind (hosts pass the same array every step),
  * as a Python tuple, and the slave's prepared accessor for them (`real_reader`/`real_writer` of
- * fmus/common/slave.py), or NULL: then the slave's `get_real`/`set_real` is called with the tuple. */
+ * fmus/common/slave.py), or NULL: then the slave's `get_real`/`set_real` is called with the tuple.
+ * An accessor is either a callable (returns the values / takes them as a list) or a pair
+ * `(hook, array)`: the slave's float64 array of Reals indexed by value reference, read or written
+ * here in place through its buffer (`data`, `len` doubles; every prepared reference checked below
+ * `len`), the hook called before reading or after writing. */
 typedef struct {
     fmi2ValueReference *vr;
     size_t n;
     PyObject *vrs;
     PyObject *plan;
+    Py_buffer view; /* of the array of a `(hook, array)` accessor (view.obj NULL otherwise) */
+    double *data;
+    Py_ssize_t len;
 } Prepared;
 
 typedef struct {
@@ -336,6 +343,10 @@ static void clear_prepared(Prepared *p) { /* with the GIL */
     free(p->vr);
     Py_CLEAR(p->vrs);
     Py_CLEAR(p->plan);
+    if (p->view.obj) PyBuffer_Release(&p->view);
+    p->view.obj = NULL;
+    p->data = NULL;
+    p->len = 0;
     p->vr = NULL;
     p->n = 0;
 }
@@ -627,6 +638,36 @@ SETTER(String, fmi2String, "set_string", PyUnicode_DecodeUTF8(value[i] ? value[i
  * memcmp), not once per call. A slave without `real_reader`/`real_writer`, or whose accessor
  * declines the references (returns None), is called as above (`get_real(vrs)`, `set_real(vrs,
  * values)`), so its errors and statuses are exactly those of the general path. */
+/* Take the array of a `(hook, array)` accessor: a C-contiguous buffer of doubles holding every
+ * prepared value reference; then `plan` is the hook. Raises TypeError for anything else. */
+static int in_place(Prepared *p) {
+    PyObject *pair = p->plan;
+    if (!PyTuple_Check(pair) || PyTuple_GET_SIZE(pair) != 2 || !PyCallable_Check(PyTuple_GET_ITEM(pair, 0))) {
+        PyErr_SetString(PyExc_TypeError, "a prepared accessor is a callable or a (hook, array) pair");
+        return -1;
+    }
+    if (PyObject_GetBuffer(PyTuple_GET_ITEM(pair, 1), &p->view, PyBUF_CONTIG | PyBUF_FORMAT) != 0) return -1;
+    if (p->view.itemsize != (Py_ssize_t)sizeof(double) || !p->view.format || strcmp(p->view.format, "d") != 0) {
+        PyBuffer_Release(&p->view);
+        p->view.obj = NULL;
+        PyErr_SetString(PyExc_TypeError, "the array of a prepared accessor must hold float64 values");
+        return -1;
+    }
+    p->len = p->view.len / (Py_ssize_t)sizeof(double);
+    for (size_t i = 0; i < p->n; ++i) {
+        if ((Py_ssize_t)p->vr[i] >= p->len) {
+            PyBuffer_Release(&p->view);
+            p->view.obj = NULL;
+            PyErr_Format(PyExc_IndexError, "value reference %u is outside the array of Reals", p->vr[i]);
+            return -1;
+        }
+    }
+    p->data = p->view.buf;
+    p->plan = Py_NewRef(PyTuple_GET_ITEM(pair, 0));
+    Py_DECREF(pair);
+    return 0;
+}
+
 static int prepare(Instance *c, Prepared *p, PyObject *factory, const fmi2ValueReference vr[], size_t nvr) {
     if (p->vrs && p->n == nvr && memcmp(p->vr, vr, nvr * sizeof *vr) == 0) return 0;
     clear_prepared(p);
@@ -661,6 +702,10 @@ static int prepare(Instance *c, Prepared *p, PyObject *factory, const fmi2ValueR
     p->n = nvr;
     p->vrs = vrs;
     p->plan = plan;
+    if (plan && !PyCallable_Check(plan) && in_place(p) != 0) {
+        clear_prepared(p); /* an accessor of neither form is the slave's bug */
+        return -1;
+    }
     return 0;
 }
 
@@ -671,7 +716,21 @@ EXPORT fmi2Status fmi2py_GetReal(fmi2Component component, const fmi2ValueReferen
     if (nvr == 0) return fmi2OK;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *seq = NULL;
-    if (prepare(c, &c->get_real, str_real_reader, vr, nvr) == 0) {
+    if (prepare(c, &c->get_real, str_real_reader, vr, nvr) == 0 && c->get_real.data) {
+        /* in place: the hook, then the doubles straight from the slave's array */
+        PyObject *owner = Py_NewRef(c->get_real.view.obj), *hook = Py_NewRef(c->get_real.plan);
+        const double *data = c->get_real.data;
+        PyObject *done = PyObject_CallNoArgs(hook);
+        if (done)
+            for (size_t i = 0; i < nvr; ++i) value[i] = data[vr[i]];
+        Py_DECREF(hook);
+        Py_DECREF(owner);
+        fmi2Status status = finish(c, done, fmi2OK, "fmi2GetReal");
+        Py_XDECREF(done);
+        PyGILState_Release(gil);
+        return status;
+    }
+    if (!PyErr_Occurred()) {
         PyObject *plan = Py_XNewRef(c->get_real.plan);
         PyObject *result = plan ? PyObject_CallNoArgs(plan)
                                 : PyObject_CallMethodOneArg(c->slave, str_get_real, c->get_real.vrs);
@@ -701,7 +760,15 @@ EXPORT fmi2Status fmi2py_SetReal(fmi2Component component, const fmi2ValueReferen
     if (nvr == 0) return fmi2OK;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *result = NULL;
-    if (prepare(c, &c->set_real, str_real_writer, vr, nvr) == 0) {
+    if (prepare(c, &c->set_real, str_real_writer, vr, nvr) == 0 && c->set_real.data) {
+        /* in place: the doubles straight into the slave's array, then the hook */
+        PyObject *owner = Py_NewRef(c->set_real.view.obj), *hook = Py_NewRef(c->set_real.plan);
+        double *data = c->set_real.data;
+        for (size_t i = 0; i < nvr; ++i) data[vr[i]] = value[i];
+        result = PyObject_CallNoArgs(hook);
+        Py_DECREF(hook);
+        Py_DECREF(owner);
+    } else if (!PyErr_Occurred()) {
         PyObject *values = PyList_New((Py_ssize_t)nvr);
         for (size_t i = 0; values && i < nvr; ++i) {
             PyObject *item = PyFloat_FromDouble(value[i]);

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.common.slave import TableSlave, gatherer
+from fmus.common.slave import TableSlave, real_index, real_slots
 from fmus.hydraulics.actuator import (
     ActuatorParams,
     ActuatorState,
@@ -15,7 +15,10 @@ from fmus.hydraulics.actuator import (
 )
 from fmus.hydraulics.table import VARIABLES, actuator_parameters, initial_actuator_state
 
-_GATHER_INPUTS = gatherer(("i", "xs_cmd", "L", "Ldot"))  # the order of ActuatorStepper.advance_values
+_INPUTS = real_index(VARIABLES, ("i", "xs_cmd", "L", "Ldot"))  # the order of ActuatorStepper.advance_values
+_LIMB = real_index(VARIABLES, ("L", "Ldot"))
+_OUTPUTS = real_slots(VARIABLES, ("F", "F_meas", "Q1", "Q2", "p1", "p2", "xs"))  # output_values, state
+_FORCES = real_slots(VARIABLES, ("F", "F_meas"))
 
 
 class HydraulicActuator(TableSlave):
@@ -50,31 +53,21 @@ class HydraulicActuator(TableSlave):
         self._write_outputs()
 
     def step(self, t: float, h: float) -> None:
-        v = self.values
-        i, xs_cmd, L, Ldot = _GATHER_INPUTS(v)
+        r = self.reals
+        i, xs_cmd, L, Ldot = r[_INPUTS].tolist()
         state = self.state_values = self.stepper.advance_values(*self.state_values, i, xs_cmd, L, Ldot, h)
         p1, p2, xs, _ = state
-        v["F"], v["F_meas"], v["Q1"], v["Q2"] = output_values(p1, p2, xs, L, Ldot, self.params)
-        v["p1"] = p1
-        v["p2"] = p2
-        v["xs"] = xs
+        r[_OUTPUTS] = (*output_values(p1, p2, xs, L, Ldot, self.params), p1, p2, xs)
 
     def _write_outputs(self) -> None:
         p1, p2, xs, _ = self.state_values
-        self._store(p1, p2, xs, self.values["L"], self.values["Ldot"])
-
-    def _store(self, p1: float, p2: float, xs: float, L: float, Ldot: float) -> None:
-        """Write every output of the state (p1, p2, xs) at the limb length L and rate Ldot."""
-        v = self.values
-        v["F"], v["F_meas"], v["Q1"], v["Q2"] = output_values(p1, p2, xs, L, Ldot, self.params)
-        v["p1"] = p1
-        v["p2"] = p2
-        v["xs"] = xs
+        L, Ldot = self.reals[_LIMB].tolist()
+        self.reals[_OUTPUTS] = (*output_values(p1, p2, xs, L, Ldot, self.params), p1, p2, xs)
 
     def feedthrough(self) -> None:
         """F and F_meas depend directly on L and Ldot (damping, end stops): refresh them for new inputs."""
         if self.state_values is not None:
-            v = self.values
             p1, p2 = self.state_values[0], self.state_values[1]
-            v["F"] = force_value(p1, p2, v["L"], v["Ldot"], self.params)
-            v["F_meas"] = measured_force_value(p1, p2, v["L"], v["Ldot"], self.params)
+            L, Ldot = self.reals[_LIMB].tolist()
+            self.reals[_FORCES] = (force_value(p1, p2, L, Ldot, self.params),
+                                   measured_force_value(p1, p2, L, Ldot, self.params))

@@ -9,7 +9,7 @@ import numpy as np
 
 from fmus.common.errors import ModelError
 from fmus.common.geometry_table import geometry_from_values
-from fmus.common.slave import TableSlave, gatherer
+from fmus.common.slave import TableSlave, real_index, real_slots
 from fmus.common.substeps import substeps
 from fmus.common.vocabulary import EXTERNAL_WRENCH, STATE
 from fmus.platform_dynamics.rigid_body import MAX_H_CONDITION, RigidBodyModel
@@ -24,7 +24,8 @@ from fmus.platform_dynamics.table import (
 
 _STATE_OUTPUTS = STATE
 _OUTPUTS = (*_STATE_OUTPUTS, *LENGTH_OUTPUTS, *RATE_OUTPUTS)  # the layout of RigidBodyModel.advance
-_GATHER_INPUTS = gatherer((*FORCE_INPUTS, *EXTERNAL_WRENCH))  # forces F[1..6], then the external wrench
+_INPUTS = real_index(VARIABLES, (*FORCE_INPUTS, *EXTERNAL_WRENCH))  # forces F[1..6], then the external wrench
+_OUTPUT_SLOTS = real_slots(VARIABLES, _OUTPUTS)
 DESCRIPTION = "Rigid-body dynamics of a 6-6 Stewart platform (Nanua 1990, compact 6x6 form)"
 
 
@@ -63,8 +64,7 @@ class PlatformDynamics(TableSlave):
     def step(self, t: float, h: float) -> None:
         if not (math.isfinite(h) and h > 0.0):
             raise ModelError(f"communication step size must be positive, got {h}")
-        v = self.values
-        inputs = np.array(_GATHER_INPUTS(v), dtype=float)  # a new array per call: views of it only
+        inputs = self.reals[_INPUTS]  # a new array per call: views of it only
         forces, wrench = inputs[:6], inputs[6:]
         if self._substeps[:2] != (h, self.h_internal):  # the same h at every step: counted once
             self._substeps = (h, self.h_internal, substeps(h, self.h_internal, "h_internal"))
@@ -73,10 +73,10 @@ class PlatformDynamics(TableSlave):
         # (state non-finite, singular pose) before anything is committed
         out = self.model.advance(self.y, forces, h / n, n, wrench)
         self.y = out[:12]  # committed only after the whole step succeeded
-        v.update(zip(_OUTPUTS, out.tolist(), strict=False))
+        self.reals[_OUTPUT_SLOTS] = out
 
     # ------------------------------------------------------------------ outputs
     def _write_outputs(self) -> None:
         y = self.y
         L, Ldot = self.model.limb_lengths_and_rates(y[:6], y[6:])
-        self.values.update(zip(_OUTPUTS, [*y.tolist(), *L.tolist(), *Ldot.tolist()], strict=False))
+        self.reals[_OUTPUT_SLOTS] = np.concatenate([y, L, Ldot])

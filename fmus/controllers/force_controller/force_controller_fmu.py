@@ -4,25 +4,25 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
-from fmus.common.slave import TableSlave, floats, gatherer
+from fmus.common.slave import TableSlave, real_index, real_slots
 from fmus.common.variables import names
 from fmus.common.vocabulary import COMMANDED_WRENCH, DESIRED_POSE, DESIRED_TWIST, POSE, TWIST
 from fmus.controllers.force_controller.force_control import ForceControlLaw, ForceLawOutput
 from fmus.controllers.force_controller.table import FORCE_CONTROLLER_VARIABLES, force_settings
 
 #: the law's inputs in the order of `ForceControlLaw.evaluate` (pose_d, twist_d, pose, twist, F_meas,
-#: L, Ldot, wrench_d), each gathered from the value table in one call
+#: L, Ldot, wrench_d): six values each, taken from the table of Reals in one indexing
 _LAW_INPUTS = (DESIRED_POSE, DESIRED_TWIST, POSE, TWIST, names("F_meas", 6), names("L", 6),
                names("Ldot", 6), COMMANDED_WRENCH)
-_GATHER = {group: gatherer(group) for group in _LAW_INPUTS}
-_GATHER_LAW_INPUTS = gatherer([name for group in _LAW_INPUTS for name in group])  # all, in one call
+_V = FORCE_CONTROLLER_VARIABLES
+_LAW_INDEX = real_index(_V, [name for group in _LAW_INPUTS for name in group])
 _LAW_SLICES = tuple(slice(6 * k, 6 * k + 6) for k in range(len(_LAW_INPUTS)))  # each group's six
-_LAW_OUTPUTS = (*names("xs", 6), *names("F_des", 6), "cond_H")  # ForceLawOutput xs, F_des, cond_H
-_FEEDFORWARD = tuple(f"ff_{a}" for a in POSE)
+_POSE_INDEX = real_index(_V, POSE)
+_XS, _F_DES = real_slots(_V, names("xs", 6)), real_slots(_V, names("F_des", 6))
+_COND_H = real_index(_V, ["cond_H"])[0]
+_FEEDFORWARD = real_slots(_V, [f"ff_{a}" for a in POSE])
 
 
 class ForceController(TableSlave):
@@ -50,14 +50,11 @@ class ForceController(TableSlave):
         self.time = float(start_time)
         self.request_setup()
 
-    def _get(self, names: tuple[str, ...]) -> np.ndarray:
-        return np.array(_GATHER[names](self.values), dtype=float)
-
     def setup(self) -> None:
         v = self.values
         gains, limits, options = force_settings(v)
         self.geometry = geometry_from_values(v)
-        self.law = ForceControlLaw(self.geometry, gains, limits, options, self._get(POSE))
+        self.law = ForceControlLaw(self.geometry, gains, limits, options, self.reals[_POSE_INDEX])
         self.cond_warned = False
         self._sampled(self._evaluate(self.time, sample=False))
 
@@ -71,15 +68,17 @@ class ForceController(TableSlave):
         self._evaluate(self.time, sample=False)
 
     def _evaluate(self, t: float, sample: bool) -> ForceLawOutput:
-        v = self.values
-        inputs = np.array(_GATHER_LAW_INPUTS(v), dtype=float)  # a new array per call: views of it only
+        r = self.reals
+        inputs = r[_LAW_INDEX]  # a new array per call: the law gets views of it only
         out = self.law.evaluate(t, *[inputs[k] for k in _LAW_SLICES], sample=sample)
-        v.update(zip(_LAW_OUTPUTS, [*floats(out.xs), *floats(out.F_des), out.cond_H], strict=False))
+        r[_XS] = out.xs
+        r[_F_DES] = out.F_des
+        r[_COND_H] = out.cond_H
         return out
 
     def _sampled(self, out: ForceLawOutput) -> None:
         """After initialisation or a doStep: the feed-forward outputs and the conditioning warning."""
-        self.values.update(zip(_FEEDFORWARD, floats(self.law.w_ff), strict=False))
+        self.reals[_FEEDFORWARD] = self.law.w_ff
         if out.cond_H > self.law.limits.warn and not self.cond_warned:
             self.warn(f"cond_H = {out.cond_H:.4g} > cond_H_warn = {self.law.limits.warn:.4g}")
         self.cond_warned = out.cond_H > self.law.limits.warn

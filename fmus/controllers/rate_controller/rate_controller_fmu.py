@@ -4,19 +4,19 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
-from fmus.common.slave import TableSlave, floats, gatherer
+from fmus.common.slave import TableSlave, real_index, real_slots
 from fmus.common.variables import names
 from fmus.common.vocabulary import DESIRED_POSE, DESIRED_TWIST
 from fmus.controllers.rate_controller.rate_control import RateControlLaw
 from fmus.controllers.rate_controller.table import RATE_CONTROLLER_VARIABLES, rate_gains
 
-#: the law's inputs pose_d, twist_d, L, Ldot, gathered in one call
-_GATHER_LAW_INPUTS = gatherer((*DESIRED_POSE, *DESIRED_TWIST, *names("L", 6), *names("Ldot", 6)))
-_OUTPUTS = (*names("i", 6), *names("L_d", 6), *names("Ldot_d", 6))  # the law's (current, L_d, Ldot_d)
+#: the law's inputs pose_d, twist_d, L, Ldot (six each), taken from the table of Reals in one indexing
+_LAW_INDEX = real_index(
+    RATE_CONTROLLER_VARIABLES, (*DESIRED_POSE, *DESIRED_TWIST, *names("L", 6), *names("Ldot", 6))
+)
+_CURRENT, _L_D, _LDOT_D = (real_slots(RATE_CONTROLLER_VARIABLES, names(n, 6)) for n in ("i", "L_d", "Ldot_d"))
 
 
 class RateController(TableSlave):
@@ -44,7 +44,9 @@ class RateController(TableSlave):
         self._evaluate()
 
     def _evaluate(self) -> None:
-        v = self.values
-        inputs = np.array(_GATHER_LAW_INPUTS(v), dtype=float)  # a new array per call: views of it only
+        r = self.reals
+        inputs = r[_LAW_INDEX]  # a new array per call: the law gets views of it only
         current, L_d, Ldot_d = self.law.evaluate(inputs[0:6], inputs[6:12], inputs[12:18], inputs[18:24])
-        v.update(zip(_OUTPUTS, [*floats(current), *floats(L_d), *floats(Ldot_d)], strict=False))
+        r[_CURRENT] = current
+        r[_L_D] = L_d
+        r[_LDOT_D] = Ldot_d

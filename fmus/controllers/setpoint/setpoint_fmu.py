@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.common.slave import TableSlave, floats
+from fmus.common.slave import TableSlave, real_slots
 from fmus.common.vocabulary import DESIRED
 from fmus.controllers.setpoint.setpoint import SetpointParameters, setpoint
 from fmus.controllers.setpoint.table import SETPOINT_VARIABLES, setpoint_parameters
+
+_POSE, _TWIST = real_slots(SETPOINT_VARIABLES, DESIRED[:6]), real_slots(SETPOINT_VARIABLES, DESIRED[6:])
 
 
 class Setpoint(TableSlave):
@@ -34,4 +36,6 @@ class Setpoint(TableSlave):
 
     def _write(self, t: float) -> None:
         pose, twist = setpoint(self.params, t)
-        self.values.update(zip(DESIRED, [*floats(pose), *floats(twist)], strict=False))
+        r = self.reals
+        r[_POSE] = pose
+        r[_TWIST] = twist

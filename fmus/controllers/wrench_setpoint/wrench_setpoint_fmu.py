@@ -6,13 +6,15 @@ from typing import Any
 
 import numpy as np
 
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, real_slots
 from fmus.common.vocabulary import COMMANDED_WRENCH
 from fmus.controllers.wrench_setpoint.table import (
     WRENCH_SETPOINT_VARIABLES,
     command_profile,
     commanded_wrench,
 )
+
+_COMMAND = real_slots(WRENCH_SETPOINT_VARIABLES, COMMANDED_WRENCH)
 
 
 class WrenchSetpoint(TableSlave):
@@ -40,6 +42,4 @@ class WrenchSetpoint(TableSlave):
         self._write(t + h)
 
     def _write(self, t: float) -> None:
-        command = commanded_wrench(self.hold, self.timing, t).tolist()
-        for name, value in zip(COMMANDED_WRENCH, command, strict=True):
-            self.values[name] = value
+        self.reals[_COMMAND] = commanded_wrench(self.hold, self.timing, t)
