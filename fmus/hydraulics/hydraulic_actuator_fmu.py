@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.common.slave import TableSlave, real_index, real_slots
+from fmus.common.slave import TableSlave, real_slots
 from fmus.hydraulics.actuator import (
     ActuatorParams,
     ActuatorState,
@@ -15,9 +15,10 @@ from fmus.hydraulics.actuator import (
 )
 from fmus.hydraulics.table import VARIABLES, actuator_parameters, initial_actuator_state
 
-_INPUTS = real_index(VARIABLES, ("i", "xs_cmd", "L", "Ldot"))  # the order of ActuatorStepper.advance_values
-_LIMB = real_index(VARIABLES, ("L", "Ldot"))
-_OUTPUTS = real_slots(VARIABLES, ("F", "F_meas", "Q1", "Q2", "p1", "p2", "xs"))  # output_values, state
+_INPUTS = real_slots(VARIABLES, ("i", "xs_cmd", "L", "Ldot"))  # the order of ActuatorStepper.advance_values
+_LIMB = real_slots(VARIABLES, ("L", "Ldot"))
+#: the outputs in the table's order (one slice): F, F_meas (output_values), the state p1, p2, xs, then Q2, Q1
+_OUTPUTS = real_slots(VARIABLES, ("F", "F_meas", "p1", "p2", "xs", "Q2", "Q1"))
 _FORCES = real_slots(VARIABLES, ("F", "F_meas"))
 
 
@@ -57,12 +58,14 @@ class HydraulicActuator(TableSlave):
         i, xs_cmd, L, Ldot = r[_INPUTS].tolist()
         state = self.state_values = self.stepper.advance_values(*self.state_values, i, xs_cmd, L, Ldot, h)
         p1, p2, xs, _ = state
-        r[_OUTPUTS] = (*output_values(p1, p2, xs, L, Ldot, self.params), p1, p2, xs)
+        F, F_meas, Q1, Q2 = output_values(p1, p2, xs, L, Ldot, self.params)
+        r[_OUTPUTS] = (F, F_meas, p1, p2, xs, Q2, Q1)
 
     def _write_outputs(self) -> None:
         p1, p2, xs, _ = self.state_values
         L, Ldot = self.reals[_LIMB].tolist()
-        self.reals[_OUTPUTS] = (*output_values(p1, p2, xs, L, Ldot, self.params), p1, p2, xs)
+        F, F_meas, Q1, Q2 = output_values(p1, p2, xs, L, Ldot, self.params)
+        self.reals[_OUTPUTS] = (F, F_meas, p1, p2, xs, Q2, Q1)
 
     def feedthrough(self) -> None:
         """F and F_meas depend directly on L and Ldot (damping, end stops): refresh them for new inputs."""
