@@ -39,6 +39,7 @@ def model_costs(h: float, number: int = 3000) -> dict[str, float]:
 
     import numpy as np
 
+    from fmus.common.vocabulary import limb_names
     from fmus.controllers.force_controller.force_controller_fmu import ForceController
     from fmus.controllers.rate_controller.rate_controller_fmu import RateController
     from fmus.controllers.setpoint.setpoint import setpoint
@@ -70,7 +71,7 @@ def model_costs(h: float, number: int = 3000) -> dict[str, float]:
     p1, p2, xs, vs = ha.state_values
     k_args = (p1, p2, xs, vs, 0.0, ha.values["L"], 0.0, n, hs, actuator._GAMMA, float(P.x_max), st._servo,
               a, b, c, d, st._constants)
-    forces = np.array([pd.values[f"F[{i + 1}]"] for i in range(6)])
+    forces = np.array([pd.values[n] for n in limb_names("F")])
     return {
         "Setpoint": best(lambda: setpoint(sp.params, 0.2)),
         "ForceController": best(lambda: fc.law.evaluate(0.0, *fc_in, sample=True)),

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from fmus.common.slave import TableSlave, real_slots
+from fmus.common.vocabulary import ACTUATOR_OUTPUTS
 from fmus.hydraulics.actuator import (
     ActuatorParams,
     ActuatorState,
@@ -18,7 +19,7 @@ from fmus.hydraulics.table import VARIABLES, actuator_parameters, initial_actuat
 _INPUTS = real_slots(VARIABLES, ("i", "xs_cmd", "L", "Ldot"))  # the order of ActuatorStepper.advance_values
 _LIMB = real_slots(VARIABLES, ("L", "Ldot"))
 #: the outputs in the table's order (one slice): F, F_meas (output_values), the state p1, p2, xs, then Q2, Q1
-_OUTPUTS = real_slots(VARIABLES, ("F", "F_meas", "p1", "p2", "xs", "Q2", "Q1"))
+_OUTPUTS = real_slots(VARIABLES, ACTUATOR_OUTPUTS)
 _FORCES = real_slots(VARIABLES, ("F", "F_meas"))
 
 
