@@ -4,14 +4,25 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, real_index, real_slots
+from fmus.common.variables import names
 from fmus.common.vocabulary import COMMANDED_WRENCH, DESIRED_POSE, DESIRED_TWIST, POSE, TWIST
 from fmus.controllers.force_controller.force_control import ForceControlLaw, ForceLawOutput
 from fmus.controllers.force_controller.table import FORCE_CONTROLLER_VARIABLES, force_settings
+
+#: the law's inputs in the order of `ForceControlLaw.evaluate` (pose_d, twist_d, pose, twist, F_meas,
+#: L, Ldot, wrench_d): six values each, taken from the table of Reals in one indexing
+_LAW_INPUTS = (DESIRED_POSE, DESIRED_TWIST, POSE, TWIST, names("F_meas", 6), names("L", 6),
+               names("Ldot", 6), COMMANDED_WRENCH)
+_V = FORCE_CONTROLLER_VARIABLES
+_LAW_INDEX = real_index(_V, [name for group in _LAW_INPUTS for name in group])
+_LAW_SLICES = tuple(slice(6 * k, 6 * k + 6) for k in range(len(_LAW_INPUTS)))  # each group's six
+_POSE_INDEX = real_index(_V, POSE)
+_XS, _F_DES = real_slots(_V, names("xs", 6)), real_slots(_V, names("F_des", 6))
+_COND_H = real_index(_V, ["cond_H"])[0]
+_FEEDFORWARD = real_slots(_V, [f"ff_{a}" for a in POSE])
 
 
 class ForceController(TableSlave):
@@ -39,14 +50,11 @@ class ForceController(TableSlave):
         self.time = float(start_time)
         self.request_setup()
 
-    def _get(self, names: tuple[str, ...]) -> np.ndarray:
-        return np.array([self.values[n] for n in names], dtype=float)
-
     def setup(self) -> None:
         v = self.values
         gains, limits, options = force_settings(v)
         self.geometry = geometry_from_values(v)
-        self.law = ForceControlLaw(self.geometry, gains, limits, options, self._get(POSE))
+        self.law = ForceControlLaw(self.geometry, gains, limits, options, self.reals[_POSE_INDEX])
         self.cond_warned = False
         self._sampled(self._evaluate(self.time, sample=False))
 
@@ -60,27 +68,17 @@ class ForceController(TableSlave):
         self._evaluate(self.time, sample=False)
 
     def _evaluate(self, t: float, sample: bool) -> ForceLawOutput:
-        out = self.law.evaluate(
-            t,
-            self._get(DESIRED_POSE),
-            self._get(DESIRED_TWIST),
-            self._get(POSE),
-            self._get(TWIST),
-            self.vec("F_meas", 6),
-            self.vec("L", 6),
-            self.vec("Ldot", 6),
-            self._get(COMMANDED_WRENCH),
-            sample=sample,
-        )
-        self.set_vec("xs", out.xs)
-        self.set_vec("F_des", out.F_des)
-        self.values["cond_H"] = out.cond_H
+        r = self.reals
+        inputs = r[_LAW_INDEX]  # a new array per call: the law gets views of it only
+        out = self.law.evaluate(t, *[inputs[k] for k in _LAW_SLICES], sample=sample)
+        r[_XS] = out.xs
+        r[_F_DES] = out.F_des
+        r[_COND_H] = out.cond_H
         return out
 
     def _sampled(self, out: ForceLawOutput) -> None:
         """After initialisation or a doStep: the feed-forward outputs and the conditioning warning."""
-        for a, value in zip(POSE, self.law.w_ff, strict=True):
-            self.values[f"ff_{a}"] = float(value)
+        self.reals[_FEEDFORWARD] = self.law.w_ff
         if out.cond_H > self.law.limits.warn and not self.cond_warned:
             self.warn(f"cond_H = {out.cond_H:.4g} > cond_H_warn = {self.law.limits.warn:.4g}")
         self.cond_warned = out.cond_H > self.law.limits.warn

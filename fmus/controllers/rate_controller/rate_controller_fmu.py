@@ -4,14 +4,19 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, real_index, real_slots
+from fmus.common.variables import names
 from fmus.common.vocabulary import DESIRED_POSE, DESIRED_TWIST
 from fmus.controllers.rate_controller.rate_control import RateControlLaw
 from fmus.controllers.rate_controller.table import RATE_CONTROLLER_VARIABLES, rate_gains
+
+#: the law's inputs pose_d, twist_d, L, Ldot (six each), taken from the table of Reals in one indexing
+_LAW_INDEX = real_index(
+    RATE_CONTROLLER_VARIABLES, (*DESIRED_POSE, *DESIRED_TWIST, *names("L", 6), *names("Ldot", 6))
+)
+_CURRENT, _L_D, _LDOT_D = (real_slots(RATE_CONTROLLER_VARIABLES, names(n, 6)) for n in ("i", "L_d", "Ldot_d"))
 
 
 class RateController(TableSlave):
@@ -39,9 +44,9 @@ class RateController(TableSlave):
         self._evaluate()
 
     def _evaluate(self) -> None:
-        pose_d = np.array([self.values[n] for n in DESIRED_POSE], dtype=float)
-        twist_d = np.array([self.values[n] for n in DESIRED_TWIST], dtype=float)
-        current, L_d, Ldot_d = self.law.evaluate(pose_d, twist_d, self.vec("L", 6), self.vec("Ldot", 6))
-        self.set_vec("i", current)
-        self.set_vec("L_d", L_d)
-        self.set_vec("Ldot_d", Ldot_d)
+        r = self.reals
+        inputs = r[_LAW_INDEX]  # a new array per call: the law gets views of it only
+        current, L_d, Ldot_d = self.law.evaluate(inputs[0:6], inputs[6:12], inputs[12:18], inputs[18:24])
+        r[_CURRENT] = current
+        r[_L_D] = L_d
+        r[_LDOT_D] = Ldot_d

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from fmus.common.slave import TableSlave
+from fmus.common.slave import TableSlave, real_slots
 from fmus.common.vocabulary import DESIRED
 from fmus.controllers.setpoint.setpoint import SetpointParameters, setpoint
 from fmus.controllers.setpoint.table import SETPOINT_VARIABLES, setpoint_parameters
+
+_POSE, _TWIST = real_slots(SETPOINT_VARIABLES, DESIRED[:6]), real_slots(SETPOINT_VARIABLES, DESIRED[6:])
 
 
 class Setpoint(TableSlave):
@@ -34,5 +36,6 @@ class Setpoint(TableSlave):
 
     def _write(self, t: float) -> None:
         pose, twist = setpoint(self.params, t)
-        for name, value in zip(DESIRED, (*pose, *twist), strict=True):
-            self.values[name] = float(value)
+        r = self.reals
+        r[_POSE] = pose
+        r[_TWIST] = twist
