@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import NoReturn
 
 from harness.errors import say as _say
-from harness.master.algorithms import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
 
 #: True while the collector is off for the start-up (see `entry`), until `_end_start_up`
 _GC_PAUSED = False
@@ -150,6 +149,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The CLI's parser. `command`: the subcommand the arguments name, if known; `sweep` (and its
     imports, ~50 ms) is added unless it is one of the others."""
     from harness.coupling import COUPLINGS, DEFAULT_COUPLING
+    from harness.master.algorithms import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
 
     parser = _Parser(prog="harness", description="Stewart platform co-simulation harness")
     sub = parser.add_subparsers(dest="command", required=True)
