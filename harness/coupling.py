@@ -171,8 +171,9 @@ class Extrapolation(Coupling):
     by one `take` from the joint buffer (`Execution.joint`) at the first pull of a base step, when
     the step averages of the sources not yet stepped (`ahead`) are computed for all of them at
     once. A pull then fills each input block: by one `take` when all its values come from one
-    array (`ahead`, or the joint buffer for held links), else value by value, the averages of
-    sources already stepped computed at most once per source and step."""
+    array (`ahead`, or the joint buffer for held links), else by one indexed copy per array and
+    per stepped source, the averages of sources already stepped computed at most once per source
+    and step."""
 
     def __init__(self, scheme: Scheme) -> None:
         self.scheme = scheme
@@ -255,24 +256,58 @@ class Extrapolation(Coupling):
                 ahead[:] = _combined(scheme, history[:m], None, weights[m - 1])
             behind.clear()
 
+        def behind_of(src: str) -> np.ndarray:
+            """The step average of `src`, already at t_{k+1}, once per step (`_combined`'s
+            arithmetic; with two weights, into ready buffers: base + w0 (live - base) + 0)."""
+            cols, where = columns[src]
+            n = state["n"]
+            w = _weight_array(scheme, n, True)
+            if len(w) == 2 and not scheme.limited:
+                diff_b, value = behind_buffers[src]
+                base = history[0, cols]
+                np.subtract(joint[where], base, out=diff_b)
+                np.multiply(w[0], diff_b, out=diff_b)
+                np.add(base, diff_b, out=value)
+                np.add(value, 0.0, out=value)  # the empty weighted sum of the general form
+            else:
+                value = _combined(scheme, history[:n, cols], joint[where], w)
+            behind[src] = value
+            return value
+
+        behind_buffers = {src: (np.zeros(c.stop - c.start), np.zeros(c.stop - c.start))
+                          for src, (c, _w) in columns.items()}
+
+        def groups_of(name: str) -> tuple[list[tuple], list[tuple]]:
+            """The value-by-value reads of `name`, grouped: (out, array, dst, idx) from one array,
+            (out, source, dst, idx) from one stepped source's average (distinct destinations)."""
+            arrays: dict[tuple[int, int], list] = {}
+            sources: dict[tuple[int, str], list] = {}
+            for array, i, out, d, src in singles[name]:
+                if array is None:
+                    entry = sources.setdefault((id(out), src), [out, src, [], []])
+                else:
+                    entry = arrays.setdefault((id(out), id(array)), [out, array, [], []])
+                entry[2].append(d)
+                entry[3].append(i)
+            as_index = lambda e: (e[0], e[1], np.array(e[2], np.intp), np.array(e[3], np.intp))  # noqa: E731
+            return [as_index(e) for e in arrays.values()], [as_index(e) for e in sources.values()]
+
         def pull_of(name: str) -> Callable[[], None]:
             """The pull of component `name`, without arguments."""
-            block_takes, one_by_one = takes[name], singles[name]
+            block_takes = takes[name]
+            from_arrays, from_stepped = groups_of(name)
             forced, writes = ex.wiring[name].forced, ex.wiring[name].writes
 
             def pull() -> None:
                 for take, index, out in block_takes:
                     take(index, None, out, "wrap")
-                for array, i, out, d, src in one_by_one:
-                    if array is None:
-                        value = behind.get(src)
-                        if value is None:  # the source has published y_{k+1} (earlier in the order)
-                            cols, where = columns[src]
-                            recent = history[: state["n"], cols]
-                            value = behind[src] = coupled_value(scheme, recent, joint[where])
-                        out[d] = value[i]
-                    else:
-                        out[d] = array[i]
+                for out, array, dst, idx in from_arrays:
+                    out[dst] = array[idx]
+                for out, src, dst, idx in from_stepped:
+                    value = behind.get(src)
+                    if value is None:  # the source has published y_{k+1} (earlier in the order)
+                        value = behind_of(src)
+                    out[dst] = value[idx]
                 # as Execution.pull: the overrides win, then the inputs are written
                 for arr, idx, value in forced:
                     arr[idx] = value

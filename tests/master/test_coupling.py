@@ -151,3 +151,27 @@ def test_auto_is_the_midpoint_for_both_algorithms():
     assert resolve_coupling("quadratic", "jacobi") == "quadratic"
     with pytest.raises(ValueError, match="no automatic coupling"):
         resolve_coupling("auto", "newton")
+
+
+def test_gauss_seidel_averages_of_stepped_sources_are_coupled_value_bit_for_bit():
+    """The stepped-source average computed into ready buffers (harness.coupling, two weights) is the
+    general formula's value to the bit, signed zeros and magnitudes included."""
+    values = [0.0, -0.0, 1e300, -1e300, 3.0, -0.0, 5e-324, 2.5, -7.25, 1e-300]
+    log: list = []
+
+    def step(v, s, t, h):
+        s["i"] += 1
+
+    src = MockSlave("src", outputs={"y": ()}, output_fn=lambda v, s: {"y": values[s["i"] % len(values)]},
+                    step_fn=step, state={"i": 0}, log=log)
+    sink = _sink(log)
+    ex = Execution([src, sink], [Connection("src", "y", "sink", "u")], 0.1, 0.0,
+                   GaussSeidel(make_coupling("midpoint")))
+    ex.initialize(1.0)
+    ex.run(len(values) - 1)
+    seen = [u for _t, u in sink.state["seen"]]
+    for k, u in enumerate(seen):
+        hist = [np.array([values[k]])]
+        expected = coupled_value(SCHEMES["midpoint"], hist, np.array([values[k + 1]]))[0]
+        bits = np.array([u, expected]).view(np.int64)
+        assert bits[0] == bits[1], (k, u, expected)
