@@ -11,10 +11,12 @@ each master algorithm:
 
 * `harness run` as the user runs it (the CLI in a new process, every output recorded at its default
   interval into a CSV): the process's wall time over the simulated time is the real-time factor,
-  cold (the first run of that scenario and algorithm here: imports, JIT, numba's cache) and warm (a
-  second process); the CLI's own "wall time" (initialise .. terminate) is kept too;
+  cold (the first run of that scenario and algorithm here: imports, JIT, numba's cache) and warm (the
+  faster of two more processes); the CLI's own "wall time" (initialise .. terminate) is kept too;
 * in this process, `run_scenario` with the same options (the CLI's own parser builds them, so
-  `--harness-args` reach both): 10 steps to warm the process, a warm run's wall per step, then an
+  `--harness-args` reach both): 10 steps to warm the process, the faster of two warm runs, the wall
+  per step of the stepping alone (the difference to the faster of two runs to half the stop time,
+  over the steps between: initialisation and the first loads cancel), then an
   instrumented run (its proxies' measured cost per call removed): the share of
   the wall time inside each FMU type (summed over its instances), in the recorder, in other
   observers, and in the master (the rest); see bench/cosim_timing.py;
@@ -155,6 +157,13 @@ def breakdown(archive: Path, algorithm: str, stop: float | None, step: float | N
     return out
 
 
+def _fastest(runs) -> dict:
+    """The run of the least process wall time (a failed one if all failed)."""
+    runs = list(runs)
+    ok = [r for r in runs if "process_wall" in r]
+    return min(ok, key=lambda r: r["process_wall"]) if ok else runs[0]
+
+
 def _engine(res: EngineTime | str) -> dict:
     if isinstance(res, str):
         return {"error": res}
@@ -167,14 +176,19 @@ def bench_scenario(archive: Path, algorithms: Sequence[str], stop: float | None,
     entry: dict = {"scenario": name, "load_start": _load(), "algorithms": {}}
     for algorithm in algorithms:
         row: dict = {"cli_cold": run_cli(archive, algorithm, stop, step, extra),
-                     "cli_warm": run_cli(archive, algorithm, stop, step, extra)}
+                     "cli_warm": _fastest(run_cli(archive, algorithm, stop, step, extra) for _ in range(2))}
         cold = row["cli_cold"]  # warm this process (imports, JIT, caches) over a few steps:
         short = cold["start"] + 10 * cold["step"] if "step" in cold else stop
         run_in_process(archive, algorithm, short, step, extra)
-        warm = run_in_process(archive, algorithm, stop, step, extra)
+        warm = min((run_in_process(archive, algorithm, stop, step, extra) for _ in range(2)),
+                   key=lambda r: r.wall_time)
         entry.update(step=warm.step, start=warm.start_time, stop=warm.end_time, n_steps=warm.steps_done,
                      columns=len(warm.columns) - 1, rows=warm.rows)
-        row["in_process"] = {"wall": warm.wall_time}
+        half_stop = warm.start_time + (warm.steps_done // 2) * warm.step
+        half = min((run_in_process(archive, algorithm, half_stop, step, extra) for _ in range(2)),
+                   key=lambda r: r.wall_time)
+        stepping = (warm.wall_time - half.wall_time) / max(warm.steps_done - half.steps_done, 1)
+        row["in_process"] = {"wall": warm.wall_time, "per_step": stepping}
         row["breakdown"] = breakdown(archive, algorithm, stop, step, extra)
         entry["algorithms"][algorithm] = row
         print_row(entry, algorithm, row)

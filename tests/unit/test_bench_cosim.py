@@ -58,7 +58,7 @@ def test_cells_from_a_hand_made_result():
     # real-time factor = process wall / 0.1 s; 0.2 s / 1000 steps; shares of 0.2 s (the guard's
     # 0.05 % is below the 0.5 % shown); libcosim: the warm process's 0.5 s against its 2.0 s, the warm
     # harness run's own 0.2 s against its 0.4 s of stepping
-    assert row == ["s", "0.0001 s", "jacobi", "10.00 / 5.00", "200 us",
+    assert row == ["s", "0.0001 s", "jacobi", "10.00 / 5.00", "200 us (2.00)",
                    "HydraulicActuator 50 %, recorder 10 %, master 40 %", "2.00 s (0.25); 0.40 s (0.50)",
                    "failed", "3.2"]
     text = markdown_table(_hand_made())
