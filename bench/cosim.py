@@ -14,8 +14,8 @@ each master algorithm:
   cold (the first run of that scenario and algorithm here: imports, JIT, numba's cache) and warm (the
   faster of two more processes); the CLI's own "wall time" (initialise .. terminate) is kept too;
 * in this process, `run_scenario` with the same options (the CLI's own parser builds them, so
-  `--harness-args` reach both): 10 steps to warm the process, the faster of two warm runs, the wall
-  per step of the stepping alone (the difference to the faster of two runs to half the stop time,
+  `--harness-args` reach both): 10 steps to warm the process, the fastest of three warm runs, the wall
+  per step of the stepping alone (the difference to the fastest of three runs to half the stop time,
   over the steps between: initialisation and the first loads cancel), then an
   instrumented run (its proxies' measured cost per call removed): the share of
   the wall time inside each FMU type (summed over its instances), in the recorder, in other
@@ -180,12 +180,12 @@ def bench_scenario(archive: Path, algorithms: Sequence[str], stop: float | None,
         cold = row["cli_cold"]  # warm this process (imports, JIT, caches) over a few steps:
         short = cold["start"] + 10 * cold["step"] if "step" in cold else stop
         run_in_process(archive, algorithm, short, step, extra)
-        warm = min((run_in_process(archive, algorithm, stop, step, extra) for _ in range(2)),
+        warm = min((run_in_process(archive, algorithm, stop, step, extra) for _ in range(3)),
                    key=lambda r: r.wall_time)
         entry.update(step=warm.step, start=warm.start_time, stop=warm.end_time, n_steps=warm.steps_done,
                      columns=len(warm.columns) - 1, rows=warm.rows)
         half_stop = warm.start_time + (warm.steps_done // 2) * warm.step
-        half = min((run_in_process(archive, algorithm, half_stop, step, extra) for _ in range(2)),
+        half = min((run_in_process(archive, algorithm, half_stop, step, extra) for _ in range(3)),
                    key=lambda r: r.wall_time)
         stepping = (warm.wall_time - half.wall_time) / max(warm.steps_done - half.steps_done, 1)
         row["in_process"] = {"wall": warm.wall_time, "per_step": stepping}
