@@ -15,8 +15,8 @@ each master algorithm:
   faster of two more processes); the CLI's own "wall time" (initialise .. terminate) is kept too;
 * in this process, `run_scenario` with the same options (the CLI's own parser builds them, so
   `--harness-args` reach both): 10 steps to warm the process, the fastest of three warm runs, the wall
-  per step of the stepping alone (the difference to the fastest of three runs to half the stop time,
-  over the steps between: initialisation and the first loads cancel), then an
+  per step of the stepping alone (from the end of the initialisation to the run's return, over the
+  steps; the fastest of the three), then an
   instrumented run (its proxies' measured cost per call removed): the share of
   the wall time inside each FMU type (summed over its instances), in the recorder, in other
   observers, and in the master (the rest); see bench/cosim_timing.py;
@@ -36,7 +36,9 @@ figures from a busy machine are not comparable. `--json FILE` writes everything 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
 import os
 import platform
 import re
@@ -122,15 +124,17 @@ def run_options(archive: Path, algorithm: str, output: Path, stop: float | None,
 
 def run_in_process(archive: Path, algorithm: str, stop: float | None, step: float | None,
                    extra: Sequence[str], timers: Timers | None = None):
-    """`run_scenario` as the CLI calls it, `timers` installed if given."""
+    """`run_scenario` as the CLI calls it, `timers` installed if given; the result gets `stepping`,
+    the wall time from the end of the initialisation to the return (s)."""
     from harness.run import run_scenario
 
+    stamp: list[float] = []
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmp:
         options = run_options(archive, algorithm, Path(tmp) / "out.csv", stop, step, extra)
-        if timers is None:
-            return run_scenario(archive, options)
-        with timers.installed():
-            return run_scenario(archive, options)
+        with timers.installed() if timers is not None else contextlib.nullcontext():
+            result = run_scenario(archive, options, on_initialized=lambda: stamp.append(time.perf_counter()))
+        result.stepping = time.perf_counter() - stamp[0] if stamp else math.nan
+        return result
 
 
 def breakdown(archive: Path, algorithm: str, stop: float | None, step: float | None,
@@ -180,14 +184,11 @@ def bench_scenario(archive: Path, algorithms: Sequence[str], stop: float | None,
         cold = row["cli_cold"]  # warm this process (imports, JIT, caches) over a few steps:
         short = cold["start"] + 10 * cold["step"] if "step" in cold else stop
         run_in_process(archive, algorithm, short, step, extra)
-        warm = min((run_in_process(archive, algorithm, stop, step, extra) for _ in range(3)),
-                   key=lambda r: r.wall_time)
+        runs = [run_in_process(archive, algorithm, stop, step, extra) for _ in range(3)]
+        warm = min(runs, key=lambda r: r.wall_time)
         entry.update(step=warm.step, start=warm.start_time, stop=warm.end_time, n_steps=warm.steps_done,
                      columns=len(warm.columns) - 1, rows=warm.rows)
-        half_stop = warm.start_time + (warm.steps_done // 2) * warm.step
-        half = min((run_in_process(archive, algorithm, half_stop, step, extra) for _ in range(3)),
-                   key=lambda r: r.wall_time)
-        stepping = (warm.wall_time - half.wall_time) / max(warm.steps_done - half.steps_done, 1)
+        stepping = min(r.stepping for r in runs) / max(warm.steps_done, 1)
         row["in_process"] = {"wall": warm.wall_time, "per_step": stepping}
         row["breakdown"] = breakdown(archive, algorithm, stop, step, extra)
         entry["algorithms"][algorithm] = row
