@@ -23,7 +23,7 @@ masters) such an output lags its inputs by a step under Jacobi (a step of delay 
 loop), and under Gauss-Seidel with an averaging coupling it is the law at the step average its
 doStep saw. (Re-reading under Gauss-Seidel right after the component's own publish, so that the
 later components of the same sweep see it, was measured too: no change on the force scenarios, the
-rate scheme's error at 1e-3 s 4.8 -> 8.5 um; README "Accuracy".)
+rate scheme's error at 1e-3 s 4.8 -> 8.5 um.)
 
 A component with decimation N steps at base steps k with k % N == 0, from t_k over N*h, and
 publishes at the end of its step, i.e. during base step k with (k + 1) % N == 0.
