@@ -30,6 +30,16 @@ def _direct_inputs(var: VarInfo, inputs: Sequence[str]) -> tuple[str, ...]:
     return tuple(d for d in var.depends_on if d in inputs)
 
 
+def _feeds_through(c: Connection, dst: Slave) -> bool:
+    """True when connection `c` ends at an input of `dst` that an output of `dst` depends on
+    directly (a self-link does not count)."""
+    if c.src == c.dst:
+        return False
+    inputs = [v.name for v in dst.variables.values() if v.causality == "input"]
+    outputs = [v for v in dst.variables.values() if v.causality == "output"]
+    return any(c.dst_var in _direct_inputs(v, inputs) for v in outputs)
+
+
 def find_algebraic_loops(slaves: Sequence[Slave], connections: Sequence[Connection]) -> list[list[str]]:
     """Cycles of direct dependencies, each as the list of `component.variable` nodes on it."""
     graph: dict[str, list[str]] = {}
@@ -129,11 +139,7 @@ def gauss_seidel_order(slaves: Sequence[Slave], connections: Sequence[Connection
     decl = {s.name: i for i, s in enumerate(slaves)}
     edges: dict[str, set[str]] = {s.name: set() for s in slaves}
     for c in connections:
-        dst = by_name[c.dst]
-        inputs = [v.name for v in dst.variables.values() if v.causality == "input"]
-        if c.src != c.dst and any(
-            c.dst_var in _direct_inputs(v, inputs) for v in dst.variables.values() if v.causality == "output"
-        ):
+        if _feeds_through(c, by_name[c.dst]):
             edges[c.src].add(c.dst)
     # condense cycles of the component graph, then Kahn with declaration priority
     sccs = _strongly_connected({k: sorted(v) for k, v in edges.items()})
@@ -166,12 +172,6 @@ def feedthrough_order(slaves: Sequence[Slave], connections: Sequence[Connection]
     Gauss-Seidel refuses it)."""
     by_name = {s.name: s for s in slaves}
     on_loop = {n.split(".", 1)[0] for loop in find_algebraic_loops(slaves, connections) for n in loop}
-    fed: set[str] = set()
-    for c in connections:
-        dst = by_name[c.dst]
-        inputs = [v.name for v in dst.variables.values() if v.causality == "input"]
-        outputs = [v for v in dst.variables.values() if v.causality == "output"]
-        if c.src != c.dst and any(c.dst_var in _direct_inputs(v, inputs) for v in outputs):
-            fed.add(c.dst)
+    fed = {c.dst for c in connections if _feeds_through(c, by_name[c.dst])}
     acyclic = [c for c in connections if c.src not in on_loop and c.dst not in on_loop]
     return [n for n in gauss_seidel_order(slaves, acyclic) if n in fed - on_loop]

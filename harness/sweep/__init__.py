@@ -20,7 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from harness.coupling import DEFAULT_COUPLING
 from harness.errors import HarnessError
+from harness.master import DEFAULT_FEEDTHROUGH
 from harness.signals import RunInterruptedError
 from harness.sweep.plan import ArchiveInfo, PlannedVariant, inspect_archive, plan_variants
 from harness.sweep.runner import METRIC_COLUMNS, run_task
@@ -95,8 +97,8 @@ def run_sweep(
     retry_failed: bool = False,
     progress: bool = True,
     algorithm: str = "gauss-seidel",
-    coupling: str = "auto",
-    feedthrough: str = "resolve",
+    coupling: str = DEFAULT_COUPLING,
+    feedthrough: str = DEFAULT_FEEDTHROUGH,
     ship_archive: bool | None = None,
     restart_after_fatal: bool = True,
     connect_timeout: float = 10.0,

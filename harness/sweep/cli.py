@@ -64,8 +64,11 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     p.add_argument("--save-traces", action="store_true", help="also write each variant's trajectory CSV")
     p.add_argument("--retry-failed", action="store_true", help="rerun the variants stored as failed")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
-    p.add_argument("--coupling", default="auto", help="input coupling, as harness run --coupling")
-    p.add_argument("--feedthrough", choices=("resolve", "off"), default="resolve",
+    from harness.coupling import DEFAULT_COUPLING
+    from harness.master import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
+
+    p.add_argument("--coupling", default=DEFAULT_COUPLING, help="input coupling, as harness run --coupling")
+    p.add_argument("--feedthrough", choices=FEEDTHROUGH_MODES, default=DEFAULT_FEEDTHROUGH,
                    help="feed-through resolution, as harness run --feedthrough")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)

@@ -8,8 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from harness.coupling import DEFAULT_COUPLING
 from harness.errors import HarnessError
-from harness.master import VarInfo
+from harness.master import DEFAULT_FEEDTHROUGH, VarInfo
 from harness.sweep.runner import ArchiveRef, VariantTask, archive_bytes, digest_of
 from harness.sweep.spec import EXPERIMENT_KEYS, SweepSpec, Value, canonical, variant_key
 
@@ -130,8 +131,9 @@ def _experiment(values: dict[str, Value], key: str, default: float | None, where
 
 
 def plan_variants(spec: SweepSpec, info: ArchiveInfo, sets: list[str] | None = None,
-                  save_traces: bool = False, algorithm: str = "gauss-seidel", coupling: str = "auto",
-                  feedthrough: str = "resolve") -> list[PlannedVariant]:
+                  save_traces: bool = False, algorithm: str = "gauss-seidel",
+                  coupling: str = DEFAULT_COUPLING,
+                  feedthrough: str = DEFAULT_FEEDTHROUGH) -> list[PlannedVariant]:
     """Every variant of `spec` on `info`, names and values checked; duplicates (same key) dropped."""
     from harness.validate import check_experiment, decimations  # noqa: F401  (checked in the task too)
 

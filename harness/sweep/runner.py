@@ -32,7 +32,9 @@ from typing import Any
 import numpy as np
 
 from fmus.common.vocabulary import PLATFORM, SETPOINT
+from harness.coupling import DEFAULT_COUPLING
 from harness.errors import HarnessError
+from harness.master import DEFAULT_FEEDTHROUGH
 from harness.metrics import POSE_AXES as METRIC_AXES
 from harness.metrics import is_pose_column, pose_step_metrics
 
@@ -64,8 +66,8 @@ class VariantTask:
     step: float
     trace: bool = False
     algorithm: str = "gauss-seidel"
-    coupling: str = "auto"  # harness.coupling.COUPLINGS
-    feedthrough: str = "resolve"  # harness.master.FEEDTHROUGH_MODES
+    coupling: str = DEFAULT_COUPLING  # harness.coupling.COUPLINGS
+    feedthrough: str = DEFAULT_FEEDTHROUGH  # harness.master.FEEDTHROUGH_MODES
 
 
 @dataclass
