@@ -22,12 +22,13 @@ from typing import Any
 
 from harness.coupling import DEFAULT_COUPLING
 from harness.errors import HarnessError
+from harness.folder_lock import folder_lock
 from harness.master import DEFAULT_FEEDTHROUGH
 from harness.signals import RunInterruptedError
 from harness.sweep.plan import ArchiveInfo, PlannedVariant, inspect_archive, plan_variants
 from harness.sweep.runner import METRIC_COLUMNS, run_task
-from harness.sweep.spec import EXPERIMENT_KEYS, SweepSpec, load_spec
-from harness.sweep.store import ResultStore, read_results, write_parquet
+from harness.sweep.spec import EXPERIMENT_KEYS, MASTER_OPTIONS, SweepSpec, load_spec
+from harness.sweep.store import RESULTS_CSV, ResultStore, read_results, stored_columns, write_parquet
 
 __all__ = ["SweepResult", "run_sweep", "load_spec"]
 
@@ -66,7 +67,7 @@ def _columns(spec: SweepSpec, planned: Sequence[PlannedVariant]) -> list[str]:
     params = [n for n in spec.parameter_names() if n not in EXPERIMENT_KEYS]
     params += [n for p in planned for n in p.values if n not in params]
     labels = [c for c in labels if c not in params]
-    return ["key", "scenario", *labels, *params, "stop_time", "step", "status", "error",
+    return ["key", "scenario", *labels, *params, "stop_time", "step", *MASTER_OPTIONS, "status", "error",
             *METRIC_COLUMNS, *RUN_COLUMNS]
 
 
@@ -154,53 +155,56 @@ def run_sweep(
     columns = _columns(spec, planned)
     if len(infos) > 1 and "scenario" not in columns:  # pragma: no cover - always present
         columns.insert(1, "scenario")
-    t0 = time.perf_counter()
-    store = ResultStore(out_dir, columns)
-    _write_manifest(out_dir, spec, infos, log)
-    done = store.done(retry_failed)
-    pending = [p for p in planned if p.key not in done]
-    n_skipped = len(planned) - len(pending)
-    if n_skipped:
-        log(f"resuming: {n_skipped} of {len(planned)} variants already stored in {store.path}, "
-            f"{len(pending)} to run")
-    by_scenario = {i.ref.scenario: i for i in infos}
-    n_workers = 0
-    t_run = time.perf_counter()
-    try:
-        if pending:
-            if workers == 0 and scheduler is None:
-                n_workers = 1
-                _run_serial(pending, by_scenario, store, out_dir, save_traces, progress, len(planned),
-                            n_skipped)
-            else:
-                n_workers = _run_dask(pending, by_scenario, store, out_dir, save_traces, progress,
-                                      len(planned), n_skipped, workers, scheduler,
-                                      scheduler is not None if ship_archive is None else ship_archive,
-                                      restart_after_fatal, connect_timeout, log)
-    except (KeyboardInterrupt, RunInterruptedError):
-        store.close()
-        stored = len(store.done())
-        log(f"interrupted: {stored} of {len(planned)} variants stored in {store.path}; "
-            "rerun the same command to run the rest")
-        raise
-    finally:
-        store.close()
-    run_time = time.perf_counter() - t_run
-    wall = time.perf_counter() - t0
-    keys = {p.key for p in planned}
-    rows = [r for r in read_results(store.path) if r["key"] in keys]
-    parquet = write_parquet(store.path, NUMERIC_METRICS)
-    dims, order = _heat_map_dims(spec)
-    label_cols = [c for c in columns[2:columns.index("stop_time")]]
-    if len(infos) > 1:
-        label_cols = ["scenario", *label_cols]
-    text = summary_text(rows, metric, label_cols, len(planned), n_skipped)
-    maps = _heat_maps(spec, rows, dims, order, metric, out_dir, [i.ref.scenario for i in infos])
-    (out_dir / "summary.txt").write_text(text + "\n", encoding="utf-8")
-    ran = [r for r in rows if r["key"] in {p.key for p in pending}]
-    return SweepResult(out_dir, store.path, parquet, len(planned), n_skipped, len(ran),
-                       sum(r["status"] == "ok" for r in rows), sum(r["status"] != "ok" for r in rows),
-                       wall, n_workers, run_time, text, maps, rows)
+    master = {"algorithm": algorithm, "coupling": coupling, "feedthrough": feedthrough}
+    with folder_lock(out_dir, "harness sweep", log=log) as lock:
+        t0 = time.perf_counter()
+        _check_store_format(out_dir / RESULTS_CSV)
+        store = ResultStore(out_dir, columns, lock)
+        _write_manifest(out_dir, spec, infos, master, log)
+        done = store.done(retry_failed)
+        pending = [p for p in planned if p.key not in done]
+        n_skipped = len(planned) - len(pending)
+        if n_skipped:
+            log(f"resuming: {n_skipped} of {len(planned)} variants already stored in {store.path}, "
+                f"{len(pending)} to run")
+        by_scenario = {i.ref.scenario: i for i in infos}
+        n_workers = 0
+        t_run = time.perf_counter()
+        try:
+            if pending:
+                if workers == 0 and scheduler is None:
+                    n_workers = 1
+                    _run_serial(pending, by_scenario, store, out_dir, save_traces, progress, len(planned),
+                                n_skipped)
+                else:
+                    n_workers = _run_dask(pending, by_scenario, store, out_dir, save_traces, progress,
+                                          len(planned), n_skipped, workers, scheduler,
+                                          scheduler is not None if ship_archive is None else ship_archive,
+                                          restart_after_fatal, connect_timeout, log)
+        except (KeyboardInterrupt, RunInterruptedError):
+            store.close()
+            stored = len(store.done())
+            log(f"interrupted: {stored} of {len(planned)} variants stored in {store.path}; "
+                "rerun the same command to run the rest")
+            raise
+        finally:
+            store.close()
+        run_time = time.perf_counter() - t_run
+        wall = time.perf_counter() - t0
+        keys = {p.key for p in planned}
+        rows = [r for r in read_results(store.path) if r["key"] in keys]
+        parquet = write_parquet(store.path, NUMERIC_METRICS)
+        dims, order = _heat_map_dims(spec)
+        label_cols = [c for c in columns[2:columns.index("stop_time")]]
+        if len(infos) > 1:
+            label_cols = ["scenario", *label_cols]
+        text = summary_text(rows, metric, label_cols, len(planned), n_skipped)
+        maps = _heat_maps(spec, rows, dims, order, metric, out_dir, [i.ref.scenario for i in infos])
+        (out_dir / "summary.txt").write_text(text + "\n", encoding="utf-8")
+        ran = [r for r in rows if r["key"] in {p.key for p in pending}]
+        return SweepResult(out_dir, store.path, parquet, len(planned), n_skipped, len(ran),
+                           sum(r["status"] == "ok" for r in rows), sum(r["status"] != "ok" for r in rows),
+                           wall, n_workers, run_time, text, maps, rows)
 
 
 def summary_text(rows: list[dict[str, str]], metric: str, label_cols: list[str], n: int, skipped: int) -> str:
@@ -231,7 +235,18 @@ def _heat_maps(spec: SweepSpec, rows: list[dict[str, str]], dims: list[str], ord
     return maps
 
 
-def _write_manifest(out_dir: Path, spec: SweepSpec, infos: list[ArchiveInfo], log: Any) -> None:
+def _check_store_format(path: Path) -> None:
+    """Refuse to resume into rows whose keys do not name the master options (an older sweep's)."""
+    header = stored_columns(path)
+    if header is not None and not all(c in header for c in MASTER_OPTIONS):
+        raise HarnessError("the stored rows come from an earlier harness sweep whose keys do not include "
+                           "the master options (algorithm, coupling, feed-through), so they cannot be "
+                           "resumed; the folder stays readable: choose another --out (or move "
+                           "results.csv aside) to run this sweep", str(path))
+
+
+def _write_manifest(out_dir: Path, spec: SweepSpec, infos: list[ArchiveInfo], master: dict[str, str],
+                    log: Any) -> None:
     path = out_dir / "sweep.json"
     archives = {i.ref.scenario: {"path": i.ref.path, "sha256": i.ref.digest} for i in infos}
     if path.exists():
@@ -244,7 +259,8 @@ def _write_manifest(out_dir: Path, spec: SweepSpec, infos: list[ArchiveInfo], lo
             if prev and prev.get("sha256") != entry["sha256"]:
                 log(f"warning: archive {name} changed since earlier rows were stored in {out_dir} "
                     "(stored variants are still skipped; use another --out for a fresh sweep)")
-    manifest = {"spec": str(spec.path), "name": spec.name, "mode": spec.mode, "archives": archives}
+    manifest = {"spec": str(spec.path), "name": spec.name, "mode": spec.mode, "archives": archives,
+                "master": master}
     path.write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
 
 

@@ -12,7 +12,7 @@ from harness.coupling import DEFAULT_COUPLING
 from harness.errors import HarnessError
 from harness.master import DEFAULT_FEEDTHROUGH, VarInfo
 from harness.sweep.runner import ArchiveRef, VariantTask, archive_bytes, digest_of
-from harness.sweep.spec import EXPERIMENT_KEYS, SweepSpec, Value, canonical, variant_key
+from harness.sweep.spec import EXPERIMENT_KEYS, MASTER_OPTIONS, SweepSpec, Value, canonical, variant_key
 
 
 @dataclass
@@ -39,7 +39,8 @@ class PlannedVariant:
 
     def row(self) -> dict[str, Any]:
         return {"key": self.key, "scenario": self.scenario, **self.labels, **self.values,
-                "stop_time": self.task.stop_time, "step": self.task.step}
+                "stop_time": self.task.stop_time, "step": self.task.step,
+                **{k: getattr(self.task, k) for k in MASTER_OPTIONS}}
 
 
 def scenario_name(path: Path) -> str:
@@ -157,7 +158,8 @@ def plan_variants(spec: SweepSpec, info: ArchiveInfo, sets: list[str] | None = N
         step = _experiment(merged, "step", info.step, where)
         if not stop > info.start:
             raise HarnessError(f"stop_time {stop:g} is not after the start time {info.start:g}", where)
-        key = variant_key(canonical(info.ref.scenario, params, stop, step))
+        master = {"algorithm": algorithm, "coupling": coupling, "feedthrough": feedthrough}
+        key = variant_key(canonical(info.ref.scenario, params, stop, step, master))
         if key in seen:
             continue
         seen.add(key)

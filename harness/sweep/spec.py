@@ -327,13 +327,20 @@ def load_spec(path: Path | str) -> SweepSpec:
 
 
 # ------------------------------------------------------------------------------------ keys
-def canonical(scenario: str, parameters: dict[str, Value], stop_time: float, step: float) -> dict[str, Any]:
-    """The canonical variant dict (values already coerced to the FMU variable types)."""
+#: The master options of a variant: part of its key and columns of its results row.
+MASTER_OPTIONS = ("algorithm", "coupling", "feedthrough")
+
+
+def canonical(scenario: str, parameters: dict[str, Value], stop_time: float, step: float,
+              master: dict[str, str]) -> dict[str, Any]:
+    """The canonical variant dict (values already coerced to the FMU variable types); `master`
+    holds the master options (`MASTER_OPTIONS`: algorithm, coupling, feed-through mode)."""
     return {
         "scenario": scenario,
         "parameters": {k: parameters[k] for k in sorted(parameters)},
         "stop_time": float(stop_time),
         "step": float(step),
+        "master": {k: str(master[k]) for k in MASTER_OPTIONS},
     }
 
 

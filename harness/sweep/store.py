@@ -4,8 +4,13 @@
 end). A row's `key` is the stable hash of its canonical variant dict (`spec.variant_key`); a rerun
 of the same sweep reads the stored keys and runs only the others. The file survives interruption:
 every row is written with one `write` + `flush` (+ `fsync`), and a torn last line left by a kill
-is dropped when the store is opened again. If a variant is stored twice (`--retry-failed`), the last
-row wins; the file is compacted when the sweep ends.
+is dropped when the store is opened again.
+
+One row per key: if a key is stored twice (`--retry-failed`; or two writers appending at once,
+which the folder lock of `harness.folder_lock` prevents but a lock lost on a shared file system
+could not), the last row of that key in the file wins. The file is compacted to one row per key
+when the store is opened and again when it is closed; the closing compaction re-reads the file
+from disk (not this process's memory), so rows another writer appended are kept, not dropped.
 """
 
 from __future__ import annotations
@@ -44,8 +49,11 @@ def _line(columns: Sequence[str], row: dict[str, Any]) -> str:
 class ResultStore:
     """Append-only CSV of result rows keyed by `key`."""
 
-    def __init__(self, out_dir: Path, columns: Sequence[str]) -> None:
+    def __init__(self, out_dir: Path, columns: Sequence[str], lock: Any = None) -> None:
+        """Open (or create) `out_dir/results.csv`; `lock` (a `harness.folder_lock.FolderLock`) is
+        checked before every append, so a writer that lost its lock stops instead of interleaving."""
         self.out_dir = Path(out_dir)
+        self.lock = lock
         self.path = self.out_dir / RESULTS_CSV
         try:
             self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -60,8 +68,9 @@ class ResultStore:
             header, rows, torn = existing
             merged = header + [c for c in self.columns if c not in header]
             self.columns = merged
-            if merged != header or torn:
-                self._rewrite(rows)
+            if merged != header or torn or self._duplicates:
+                self._rewrite(self.rows.values())
+                self._duplicates = False
         else:
             with open(self.path, "w", encoding="utf-8", newline="") as f:
                 f.write(_line(self.columns, {c: c for c in self.columns}))
@@ -114,27 +123,77 @@ class ResultStore:
 
     def append(self, row: dict[str, Any]) -> None:
         """Write one row now (one write, flush and fsync)."""
-        if row["key"] in self.rows:
-            self._duplicates = True
+        if self.lock is not None:
+            self.lock.check()
         self._file.write(_line(self.columns, row))
         self._file.flush()
         os.fsync(self._file.fileno())
         self.rows[row["key"]] = {c: _cell(row.get(c)) for c in self.columns}
 
     def close(self) -> None:
-        """Close the file; compact it if a key was stored twice (the last row wins)."""
+        """Close the file and compact it to one row per key (re-read from disk; the last row wins)."""
         if self._file.closed:
             return
         self._file.close()
-        if self._duplicates:
-            self._rewrite(self.rows.values())
-            self._duplicates = False
+        self._duplicates = False
+        compact(self.path)
 
     def __enter__(self) -> ResultStore:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def compact(path: Path) -> int:
+    """Rewrite a results CSV with one row per key (the last row of a key wins, at the place of its
+    first row; torn or misaligned lines dropped); returns the number of lines dropped (0: untouched)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return 0
+    lines = text.splitlines(keepends=True)
+    if not lines:
+        return 0
+    if not text.endswith("\n"):
+        lines = lines[:-1]
+    reader = csv.reader(lines)
+    header = next(reader, None)
+    if header is None or "key" not in header:
+        return 0
+    rows: dict[str, dict[str, str]] = {}
+    n = 0
+    for values in reader:
+        n += 1
+        if len(values) == len(header):
+            row = dict(zip(header, values, strict=True))
+            rows[row["key"]] = row
+    dropped = n - len(rows) + (len(text.splitlines()) - len(lines))
+    if dropped == 0:
+        return 0
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as f:
+        f.write(_line(header, {c: c for c in header}))
+        for row in rows.values():
+            f.write(_line(header, row))
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return dropped
+
+
+def stored_columns(path: Path) -> list[str] | None:
+    """The header of a results CSV that holds at least one row (None: no file or no rows)."""
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            first = next(reader, None)
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise HarnessError(f"cannot read the stored results: {err}", str(path)) from None
+    return header if header and first else None
 
 
 def read_results(path: Path) -> list[dict[str, str]]:

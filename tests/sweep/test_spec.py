@@ -38,12 +38,22 @@ label = "high"
                       "platform.y0": 0.2}
 
 
+MASTER = {"algorithm": "gauss-seidel", "coupling": "auto", "feedthrough": "resolve"}
+
+
 def test_variant_key_is_stable_and_order_free() -> None:
-    a = variant_key(canonical("s", {"a.x": 1.0, "b.y": 2}, 1.0, 1e-3))
-    b = variant_key(canonical("s", {"b.y": 2, "a.x": 1.0}, 1, 0.001))
+    a = variant_key(canonical("s", {"a.x": 1.0, "b.y": 2}, 1.0, 1e-3, MASTER))
+    b = variant_key(canonical("s", {"b.y": 2, "a.x": 1.0}, 1, 0.001, dict(reversed(MASTER.items()))))
     assert a == b and len(a) == 16
-    assert a != variant_key(canonical("s", {"a.x": 1.0, "b.y": 3}, 1.0, 1e-3))
-    assert a != variant_key(canonical("t", {"a.x": 1.0, "b.y": 2}, 1.0, 1e-3))
+    assert a != variant_key(canonical("s", {"a.x": 1.0, "b.y": 3}, 1.0, 1e-3, MASTER))
+    assert a != variant_key(canonical("t", {"a.x": 1.0, "b.y": 2}, 1.0, 1e-3, MASTER))
+
+
+@pytest.mark.parametrize(("option", "value"), [("algorithm", "jacobi"), ("coupling", "zoh"),
+                                               ("feedthrough", "off")])
+def test_variant_key_names_the_master_options(option: str, value: str) -> None:
+    a = variant_key(canonical("s", {"a.x": 1.0}, 1.0, 1e-3, MASTER))
+    assert a != variant_key(canonical("s", {"a.x": 1.0}, 1.0, 1e-3, {**MASTER, option: value}))
 
 
 @pytest.mark.parametrize(("text", "message"), [

@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 from sweep_support import write_spec
 
+from harness.coupling import DEFAULT_COUPLING
+from harness.master import DEFAULT_FEEDTHROUGH
 from harness.sweep import run_sweep
 from harness.sweep.spec import canonical, variant_key
 
@@ -48,7 +50,11 @@ def test_grid_sweep_on_two_workers(tmp_path: Path, toy_ssp: Path, scheduler: str
     for r in rows:
         wn, zeta = float(r["platform.wn"]), float(r["platform.zeta"])
         assert r["status"] == "ok" and r["axis"] == "y"
-        expected = canonical("toy", {"platform.wn": wn, "platform.zeta": zeta}, 0.6, 1e-3)
+        expected = canonical("toy", {"platform.wn": wn, "platform.zeta": zeta}, 0.6, 1e-3,
+                             {"algorithm": "gauss-seidel", "coupling": DEFAULT_COUPLING,
+                              "feedthrough": DEFAULT_FEEDTHROUGH})
+        assert (r["algorithm"], r["coupling"], r["feedthrough"]) == (
+            "gauss-seidel", DEFAULT_COUPLING, DEFAULT_FEEDTHROUGH)
         assert r["key"] == variant_key(expected)
         # overshoot of a 2nd-order system, exact up to the sampling of the peak and the O(h^2) midpoint
         # rule (at 0.6 s the response is within 1e-4 of its final value, so measuring the overshoot
