@@ -292,8 +292,8 @@ class FolderLock:
         seen = self._read()
         if seen is None or seen[0] is None or seen[0].token != self.holder.token:
             now = seen[0].describe() if seen and seen[0] else "nobody"
-            self.lost = f"the lock of {self.folder} was taken over by {now}"
-            self.log(f"warning: {self.lost}")
+            self.lost = f"its lock was taken over by {now}"
+            self.log(f"warning: {self.folder}: {self.lost}")
             return False
         with contextlib.suppress(OSError):
             os.utime(self.path)

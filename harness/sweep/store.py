@@ -125,6 +125,15 @@ class ResultStore:
         """Write one row now (one write, flush and fsync)."""
         if self.lock is not None:
             self.lock.check()
+        try:
+            replaced = os.stat(self.path).st_ino != os.fstat(self._file.fileno()).st_ino
+        except FileNotFoundError:
+            replaced = True
+        if replaced:  # compacted by another writer: append to the file of record, not the old inode
+            self._file.close()
+            self._file = open(self.path, "a", encoding="utf-8", newline="")  # noqa: SIM115
+            if self._file.tell() == 0:
+                self._file.write(_line(self.columns, {c: c for c in self.columns}))
         self._file.write(_line(self.columns, row))
         self._file.flush()
         os.fsync(self._file.fileno())
