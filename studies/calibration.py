@@ -29,6 +29,7 @@ import argparse
 import csv
 import json
 import math
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -398,7 +399,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2, help="Dask workers (0: serial, no Dask)")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
-    result = run_study(args.out, args.samples, args.candidates, args.workers)
+    from harness.errors import HarnessError
+    from harness.folder_lock import folder_lock
+
+    try:
+        with folder_lock(args.out, "studies.calibration"):  # one writer of the folder at a time
+            result = run_study(args.out, args.samples, args.candidates, args.workers)
+    except HarnessError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     print(result["table"])
     print(f"linear map: {result['samples']} points, {result['in_region']} within 10 % of {TARGET} s "
           f"({result['map_s']:.0f} s); c alone: {result['c_star']:.4g} N.s/m; "

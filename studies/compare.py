@@ -70,8 +70,17 @@ def compare(
     stop_time: float | None = None,
 ) -> list[SchemeResult]:
     """Run every archive, write `<scenario>.csv`, `comparison.csv` and `comparison.png` into out_dir.
-    With `stop_time` every scenario runs to that time and the figure shares one time axis."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    With `stop_time` every scenario runs to that time and the figure shares one time axis. One
+    writer of out_dir at a time (`harness.folder_lock`): another is refused in one line."""
+    from harness.folder_lock import folder_lock
+
+    with folder_lock(out_dir, "harness compare"):
+        return _compare(archives, out_dir, step, algorithm, interval, sets, progress, stop_time)
+
+
+def _compare(archives: Sequence[Path], out_dir: Path, step: float | None, algorithm: str,
+             interval: float | None, sets: Sequence[str], progress: bool,
+             stop_time: float | None) -> list[SchemeResult]:
     results = []
     for archive in archives:
         name = scenario_name(Path(archive))

@@ -135,7 +135,8 @@ def _table(rows: list[dict]) -> dict[str, np.ndarray]:
 
 
 def run(opts: Options, log: Callable[[str], None] | None = None) -> dict:
-    """The study; returns what study.json records."""
+    """The study (one writer of `opts.out` at a time: `harness.folder_lock`); returns what study.json
+    records."""
     log = log or (lambda text: print(text, file=sys.stderr, flush=True))
     if opts.poses < 1 or opts.cosim < 0:
         raise HarnessError("--poses must be >= 1 and --cosim >= 0", "studies.workspace")
@@ -144,8 +145,14 @@ def run(opts: Options, log: Callable[[str], None] | None = None) -> dict:
     if opts.cosim and missing:
         raise HarnessError(f"scenario archive not built: {missing[0]} (run `make build`)",
                            "studies.workspace")
+    from harness.folder_lock import folder_lock
+
+    with folder_lock(opts.out, "studies.workspace", log=log):
+        return _run(opts, archives, log)
+
+
+def _run(opts: Options, archives: list[Path], log: Callable[[str], None]) -> dict:
     out = opts.out
-    out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     record: dict = {"poses": opts.poses, "payloads": list(PAYLOADS), "cosim_requested": opts.cosim,
                     "workers": opts.workers, "scheduler": opts.scheduler}
