@@ -7,7 +7,8 @@ error against the ideal free-floating payload, and the README figures.
     python -m studies.force_control reference              # reduced_gravity: co-simulation vs monolithic
 
 The sweep folders must hold traces (`--save-traces`); the two commands write `contact_map.csv` /
-`reduced_gravity.csv` and a figure into OUT (the contact map also to docs/figures/).
+`reduced_gravity.csv` and a figure into OUT (the contact map also to docs/figures/), holding OUT's
+folder lock (`harness.folder_lock`: refused while a sweep writes OUT).
 """
 
 from __future__ import annotations
@@ -285,7 +286,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.out is None or not (args.out / "results.csv").exists():
         parser.error(f"{args.command} needs a sweep folder with results.csv and traces/")
-    rows = contact_map(args.out) if args.command == "contact-map" else reduced_gravity_study(args.out)
+    from harness.errors import HarnessError
+    from harness.folder_lock import folder_lock
+
+    try:  # writes into the sweep folder: not while a sweep (or another study) writes it
+        with folder_lock(args.out, f"studies.force_control {args.command}"):
+            rows = contact_map(args.out) if args.command == "contact-map" else reduced_gravity_study(args.out)
+    except HarnessError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     keys = list(rows[0])
     print(",".join(keys))
     for r in rows:

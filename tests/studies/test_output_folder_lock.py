@@ -44,7 +44,15 @@ def _compare(out: Path) -> int:
     return main(["compare", str(REPO / "build" / "ssp" / "step_rate.ssp"), "--out-dir", str(out), "--quiet"])
 
 
-@pytest.mark.parametrize("command", [_workspace, _calibration, _compare], ids=lambda f: f.__name__[1:])
+def _force_control(out: Path) -> int:
+    from studies.force_control import main
+
+    (out / "results.csv").write_text("key,status\n", encoding="utf-8")  # a sweep folder being written
+    return main(["contact-map", str(out)])
+
+
+@pytest.mark.parametrize("command", [_workspace, _calibration, _compare, _force_control],
+                         ids=lambda f: f.__name__[1:])
 def test_a_second_writer_is_refused_in_one_line(tmp_path: Path, command, capsys) -> None:
     out = tmp_path / "shared"
     holder = subprocess.Popen([sys.executable, "-c", HOLD, str(out)], cwd=REPO, stdout=subprocess.PIPE,
@@ -57,7 +65,8 @@ def test_a_second_writer_is_refused_in_one_line(tmp_path: Path, command, capsys)
         assert err.count("\n") == 1, err
         assert f"error: {out}: in use by harness sweep (pid {holder.pid} on {socket.gethostname()}, " \
                "started 20" in err
-        assert sorted(p.name for p in out.iterdir()) == [LOCK_NAME], "nothing written"
+        written = {p.name for p in out.iterdir()} - {LOCK_NAME, "results.csv"}
+        assert not written, "nothing written"
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait()
