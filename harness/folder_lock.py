@@ -111,6 +111,8 @@ def process_state(pid: int) -> tuple[str, int | None] | None:
 
     Without /proc (not Linux) the state is "?" and the start time unknown.
     """
+    if pid <= 0:
+        return None
     try:
         text = Path(f"/proc/{pid}/stat").read_text()
     except FileNotFoundError:
