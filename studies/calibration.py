@@ -396,7 +396,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--samples", type=int, default=300, help="points of the linear map")
     parser.add_argument("--candidates", type=int, default=8, help="points confirmed by co-simulation")
     parser.add_argument("--workers", type=int, default=2, help="Dask workers (0: serial, no Dask)")
+    parser.add_argument("--targets", default="rate",
+                        help="rate: calibrate on the rate figure, predict the force figure (default); "
+                             "rate,force: calibrate on both (studies/joint_calibration.py, in OUT/joint/)")
+    parser.add_argument("--no-sensitivity", action="store_true",
+                        help="rate,force: skip the identifiability table")
+    parser.add_argument("--apply", action="store_true",
+                        help="rate,force: write the calibrated set (studies/paper_set.json) and the paper_* "
+                             "scenario sources (ssp/generate.py)")
+    parser.add_argument("--update-readme", action="store_true",
+                        help="only rewrite the README's paper table from the saved results (docs/results)")
     args = parser.parse_args(argv)
+    targets = tuple(t.strip() for t in args.targets.split(","))
+    if args.update_readme or targets != ("rate",):
+        from studies import joint_calibration
+
+        return joint_calibration.main_joint(args, targets)
     t0 = time.perf_counter()
     result = run_study(args.out, args.samples, args.candidates, args.workers)
     print(result["table"])

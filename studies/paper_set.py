@@ -5,18 +5,22 @@ Type 30 flow-control servovalves (ref. [8]) and that the cylinder damping c "was
 response that closely approximated the response from the actual mechanism". `OPEN` lists every
 number that moves its two figures (the rate scheme's 0.122 s, the force scheme's 0.058 s) with a
 range and the reasoning; `apply` maps a point of that space onto the reference set
-(fmus/common/parameters.py), `fmu_sets` onto the scenario archives' parameters. `CALIBRATED` is the
-point `python -m studies.calibration` chose (see its docstring and the README); the `paper_*`
-scenarios are generated from it by ssp/generate.py.
+(fmus/common/parameters.py), `fmu_sets` onto the scenario archives' parameters. `SETS` are the
+points `python -m studies.calibration` chose (paper_set.json; see its docstring and the README):
+`JOINT`, calibrated on both figures, is the set the `paper_*` scenarios carry (ssp/generate.py);
+`RATE_ONLY`, calibrated on the rate figure alone, stays as documented `--set` values
+(`sets_between`).
 
 Pure: imports fmus only (ssp/generate.py imports this module).
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 from fmus.common.parameters import REFERENCE, PlatformParameters
 from fmus.common.vocabulary import PLATFORM, actuator
@@ -151,48 +155,94 @@ ACTUATOR_FIELDS: dict[str, tuple[str, str]] = {
 PLATFORM_FIELDS: dict[str, str] = {"top_mass": "mass", "top_Jxx": "Jxx", "top_Jyy": "Jyy", "top_Jzz": "Jzz"}
 
 
-def component_values(p: PlatformParameters) -> dict[str, dict[str, float]]:
-    """Per component type ('actuator', 'platform') the FMU parameters that differ from REFERENCE."""
+def component_values(p: PlatformParameters,
+                     base: PlatformParameters = REFERENCE) -> dict[str, dict[str, float]]:
+    """Per component type ('actuator', 'platform') the FMU parameters that differ from `base`."""
     act = {}
     for name, (group, attr) in ACTUATOR_FIELDS.items():
         v = float(getattr(getattr(p, group), attr))
-        if v != float(getattr(getattr(REFERENCE, group), attr)):
+        if v != float(getattr(getattr(base, group), attr)):
             act[name] = v
     plat = {n: float(getattr(p.top, a)) for n, a in PLATFORM_FIELDS.items()
-            if getattr(p.top, a) != getattr(REFERENCE.top, a)}
+            if getattr(p.top, a) != getattr(base.top, a)}
     return {"actuator": act, "platform": plat}
 
 
-def fmu_sets(p: PlatformParameters, n_limbs: int = 6) -> list[str]:
-    """`--set` overrides that make a reference scenario archive run with parameter set `p`."""
-    values = component_values(p)
+def fmu_sets(p: PlatformParameters, n_limbs: int = 6, base: PlatformParameters = REFERENCE) -> list[str]:
+    """`--set` overrides that make a scenario archive built on parameter set `base` (default: the
+    reference scenarios) run with parameter set `p`."""
+    values = component_values(p, base)
     sets = [f"{actuator(k)}.{n}={v!r}" for k in range(1, n_limbs + 1) for n, v in values["actuator"].items()]
     return sets + [f"{PLATFORM}.{n}={v!r}" for n, v in values["platform"].items()]
 
 
-# --------------------------------------------------------------------------- the calibrated set
-#: The representative calibrated point (`python -m studies.calibration`, stage 2): the reference set
-#: with only the paper's own fitted constant, the damping c, changed so that the rate scheme tuned by
-#: the paper's rule reaches 0.122 s (linear bisection 2.664e4 N.s/m, rounded to 3 digits).
-CALIBRATED: dict[str, float] = {"c": 2.66e4}
-#: The rungs of the paper's rule at CALIBRATED (sqrt(2) ladder from the linear proposals), as the
-#: co-simulation bracketed them: the rate scheme decays at 3 and grows at 4, the force scheme decays
-#: at 2 and grows at 3 (tests/e2e/test_paper_calibrated.py checks both edges).
-CALIBRATED_RATE_RUNG = 3
-CALIBRATED_FORCE_RUNG = 2
+# --------------------------------------------------------------------------- the calibrated sets
+#: The calibrated sets, as `python -m studies.calibration --targets rate,force --apply` wrote them
+#: (rounded to 3 digits): per set the open parameters moved from the reference set, the gains of the
+#: paper's rule for both schemes and the co-simulated rungs (sqrt(2) ladder from the linear proposals;
+#: rate: kp/kv grid of studies.calibration, force: as fmus/controllers/design/gains.py).
+SETS_FILE = Path(__file__).with_name("paper_set.json")
+
+
+@dataclass(frozen=True)
+class CalibratedSet:
+    """One parameter point with the gains of the paper's rule for both schemes."""
+
+    name: str
+    values: dict[str, float]  # the open parameters moved from REFERENCE (OPEN names)
+    rate_gains: RateGains
+    force_gains: ForceGains
+    rate_rung: int
+    force_rung: int
+    note: str = ""
+
+    def parameters(self) -> PlatformParameters:
+        """The reference set with `values` applied."""
+        return apply(self.values)
+
+    def as_dict(self) -> dict[str, object]:
+        g, f = self.rate_gains, self.force_gains
+        return {"values": self.values, "rate_gains": {"kp": g.kp, "kv": g.kv},
+                "force_gains": {"Kp": list(f.Kp), "Kv": list(f.Kv), "kf": f.kf},
+                "rate_rung": self.rate_rung, "force_rung": self.force_rung, "note": self.note}
+
+
+def load_sets(path: Path = SETS_FILE) -> dict[str, CalibratedSet]:
+    """The calibrated sets of `path` by name."""
+    data = json.loads(path.read_text())
+    sets = {}
+    for name, d in data.items():
+        unknown = set(d["values"]) - set(BY_NAME)
+        if unknown:
+            raise KeyError(f"{path.name}: set {name!r} names unknown open parameters {sorted(unknown)}")
+        f = d["force_gains"]
+        sets[name] = CalibratedSet(
+            name, {k: float(v) for k, v in d["values"].items()},
+            RateGains(kp=float(d["rate_gains"]["kp"]), kv=float(d["rate_gains"]["kv"])),
+            ForceGains(Kp=tuple(map(float, f["Kp"])), Kv=tuple(map(float, f["Kv"])), kf=float(f["kf"])),
+            int(d["rate_rung"]), int(d["force_rung"]), d.get("note", ""))
+    return sets
+
+
+def write_sets(sets: Mapping[str, CalibratedSet], path: Path = SETS_FILE) -> None:
+    """Write `sets` as `load_sets` reads them."""
+    path.write_text(json.dumps({n: s.as_dict() for n, s in sets.items()}, indent=1) + "\n")
+
+
+SETS = load_sets()
+#: calibrated on both figures (rate 0.122 s, force 0.058 s): the set the paper_* scenarios carry
+JOINT = SETS["joint"]
+#: calibrated on the rate figure alone (c only): its force figure is a prediction, not a fit
+RATE_ONLY = SETS["rate_only"]
+
+#: the set the paper_* scenarios carry (ssp/generate.py) and its gains and rungs
+CALIBRATED: dict[str, float] = JOINT.values
+CALIBRATED_RATE_GAINS = JOINT.rate_gains  # A/m, A.s/m
+CALIBRATED_FORCE_GAINS = JOINT.force_gains  # N/m, N.m/rad; N.s/m, N.m.s/rad; m/N
+CALIBRATED_RATE_RUNG = JOINT.rate_rung
+CALIBRATED_FORCE_RUNG = JOINT.force_rung
 
 
 def calibrated_parameters() -> PlatformParameters:
     """The reference set with CALIBRATED applied."""
     return apply(CALIBRATED)
-
-
-#: The gains of the paper's rule at CALIBRATED: the linear proposals there (rate: kv/kp grid of
-#: studies.calibration; force: as fmus/controllers/design/gains.py) times sqrt(2)^rung, rounded to 3 digits
-#: (a test checks them against the proposals).
-CALIBRATED_RATE_GAINS = RateGains(kp=1.38, kv=1.38e-3)  # A/m, A.s/m
-CALIBRATED_FORCE_GAINS = ForceGains(
-    Kp=(2.22e7, 2.22e7, 2.28e7, 2.37e6, 2.38e6, 4.16e6),  # N/m, N.m/rad
-    Kv=(1.55e5, 1.55e5, 1.60e5, 1.66e4, 1.66e4, 2.91e4),  # N.s/m, N.m.s/rad
-    kf=3.42e-7,  # m/N
-)
