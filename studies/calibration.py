@@ -406,9 +406,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "scenario sources (ssp/generate.py)")
     parser.add_argument("--update-readme", action="store_true",
                         help="only rewrite the README's paper table from the saved results (docs/results)")
+    parser.add_argument("--print-sets", metavar="SET",
+                        help="only print the --set values that make the paper_* archives run calibrated "
+                             "set SET of studies/paper_set.json (rate_only, joint)")
     args = parser.parse_args(argv)
     targets = tuple(t.strip() for t in args.targets.split(","))
-    if args.update_readme or targets != ("rate",):
+    if args.update_readme or args.print_sets or targets != ("rate",):
         from studies import joint_calibration
 
         return joint_calibration.main_joint(args, targets)

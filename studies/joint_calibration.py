@@ -296,7 +296,7 @@ def alternative_reach(cache: RunCache, point: Mapping[str, float], step: float, 
 def edge_held_gains(point: Mapping[str, float], scheme: str, gains: RateGains | ForceGains,
                     fraction: float) -> RateGains | ForceGains:
     """`gains` scaled so that they sit at `fraction` of the linear edge of stability at `point`."""
-    margin = gain_margin(linear_model(params=apply(point)), scheme, gains)
+    margin = gain_margin(linear_model(params=apply(point)), scheme, gains, allow_unstable=True)
     return scaled_gains(gains, margin * fraction)
 
 
@@ -598,8 +598,23 @@ def saved_subset(result: Mapping[str, object]) -> dict[str, object]:
     return {k: result[k] for k in keep if k in result}
 
 
+def overrides(name: str, scheme: str) -> list[str]:
+    """`--set` values that make the paper archive of `scheme` (rate: paper_step_rate; force:
+    paper_step_force, paper_step_force_ff) run the calibrated set `name` of studies/paper_set.json."""
+    from studies.paper_set import JOINT, SETS
+
+    s = SETS[name]
+    return (fmu_sets(s.parameters(), base=JOINT.parameters())
+            + gain_sets(s.rate_gains if scheme == "rate" else s.force_gains))
+
+
 def main_joint(args, targets: Sequence[str]) -> int:
     """`python -m studies.calibration --targets rate,force [--apply] | --update-readme`."""
+    if args.print_sets:
+        for scheme, archive in PAPER_ARCHIVE.items():
+            print(f"# {archive}{', paper_step_force_ff' if scheme == 'force' else ''}: set {args.print_sets}")
+            print(" ".join(f"--set {v}" for v in overrides(args.print_sets, scheme)))
+        return 0
     if not args.update_readme:
         if sorted(targets) != ["force", "rate"]:
             raise SystemExit(f"calibration: --targets must be rate or rate,force (got {','.join(targets)})")

@@ -24,16 +24,21 @@ from fmus.controllers.design.linear_analysis import (
 from fmus.hydraulics.table import PARAMETER_NAMES as ACTUATOR_PARAMETERS
 from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
 from studies.paper_set import (
+    CALIBRATED,
     CALIBRATED_FORCE_GAINS,
     CALIBRATED_FORCE_RUNG,
     CALIBRATED_RATE_GAINS,
     CALIBRATED_RATE_RUNG,
+    JOINT,
     OPEN,
+    SETS,
     apply,
     calibrated_parameters,
     component_values,
     fmu_sets,
+    load_sets,
     reference_values,
+    write_sets,
 )
 from studies.tuning import LADDER, edge_rung, growth_ratio
 
@@ -96,13 +101,14 @@ def test_growth_ratio_tells_decay_from_growth_and_ignores_offsets():
         assert growth_ratio(t, cols, 0.2) == pytest.approx(expected, rel=0.05)
 
 
-@pytest.mark.parametrize(
-    "scheme,shipped,rung", [("rate", CALIBRATED_RATE_GAINS, CALIBRATED_RATE_RUNG),
-                            ("force", CALIBRATED_FORCE_GAINS, CALIBRATED_FORCE_RUNG)])
-def test_calibrated_gains_are_the_rounded_rule_output(scheme, shipped, rung):
+@pytest.mark.parametrize("set_name", sorted(SETS))
+@pytest.mark.parametrize("scheme", ["rate", "force"])
+def test_calibrated_gains_are_the_rounded_rule_output(set_name, scheme):
     from studies.calibration import linear_rule
 
-    rule = linear_rule(calibrated_parameters(), scheme, t_end=0.5)
+    s = SETS[set_name]
+    shipped, rung = (s.rate_gains, s.rate_rung) if scheme == "rate" else (s.force_gains, s.force_rung)
+    rule = linear_rule(s.parameters(), scheme, t_end=0.5)
     expected = scaled_gains(rule.proposal, LADDER**rung)
     names = ("kp", "kv") if scheme == "rate" else ("kf",)
     for name in names:
@@ -111,7 +117,45 @@ def test_calibrated_gains_are_the_rounded_rule_output(scheme, shipped, rung):
         np.testing.assert_allclose(shipped.Kp, expected.Kp, rtol=5e-3)
         np.testing.assert_allclose(shipped.Kv, expected.Kv, rtol=5e-3)
     # the shipped (rounded) gains are inside the linear limit, the next rung outside it
-    model = linear_model(params=calibrated_parameters())
+    model = linear_model(params=s.parameters())
     margin = gain_margin(model, scheme, shipped)
     assert 1.0 < margin < LADDER
     assert np.max(closed_loop_poles(model, scheme, scaled_gains(shipped, LADDER)).real) > 0
+
+
+def test_the_paper_archives_carry_the_joint_set():
+    assert CALIBRATED == JOINT.values and CALIBRATED_RATE_GAINS == JOINT.rate_gains
+    assert CALIBRATED_FORCE_GAINS == JOINT.force_gains
+    assert (CALIBRATED_RATE_RUNG, CALIBRATED_FORCE_RUNG) == (JOINT.rate_rung, JOINT.force_rung)
+    assert calibrated_parameters() == apply(JOINT.values)
+
+
+def test_sets_round_trip_and_name_only_open_parameters(tmp_path):
+    path = tmp_path / "sets.json"
+    write_sets(SETS, path)
+    assert load_sets(path) == SETS
+    path.write_text(path.read_text().replace('"c"', '"cc"', 1))
+    with pytest.raises(KeyError, match="cc"):
+        load_sets(path)
+
+
+def test_fmu_sets_against_a_base_list_only_what_differs():
+    base = apply({"c": 2.0e4, "tau_prop": 3e-3})
+    p = apply({"c": 2.0e4})
+    sets = fmu_sets(p, base=base)
+    assert sets == [f"actuator{k}.tau_v={REFERENCE.proportional_valve.time_constant!r}" for k in range(1, 7)]
+    assert fmu_sets(base, base=base) == []
+
+
+def test_readme_paper_table_is_the_rendering_of_the_saved_results():
+    """README's generated paper calibration section equals what `python -m studies.calibration
+    --update-readme` renders from docs/results/paper_calibration.json."""
+    import json
+
+    from studies.joint_calibration import README, SAVED, readme_part, readme_section
+
+    data = json.loads(SAVED.read_text())
+    assert readme_part(README.read_text()) == readme_section(data)
+    # the saved joint set is the shipped one, to the 3 digits it ships with
+    for name, value in JOINT.values.items():
+        assert data["point"][name] == pytest.approx(value, rel=5e-3), name
