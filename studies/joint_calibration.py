@@ -546,6 +546,16 @@ def readme_section(data: Mapping[str, object]) -> str:
         f"{r['growth_at_rung']:.2f}, next rung {r['growth_next']:.2f}), force {f['rung']} (linear "
         f"{f['linear_rung']}; {f['growth_at_rung']:.2f}, next rung {f['growth_next']:.2f}). With gravity "
         f"feed-forward the force scheme settles in {_s(ff['settling_time'])}.")
+    for entry in data["history"]:
+        if entry["iteration"] != 0:
+            continue
+        o = BY_NAME[entry["parameter"]]
+        seen: dict[float, float] = {}
+        for value, figure in entry["tried"]:
+            seen.setdefault(value, figure)
+        tries = ", ".join(f"{v:.3g} -> {_s(fig, 4)}" for v, fig in seen.items())
+        lines.append(f"* **Root find, {entry['scheme']} figure on {entry['parameter']}** ({o.unit}; linear "
+                     f"screen {entry['linear']:.4g}): {tries}.")
     h = data["half_step"]
     spread = {k: 100 * (h[k]["settling_time"] / data[k]["figure"] - 1) for k in h}
     lines.append(

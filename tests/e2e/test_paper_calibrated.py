@@ -93,9 +93,10 @@ def test_rate_only_set_reaches_the_rate_figure_but_not_the_force_figure(tmp_path
     force, _ = _run("force", tmp_path / "force.csv", overrides("rate_only", "force"))
     assert abs(rate / TARGET - 1) <= TOLERANCE, rate
     assert abs(force / PAPER_FORCE - 1) > 2 * TOLERANCE, force
-    assert rate == pytest.approx(readme_number('rate scheme, "final position obtained"', RATE_ONLY_COLUMN), abs=1.5e-3)
-    assert force == pytest.approx(readme_number('force scheme, "final z-position reached"', RATE_ONLY_COLUMN),
-                                  abs=1.5e-3)
+    readme_rate = readme_number('rate scheme, "final position obtained"', RATE_ONLY_COLUMN)
+    readme_force = readme_number('force scheme, "final z-position reached"', RATE_ONLY_COLUMN)
+    assert rate == pytest.approx(readme_rate, abs=1.5e-3)
+    assert force == pytest.approx(readme_force, abs=1.5e-3)
 
 
 #: gain factors relative to the linear edge of stability at which the co-simulation is checked

@@ -124,9 +124,9 @@ def test_calibrated_gains_are_the_rounded_rule_output(set_name, scheme):
 
 
 def test_the_paper_archives_carry_the_joint_set():
-    assert CALIBRATED == JOINT.values and CALIBRATED_RATE_GAINS == JOINT.rate_gains
-    assert CALIBRATED_FORCE_GAINS == JOINT.force_gains
-    assert (CALIBRATED_RATE_RUNG, CALIBRATED_FORCE_RUNG) == (JOINT.rate_rung, JOINT.force_rung)
+    assert JOINT.values == CALIBRATED and JOINT.rate_gains == CALIBRATED_RATE_GAINS
+    assert JOINT.force_gains == CALIBRATED_FORCE_GAINS
+    assert (JOINT.rate_rung, JOINT.force_rung) == (CALIBRATED_RATE_RUNG, CALIBRATED_FORCE_RUNG)
     assert calibrated_parameters() == apply(JOINT.values)
 
 
