@@ -44,7 +44,15 @@ from fmus.common.vocabulary import PLATFORM, POSE, column
 from fmus.controllers.design.linear_analysis import gain_margin, linear_model, scaled_gains
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
-from studies.calibration import PAPER_FORCE, RUNS, TARGET, TOLERANCE, Candidate, linear_rule
+from studies.calibration import (
+    PAPER_FORCE,
+    PAPER_IMPROVEMENT,
+    RUNS,
+    TARGET,
+    TOLERANCE,
+    Candidate,
+    linear_rule,
+)
 from studies.paper_set import BY_NAME, OPEN, CalibratedSet, apply, fmu_sets, reference_values, write_sets
 from studies.tuning import LADDER, TWIST_COLUMNS, gain_sets, growth_ratio
 
@@ -324,15 +332,13 @@ def sensitivity(cache: RunCache, point: Mapping[str, float], outcomes: Mapping[s
     return rows
 
 
-def pinning(rows: Sequence[Mapping[str, object]]) -> dict[str, str]:
-    """Per figure the parameter with the largest |d figure / d log p| relative to the other figure's."""
-    out = {}
-    for s, other in (("rate", "force"), ("force", "rate")):
-        def score(r: Mapping[str, object], s=s, other=other) -> float:
-            a, b = abs(float(r[f"d_{s}_rel"])), abs(float(r[f"d_{other}_rel"]))
-            return a / (b + 0.05 * a) if math.isfinite(a) and math.isfinite(b) else 0.0
-        out[s] = max(rows, key=score)["parameter"]
-    return out
+def pinning(rows: Sequence[Mapping[str, object]], n: int = 3) -> dict[str, list[str]]:
+    """Per figure the `n` parameters with the largest relative sensitivity |d figure / d log p| / figure."""
+    def size(r: Mapping[str, object], s: str) -> float:
+        v = abs(float(r[f"d_{s}_rel"]))
+        return v if math.isfinite(v) else 0.0
+    return {s: [r["parameter"] for r in sorted(rows, key=lambda r: -size(r, s))[:n]]
+            for s in ("rate", "force")}
 
 
 # --------------------------------------------------------------------------- the study
@@ -522,7 +528,8 @@ def readme_section(data: Mapping[str, object]) -> str:
                 + " | ".join(_s(c[1]) for c in cols))
     force_row = ('| force scheme, "final z-position reached" (2 % settling, no feed-forward) | '
                  + " | ".join(_s(c[2]) + c[3] for c in cols))
-    imp_row = "| improvement | " + " | ".join(_imp(c[1], c[2]) for c in cols)
+    imp_row = (f"| improvement | {100 * PAPER_IMPROVEMENT:.0f} % (ratio {t['force'] / t['rate']:.2f}) | "
+               + " | ".join(_imp(c[1], c[2]) for c in cols[1:]))
     n_cols = len(cols) + 1
     if region:
         header += f" | rate-only region, paper's rule ({region['sets']} sets)"
@@ -573,8 +580,9 @@ def readme_section(data: Mapping[str, object]) -> str:
         pins = data["pinned_by"]
         lines += ["", f"Identifiability at the joint set: d figure / d log p by central differences of "
                   f"the co-simulation (p x {SENSITIVITY_FACTOR} and p / {SENSITIVITY_FACTOR}; the gains held "
-                  f"at the same fraction of the linear edge of stability as at the joint set). The rate "
-                  f"figure is pinned by {pins['rate']}, the force figure by {pins['force']}.", "",
+                  f"at the same fraction of the linear edge of stability as at the joint set). Largest "
+                  f"relative sensitivities: rate figure {', '.join(pins['rate'])}; force figure "
+                  f"{', '.join(pins['force'])}.", "",
                   "| parameter | joint set | d rate / d log p | relative | d force / d log p | relative |",
                   "|---|---|---|---|---|---|"]
         for row in data["sensitivity"]:
