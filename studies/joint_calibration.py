@@ -212,20 +212,20 @@ def solve_knob(cache: RunCache, scheme: str, name: str, point: dict[str, float],
     the target there). Returns the closest value found, its outcome and every value tried."""
     o = BY_NAME[name]
     lo_lim, hi_lim = math.log(o.low), math.log(o.high)
-    tried: list[tuple[float, float, RuleOutcome]] = []  # (log value, misfit, outcome)
+    tried: list[tuple[float, float, RuleOutcome]] = []  # (value, misfit, outcome)
 
     def at(u: float) -> float:
-        u = math.log(rounded(math.exp(u)))
-        out = apply_rule(cache, scheme, {**point, name: math.exp(u)}, step)
+        value = rounded(math.exp(u))
+        out = apply_rule(cache, scheme, {**point, name: value}, step)
         f = misfit(out.figure, scheme)
         f = f if math.isfinite(f) else 10.0  # no stable rung or not settled: far too slow
-        tried.append((u, f, out))
-        log(f"{scheme}: {name} = {math.exp(u):.4g} -> {out.figure:.4g} s (misfit {100 * f:+.1f} %)")
+        tried.append((value, f, out))
+        log(f"{scheme}: {name} = {value:.4g} -> {out.figure:.4g} s (misfit {100 * f:+.1f} %)")
         return f
 
     def done() -> tuple[float, RuleOutcome, list]:
         best = min(tried, key=lambda r: abs(r[1]))
-        return math.exp(best[0]), best[2], [(math.exp(u), TARGETS[scheme] * (1 + f)) for u, f, _ in tried]
+        return best[0], best[2], [(v, TARGETS[scheme] * (1 + f)) for v, f, _ in tried]
 
     clamp = lambda u: min(max(u, lo_lim), hi_lim)  # noqa: E731
     sign = SIGN[name]  # d figure / d value
@@ -310,24 +310,39 @@ def edge_held_gains(point: Mapping[str, float], scheme: str, gains: RateGains | 
 
 def sensitivity(cache: RunCache, point: Mapping[str, float], outcomes: Mapping[str, RuleOutcome],
                 step: Mapping[str, float], names: Sequence[str] | None = None) -> list[dict[str, object]]:
-    """d figure / d log p (s per unit log) of both figures by central differences at `point`."""
+    """d figure / d log p (s per unit log) of both figures by central differences at `point`, with
+    the gains of two readings of the rule at the perturbed points: `edge` (the calibrated gains
+    scaled to the same fraction of the linear edge of stability: smooth) and `rule` (the linear
+    proposal of the perturbed point at the calibrated rung: the rule itself, with its grid's jumps;
+    `_rule_unstable` counts perturbed runs that no longer decay there)."""
     rows = []
     names = list(names or [o.name for o in OPEN])
     fraction = {s: 1.0 / gain_margin(linear_model(params=apply(point)), s, outcomes[s].gains)
                 for s in outcomes}
+
+    def gains_at(p: Mapping[str, float], scheme: str, mode: str) -> RateGains | ForceGains:
+        out = outcomes[scheme]
+        if mode == "edge":
+            return edge_held_gains(p, scheme, out.gains, fraction[scheme])
+        return scaled_gains(linear_rule(apply(p), scheme).proposal, LADDER**out.rung)
+
     for name in names:
         row: dict[str, object] = {"parameter": name, "value": point[name], "unit": BY_NAME[name].unit}
-        for scheme, out in outcomes.items():
-            values = []
-            for f in (SENSITIVITY_FACTOR, 1.0 / SENSITIVITY_FACTOR):
-                p = {**point, name: point[name] * f}
-                g = edge_held_gains(p, scheme, out.gains, fraction[scheme])
-                r = cache.run(scheme, p, g, step[scheme], label=f"{scheme} d/d{name} x{f:.3g}")
-                values.append(float(r["settling_time"]) if float(r["growth"]) < 1.0 else math.nan)
-            d = (values[0] - values[1]) / (2 * math.log(SENSITIVITY_FACTOR))
-            row[f"{scheme}_plus"], row[f"{scheme}_minus"] = values
-            row[f"d_{scheme}"] = d
-            row[f"d_{scheme}_rel"] = d / out.figure  # relative change of the figure per unit log p
+        for mode, suffix in (("edge", ""), ("rule", "_rule")):
+            for scheme, out in outcomes.items():
+                values, unstable = [], 0
+                for f in (SENSITIVITY_FACTOR, 1.0 / SENSITIVITY_FACTOR):
+                    p = {**point, name: point[name] * f}
+                    r = cache.run(scheme, p, gains_at(p, scheme, mode), step[scheme],
+                                  label=f"{scheme} d/d{name} x{f:.3g} ({mode})")
+                    ok = float(r["growth"]) < 1.0 and math.isfinite(float(r["settling_time"]))
+                    values.append(float(r["settling_time"]) if ok else math.nan)
+                    unstable += not ok
+                d = (values[0] - values[1]) / (2 * math.log(SENSITIVITY_FACTOR))
+                row[f"{scheme}{suffix}_plus"], row[f"{scheme}{suffix}_minus"] = values
+                row[f"d_{scheme}{suffix}"] = d
+                row[f"d_{scheme}{suffix}_rel"] = d / out.figure  # relative change per unit log p
+                row[f"{scheme}{suffix}_unstable"] = unstable
         rows.append(row)
     return rows
 
@@ -508,6 +523,10 @@ def _s(v: float, digits: int = 3) -> str:
     return f"{v:.{digits}f} s" if math.isfinite(v) else "not settled"
 
 
+def _ms(v: float) -> str:
+    return f"{1e3 * v:+.1f} ms" if math.isfinite(v) else "-"
+
+
 def _imp(rate: float, force: float) -> str:
     return f"{100 * (1 - force / rate):.0f} % (ratio {force / rate:.2f})"
 
@@ -583,12 +602,18 @@ def readme_section(data: Mapping[str, object]) -> str:
                   f"at the same fraction of the linear edge of stability as at the joint set). Largest "
                   f"relative sensitivities: rate figure {', '.join(pins['rate'])}; force figure "
                   f"{', '.join(pins['force'])}.", "",
-                  "| parameter | joint set | d rate / d log p | relative | d force / d log p | relative |",
-                  "|---|---|---|---|---|---|"]
+                  "The last two columns: the rule itself (the perturbed point's linear proposal at the "
+                  "calibrated rung), whose proposal grid jumps; a dash where a perturbed run no longer "
+                  "decays at that rung.", "",
+                  "| parameter | joint set | d rate / d log p | relative | d force / d log p | relative "
+                  "| rule: d rate / d log p | rule: d force / d log p |",
+                  "|---|---|---|---|---|---|---|---|"]
         for row in data["sensitivity"]:
             lines.append(f"| {row['parameter']} | {row['value']:.3g} {row['unit']} | "
                          f"{1e3 * row['d_rate']:+.1f} ms | {100 * row['d_rate_rel']:+.0f} % | "
-                         f"{1e3 * row['d_force']:+.1f} ms | {100 * row['d_force_rel']:+.0f} % |")
+                         f"{1e3 * row['d_force']:+.1f} ms | {100 * row['d_force_rel']:+.0f} % | "
+                         f"{_ms(row.get('d_rate_rule', math.nan))} | "
+                         f"{_ms(row.get('d_force_rule', math.nan))} |")
     return "\n".join(lines) + "\n"
 
 

@@ -159,3 +159,30 @@ def test_readme_paper_table_is_the_rendering_of_the_saved_results():
     # the saved joint set is the shipped one, to the 3 digits it ships with
     for name, value in JOINT.values.items():
         assert data["point"][name] == pytest.approx(value, rel=5e-3), name
+
+
+@pytest.mark.parametrize("name,target_value,reachable", [("tau_prop", 2.9e-3, True), ("c", 3.3e4, True),
+                                                          ("q_rated", 2.0, False)])
+def test_the_knob_root_find_brackets_and_lands_on_the_target(monkeypatch, name, target_value, reachable):
+    """solve_knob on a known figure (a power law through the target at `target_value`, rising or
+    falling with the knob as SIGN says): within CLOSE of the target, or, when the range cannot reach
+    it, at the range's end, the closest."""
+    from studies import joint_calibration as jc
+
+    scheme = "force" if name != "c" else "rate"
+    o = next(o for o in OPEN if o.name == name)
+
+    def fake_rule(_cache, sch, point, _step, max_runs=6):
+        figure = jc.TARGETS[sch] * (point[name] / target_value) ** (0.8 * jc.SIGN[name])
+        return jc.RuleOutcome(sch, dict(point), None, 2, 2, {2: 0.5}, {2: {"settling_time": figure}})
+
+    monkeypatch.setattr(jc, "apply_rule", fake_rule)
+    value, outcome, tried = jc.solve_knob(None, scheme, name, reference_values(), 1e-4,
+                                          first=reference_values()[name], log=lambda _t: None)
+    assert len(tried) <= 12
+    if reachable:
+        assert abs(outcome.figure / jc.TARGETS[scheme] - 1) <= jc.CLOSE
+        assert value == pytest.approx(target_value, rel=0.05)
+    else:
+        assert value == pytest.approx(o.low, rel=5e-3)  # as close as the range allows
+    assert value == jc.rounded(value)
