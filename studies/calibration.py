@@ -1,6 +1,8 @@
 """Calibrate the paper's open parameters on its rate figure (0.122 s), then predict its force figure.
 
     .venv/bin/python -m studies.calibration            # build/results/calibration/, prints the tables
+    .venv/bin/python -m studies.calibration --targets rate,force [--apply]  # both figures (below)
+    .venv/bin/python -m studies.calibration --update-readme   # README paper table from docs/results
 
 Both schemes are tuned by the paper's rule (studies/tuning.py: linear proposal, gains raised on the
 sqrt(2) ladder until the next rung is unstable in the co-simulation). Stages (each resumes from
@@ -12,7 +14,7 @@ what is stored in the output folder):
    settling, first time at 98 % of the move.
 2. **The paper's own knob**: c alone (the paper: "the damping coefficient was adjusted"), the rest
    at the reference values, bisected on the linear map's measure to 0.122 s. This point is the
-   representative calibrated set (`CALIBRATED` in studies/paper_set.py, the paper_* scenarios).
+   rate-only set (`RATE_ONLY` in studies/paper_set.py).
 3. **Co-simulation of the rate rule** (`harness sweep` on Dask, `rate/`): the representative and
    up to `--candidates` - 1 map points inside the linear region, at the rungs around the linear
    limit until the co-simulated edge is bracketed; a candidate is calibrated when its co-simulated
@@ -20,7 +22,10 @@ what is stored in the output folder):
 4. **Prediction** (`force/`, `force_ff/`): at every calibrated candidate, with no further change,
    the force scheme tuned by the same rule; its settling is the prediction of the paper's 0.058 s.
 
-Writes `candidates.csv` and `summary.md` (the README table) and prints the wall time.
+Writes `candidates.csv` and `summary.md` (the rate-only region of the README table) and prints the
+wall time. `--targets rate,force` calibrates on both figures instead (studies/joint_calibration.py:
+one parameter per figure, the identifiability table, the half-step check; `--apply` writes the sets
+the paper_* scenarios carry, studies/paper_set.json).
 """
 
 from __future__ import annotations
