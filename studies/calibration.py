@@ -417,16 +417,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                              "set SET of studies/paper_set.json (rate_only, joint)")
     args = parser.parse_args(argv)
     targets = tuple(t.strip() for t in args.targets.split(","))
-    if args.update_readme or args.print_sets or targets != ("rate",):
+    from harness.errors import HarnessError
+    from harness.folder_lock import folder_lock
+
+    if args.print_sets or args.update_readme:  # reads the saved results only; writes no study folder
         from studies import joint_calibration
 
         return joint_calibration.main_joint(args, targets)
     t0 = time.perf_counter()
-    from harness.errors import HarnessError
-    from harness.folder_lock import folder_lock
-
     try:
         with folder_lock(args.out, "studies.calibration"):  # one writer of the folder at a time
+            if targets != ("rate",):
+                from studies import joint_calibration
+
+                return joint_calibration.main_joint(args, targets)
             result = run_study(args.out, args.samples, args.candidates, args.workers)
     except HarnessError as err:
         print(f"error: {err}", file=sys.stderr)
