@@ -148,8 +148,8 @@ class _UsageError(Exception):
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The CLI's parser. `command`: the subcommand the arguments name, if known; `sweep` (and its
     imports, ~50 ms) is added unless it is one of the others."""
-    from harness.coupling import COUPLINGS, DEFAULT_COUPLING
     from harness.master.algorithms import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
+    from harness.master.couplings import COUPLINGS, DEFAULT_COUPLING
 
     parser = _Parser(prog="harness", description="Stewart platform co-simulation harness")
     sub = parser.add_subparsers(dest="command", required=True)

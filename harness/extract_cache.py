@@ -36,7 +36,7 @@ import zipfile
 import zlib
 from pathlib import Path
 
-from harness.ssp import ExtractionBudget, safe_extract
+from harness.ssp.archive import ExtractionBudget, safe_extract
 
 CACHE_ENV = "STEWART_COSIM_CACHE"
 _OFF = ("", "0", "off", "no", "none", "false")

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.errors import HarnessError, StepFailedError
-from harness.master import Connection, Execution, VarInfo
+from harness.master.protocols import Connection, ObservedExecution, VarInfo
 
 #: The end stop may be penetrated until it pushes back with this multiple of the largest cylinder force.
 STOP_FORCE_FACTOR = 10.0
@@ -86,14 +86,14 @@ class PlausibilityGuard:
 
     def __init__(self, rules: Sequence[StrokeRule] = ()) -> None:
         self.rules = list(rules)
-        self._ex: Execution | None = None
+        self._ex: ObservedExecution | None = None
         self._resolved = False
         self._finite_test = None
         self._limb_index = np.zeros(0, dtype=np.intp)
         self._take = None
         self._bounds: list[tuple[float, float]] = []
 
-    def attach(self, execution: Execution) -> None:
+    def attach(self, execution: ObservedExecution) -> None:
         self._ex = execution
         self._resolved = False
 
@@ -103,8 +103,7 @@ class PlausibilityGuard:
         self._finite_test = _all_finite(reals) if len(reals) else None
         index = []
         for rule in self.rules:
-            kind, _idx = ex.wiring[rule.source].out_index[rule.source_var]
-            if kind != "Real":
+            if ex.output_type(rule.source, rule.source_var) != "Real":
                 raise HarnessError(f"limb length {rule.source}.{rule.source_var} is not a Real",
                                    element=rule.component)
             index.append(ex.joint_index(rule.source, rule.source_var))

@@ -37,7 +37,7 @@ import numpy as np
 
 from harness import csv_text, row_gather
 from harness.errors import HarnessError
-from harness.master import Execution
+from harness.master.protocols import ObservedExecution
 
 #: Output extensions -> (format name, the module it needs, the pip extra that installs it).
 FORMATS: dict[str, tuple[str, str | None, str | None]] = {
@@ -87,7 +87,7 @@ class Recorder:
         self.flush_seconds = flush_seconds
         self.rows = 0
         self._sink: _CsvSink | _ParquetSink | None = None
-        self._ex: Execution | None = None
+        self._ex: ObservedExecution | None = None
         self._arrays: list[np.ndarray] = []
         self._flat_index: np.ndarray | None = None
         self._identity = False
@@ -111,13 +111,13 @@ class Recorder:
     def suffix(self) -> str:
         return self.path.suffix
 
-    def attach(self, execution: Execution) -> None:
+    def attach(self, execution: ObservedExecution) -> None:
         self._ex = execution
         for comp, var in self.variables:
             execution.watch(comp, var)
-            if execution.by_name[comp].variables[var].causality != "output":
+            if execution.variables(comp)[var].causality != "output":
                 self._probes = True
-        infos = [execution.by_name[c].variables[v] for c, v in self.variables]
+        infos = [execution.variables(c)[v] for c, v in self.variables]
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             prefix = f"{_stem(self.path)}.partial."

@@ -11,18 +11,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness import signals
-from harness.coupling import COUPLINGS, DEFAULT_COUPLING, make_coupling, resolve_coupling
 from harness.errors import HarnessError, Problem, ProblemsError, say
 from harness.guards import PlausibilityGuard, stroke_rules
 from harness.master import (
     ALGORITHMS,
+    COUPLINGS,
+    DEFAULT_COUPLING,
     DEFAULT_FEEDTHROUGH,
     FEEDTHROUGH_MODES,
     NUMERIC,
     Execution,
     InputOverride,
     gauss_seidel_order,
+    make_coupling,
     n_steps_for,
+    resolve_coupling,
 )
 from harness.master.connections import CheckedConnections
 from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics

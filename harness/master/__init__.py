@@ -1,12 +1,16 @@
 """The co-simulation master, one file per role (after libcosim):
 
-* `protocols`: what the master talks to (`Slave`, `ValueBlock`, `VarInfo`, `Connection`,
-  `Observer`, `Manipulator`);
+* `protocols`: what the master talks to (`Slave`, `ValueBlock`, `VarInfo`, `Connection`) and the
+  protocols between its parts (the step API `AlgorithmProtocol`, the pull protocol `Pulls`, the
+  views `ObservedExecution` / `ManipulatedExecution`, `Observer`, `Manipulator`);
 * `graph`: the dependency graph (direct feed-through, algebraic loops, the Gauss-Seidel order);
 * `connections`: the one connection check (`CheckedConnections`), shared with `harness.validate`;
-* `execution`: the `Execution` (components, connections, time t0 + k*h; the call order);
-* `algorithms`: `GaussSeidel`, `Jacobi` and the `Coupling` that sets inputs;
-* `observers`: what reads values (`ProgressBar`, the `CsvRecorder`);
+* `transfer`: the value transfer (`Transfer`, one `Port` per component: connections, published
+  buffers, pulls and publishes, overrides, decimation), owned by the algorithm;
+* `couplings`: what a pulled input receives (`ZeroOrderHold`, the extrapolating `Extrapolation`);
+* `algorithms`: `GaussSeidel`, `Jacobi` (the step; the feed-through resolution);
+* `execution`: the `Execution` (components, time t0 + k*h; the call order) and `ExecutionView`;
+* `observers`: what reads values (`ProgressBar`; the recorder and the guard live with the run);
 * `manipulators`: what changes values (`InputOverride`).
 """
 
@@ -15,35 +19,75 @@ from harness.master.algorithms import (
     DEFAULT_FEEDTHROUGH,
     FEEDTHROUGH_MODES,
     Algorithm,
-    Coupling,
     GaussSeidel,
     Jacobi,
-    ZeroOrderHold,
 )
 from harness.master.connections import CheckedConnections, check_against_slaves
-from harness.master.execution import Execution, n_steps_for
+from harness.master.couplings import (
+    AUTO,
+    COUPLINGS,
+    DEFAULT_COUPLING,
+    SCHEMES,
+    Coupling,
+    Extrapolation,
+    ZeroOrderHold,
+    make_coupling,
+    resolve_coupling,
+)
+from harness.master.execution import Execution, ExecutionView, n_steps_for
 from harness.master.graph import describe_loop, feedthrough_order, find_algebraic_loops, gauss_seidel_order
 from harness.master.manipulators import InputOverride
 from harness.master.observers import ProgressBar
-from harness.master.protocols import NUMERIC, Connection, Manipulator, Observer, Slave, ValueBlock, VarInfo
+from harness.master.protocols import (
+    NUMERIC,
+    AlgorithmProtocol,
+    BoundPulls,
+    Clock,
+    Connection,
+    ManipulatedExecution,
+    Manipulator,
+    ObservedExecution,
+    Observer,
+    Pulls,
+    Schedule,
+    Slave,
+    ValueBlock,
+    VarInfo,
+)
+from harness.master.transfer import Port, Transfer
 
 __all__ = [
     "ALGORITHMS",
+    "AUTO",
+    "COUPLINGS",
+    "DEFAULT_COUPLING",
     "DEFAULT_FEEDTHROUGH",
     "FEEDTHROUGH_MODES",
     "NUMERIC",
+    "SCHEMES",
     "Algorithm",
+    "AlgorithmProtocol",
+    "BoundPulls",
     "CheckedConnections",
+    "Clock",
     "Connection",
     "Coupling",
     "Execution",
+    "ExecutionView",
+    "Extrapolation",
     "GaussSeidel",
     "InputOverride",
     "Jacobi",
+    "ManipulatedExecution",
     "Manipulator",
+    "ObservedExecution",
     "Observer",
+    "Port",
     "ProgressBar",
+    "Pulls",
+    "Schedule",
     "Slave",
+    "Transfer",
     "ValueBlock",
     "VarInfo",
     "ZeroOrderHold",
@@ -52,5 +96,7 @@ __all__ = [
     "feedthrough_order",
     "find_algebraic_loops",
     "gauss_seidel_order",
+    "make_coupling",
     "n_steps_for",
+    "resolve_coupling",
 ]

@@ -1,9 +1,11 @@
 """The co-simulation algorithms: how a base step advances the components and moves values.
 
-An `Algorithm` is set up by the execution (`setup(execution)`: it computes `order`) and then
-advances every due component in `step(k)`, from t_k to t_{k+1}. It moves values with two
-operations: "pull" sets the connected inputs of a component (its `Coupling` decides from what),
-"publish" (`Execution.publish`) reads the component's outputs into its published buffers.
+An `Algorithm` owns the value transfer (`connect(transfer)`: a `harness.master.transfer.Transfer`),
+is set up by the execution (`setup(clock)`: it computes `order`, binds its coupling and makes its
+per-step plan) and then advances every due component in `step(k)`, from t_k to t_{k+1} (the step
+API, `harness.master.protocols.AlgorithmProtocol`). It moves values with two operations: "pull" sets
+the connected inputs of a component (its `Coupling` decides from what), "publish"
+(`Transfer.publish`) reads the component's outputs into its published buffers.
 
 * Jacobi: for every due component in declaration order: pull, do_step; then publish every
   component whose step ends at t_{k+1}. Every component steps on the values of t_k.
@@ -22,64 +24,39 @@ couplings start from them. Without it (`feedthrough="off"`, libcosim's and Ecos'
 masters) such an output lags its inputs by a step under Jacobi (a step of delay in every control
 loop), and under Gauss-Seidel with an averaging coupling it is the law at the step average its
 doStep saw. (Re-reading under Gauss-Seidel right after the component's own publish, so that the
-later components of the same sweep see it, was measured too: no change on the force scenarios, the
-rate scheme's error at 1e-3 s 4.8 -> 8.5 um.)
+later components of the same sweep see it, was measured too and is not used: README "Coupling".)
 
 A component with decimation N steps at base steps k with k % N == 0, from t_k over N*h, and
 publishes at the end of its step, i.e. during base step k with (k + 1) % N == 0.
 
-Coupling: what an input receives when it is pulled. `ZeroOrderHold` (an algorithm's default when
-built without one) copies the published source outputs, then the manipulators' overrides
-(`Execution.pull`). The extrapolating and interpolating couplings (`harness/coupling.py`:
-midpoint, quadratic and their variants) are `Coupling` subclasses whose `bind` returns their own
-pull function; they keep a history of published values and read the current base step from
-`execution.k` (equal to k during `step(k)`). The algorithms take one as `coupling=`;
-`harness.run` picks it from `--coupling` ("auto": the midpoint for both algorithms).
+Coupling: what an input receives when it is pulled (`harness.master.couplings`). `ZeroOrderHold`
+(an algorithm's default when built without one) copies the published source outputs, then the
+overrides (`Transfer.pull`); the extrapolating and interpolating ones (midpoint, quadratic and their
+variants) keep a history of published values. The algorithm binds its coupling once in `setup`
+(`Coupling.bind(transfer, self)`, the algorithm being the coupling's `Schedule`) and follows the
+pull protocol (`harness.master.protocols.Pulls`): `commence(k)` at the start of step k, then each
+component's pull. `harness.run` picks the coupling from `--coupling` ("auto": the midpoint).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from functools import partial
-from typing import TYPE_CHECKING
-
+from harness.master.couplings import Coupling, ZeroOrderHold
 from harness.master.graph import feedthrough_order, gauss_seidel_order
-
-if TYPE_CHECKING:
-    from harness.master.execution import Execution
-
+from harness.master.protocols import Clock
+from harness.master.transfer import Transfer
 
 #: "resolve": feed-through outputs re-read at every communication point; "off": only after doStep
 FEEDTHROUGH_MODES = ("resolve", "off")
 DEFAULT_FEEDTHROUGH = "resolve"
 
 
-class Coupling:
-    """How inputs are set from the published outputs; `bind` returns pull(component name)."""
-
-    name = "coupling"
-
-    def bind(self, execution: Execution) -> Callable[[str], None]:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-
-class ZeroOrderHold(Coupling):
-    """Inputs hold the last published outputs (then the overrides): `Execution.pull` itself."""
-
-    name = "zero-order-hold"
-
-    def bind(self, execution: Execution) -> Callable[[str], None]:
-        return execution.pull
-
-
 class Algorithm:
-    """Base: `setup(execution)` computes `order`; `step(k)` advances every due component.
+    """Base: `connect(transfer)`; `setup(clock)` computes `order` and the plan; `step(k)` advances
+    every due component.
 
-    `setup` also makes the per-step plan: per component in `order`, (pull, do_step, publish,
-    decimation) with pull a call without arguments (the component's own `pull_inputs` when the
-    coupling is the plain `Execution.pull`; else `pull.component(name)` when the coupling's pull
-    offers one -- then `pull.commence(k)`, if it has one, is called at the start of step k -- else
-    the coupling's pull bound to the name) and do_step and publish bound once; `uniform` when no
+    The per-step plan: per component in `order`, (pull, do_step, publish, decimation), each a call
+    bound once (pull from the coupling's `Pulls.pull_of`, do_step the component's, publish the
+    transfer's); `commence(k)` of the coupling, if any, starts each step; `uniform` when no
     component is decimated (no modulo per step)."""
 
     name = "algorithm"
@@ -88,35 +65,35 @@ class Algorithm:
         if feedthrough not in FEEDTHROUGH_MODES:
             raise ValueError(f"unknown feedthrough {feedthrough!r} (one of {', '.join(FEEDTHROUGH_MODES)})")
         self.order: list[str] = []
-        self.execution: Execution | None = None
+        self.transfer: Transfer | None = None
         self.coupling = coupling or ZeroOrderHold()
         self.feedthrough = feedthrough
 
-    def setup(self, execution: Execution) -> None:
-        self.execution = execution
-        self.order = self._order(execution)
-        self._pull = pull = self.coupling.bind(execution)
-        if pull == execution.pull:
-            component_pull = lambda name: execution.wiring[name].pull_inputs  # noqa: E731
-        else:
-            component_pull = getattr(pull, "component", None) or partial(partial, pull)
-        # the pulls of `pull.component` expect `pull.commence(k)` at the start of step k
-        self._commence = getattr(pull, "commence", None) if hasattr(pull, "component") else None
+    def connect(self, transfer: Transfer) -> None:
+        """Own `transfer` (the components, their connections, overrides and decimation)."""
+        self.transfer = transfer
+
+    def sees_stepped(self, source: str, destination: str) -> bool:
+        """Whether `destination` pulls after `source` published its step-end values (`Schedule`)."""
+        return False
+
+    def setup(self, clock: Clock) -> None:
+        transfer = self.transfer
+        if transfer is None:
+            raise RuntimeError("the algorithm has no transfer: connect(transfer) first")
+        self.order = self._order(transfer)
+        self.pulls = pulls = self.coupling.bind(transfer, self)
+        self._commence = pulls.commence
+        ports = transfer.ports
         self._plan = [
-            (
-                component_pull(name),
-                execution.wiring[name].slave.do_step,
-                execution.wiring[name].publish,
-                execution.wiring[name].decimation,
-            )
+            (pulls.pull_of(name), ports[name].slave.do_step, ports[name].publish, ports[name].decimation)
             for name in self.order
         ]
         self._uniform = all(n == 1 for *_, n in self._plan)
-        self._start, self._h = execution.start_time, execution.step_size
-        wiring = execution.wiring
-        resolved = (feedthrough_order(execution.slaves, execution.connections)
+        self._start, self._h = clock.start_time, clock.step_size
+        resolved = (feedthrough_order(transfer.slaves, transfer.connections)
                     if self.feedthrough == "resolve" else [])
-        self._resolved = [(wiring[n].pull_inputs, wiring[n].publish, wiring[n].decimation) for n in resolved]
+        self._resolved = [(ports[n].pull, ports[n].publish, ports[n].decimation) for n in resolved]
 
     def resolve_feedthrough(self, k: int) -> None:
         """End of base step k: the feed-through components whose step ends at t_{k+1} re-read on the
@@ -126,9 +103,9 @@ class Algorithm:
                 pull()
                 publish()
 
-    def _order(self, execution: Execution) -> list[str]:
+    def _order(self, transfer: Transfer) -> list[str]:
         """The stepping order: declaration order."""
-        return [s.name for s in execution.slaves]
+        return [s.name for s in transfer.slaves]
 
     def step(self, k: int) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -168,8 +145,13 @@ class GaussSeidel(Algorithm):
 
     name = "gauss-seidel"
 
-    def _order(self, execution: Execution) -> list[str]:
-        return gauss_seidel_order(execution.slaves, execution.connections)
+    def _order(self, transfer: Transfer) -> list[str]:
+        order = gauss_seidel_order(transfer.slaves, transfer.connections)
+        self._position = {n: i for i, n in enumerate(order)}
+        return order
+
+    def sees_stepped(self, source: str, destination: str) -> bool:
+        return self._position[source] < self._position[destination]
 
     def step(self, k: int) -> None:
         h = self._h

@@ -1,8 +1,8 @@
 """Manipulators: what changes values during a run (scenario events, the runtime input overrides).
 
 A manipulator is told `step_commencing(k, t_k)` before the inputs of communication point k are
-set, and changes inputs through `Execution.override` / `Execution.release` (an override wins over
-a connection). Parameters given with `--set` are applied before initialisation
+set, and changes inputs through `override` / `release` (`harness.master.protocols.ManipulatedExecution`;
+an override wins over a connection). Parameters given with `--set` are applied before initialisation
 (`harness.run.simulate_prepared`), not by a manipulator.
 """
 
@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from harness.master.execution import Execution
+from harness.master.protocols import ManipulatedExecution
 
 
 @dataclass
@@ -26,7 +24,7 @@ class InputOverride:
     t_start: float
     t_end: float | None = None
 
-    def attach(self, execution: Execution) -> None:
+    def attach(self, execution: ManipulatedExecution) -> None:
         self._ex = execution
         self._active = False
         h = execution.step_size

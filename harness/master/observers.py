@@ -1,33 +1,21 @@
 """Observers: what reads values during a run, never sets them (`harness.master.protocols.Observer`).
 
-An observer registers the variables it reads with `Execution.watch` in `attach`, reads them
-through `Execution.watched_arrays` and is told `sample(k, t_k)` at every communication point once
-its outputs are published, and `finish()` at the end. The observers of a run, in the order
-they sample:
+An observer is given a read-only view of the execution (`ObservedExecution`, made by
+`harness.master.execution.ExecutionView`): it registers the variables it reads with `watch` in
+`attach`, reads them through `watched_arrays` (read-only arrays updated in place) and is told
+`sample(k, t_k)` at every communication point once its outputs are published, and `finish()` at
+the end. The observers of a run (`harness.run`), in the order they sample:
 
 * `harness.guards.PlausibilityGuard`: stops a run whose state cannot be physical (first);
-* `CsvRecorder` (`harness.recorder`): writes the watched variables to the CSV;
+* `harness.recorder.Recorder`: writes the watched variables to the output file;
 * `ProgressBar` (here): the tqdm bar on stderr.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from harness.master.protocols import ObservedExecution
 
-if TYPE_CHECKING:
-    from harness.master.execution import Execution
-    from harness.recorder import CsvRecorder
-
-__all__ = ["CsvRecorder", "ProgressBar"]
-
-
-def __getattr__(name: str) -> Any:
-    """`CsvRecorder` on first use: `harness.recorder` itself imports `harness.master`."""
-    if name == "CsvRecorder":
-        from harness.recorder import CsvRecorder
-
-        return CsvRecorder
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__all__ = ["ProgressBar"]
 
 
 class ProgressBar:
@@ -40,7 +28,7 @@ class ProgressBar:
         self._stride = max(1, n_steps // 1000)
         self._done = 0
 
-    def attach(self, execution: Execution) -> None:
+    def attach(self, execution: ObservedExecution) -> None:
         from tqdm import tqdm
 
         self._bar = tqdm(

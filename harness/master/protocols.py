@@ -1,20 +1,26 @@
-"""What the master talks to: components (`Slave`, its `ValueBlock`s and `VarInfo`s), the
-`Connection`s between them, and the `Observer` and `Manipulator` protocols.
+"""What the master talks to and the protocols between its parts.
 
-The master never touches ctypes or FMI: a component is anything implementing `Slave`
-(`harness.fmu.FmuSlave` over fmpy, or a test mock).
+* components: `Slave`, its `ValueBlock`s and `VarInfo`s, the `Connection`s between them. The master
+  never touches ctypes or FMI: a component is anything implementing `Slave` (`harness.fmu.FmuSlave`
+  over fmpy, or a test mock);
+* the step: an `Algorithm` (`harness.master.algorithms`) owns the `Transfer`
+  (`harness.master.transfer`) and is driven by the execution through `connect(transfer)`,
+  `setup(clock)` and `step(k)` (`AlgorithmProtocol`); it moves values with the pulls of its coupling;
+* the pull protocol: a `Coupling` is bound once (`bind(transfer, schedule)`) and gives `Pulls`:
+  `pull_of(component)`, a call without arguments that sets the component's connected inputs (and
+  then its overrides) and writes them, and `commence(k)` (or None), called once at the start of
+  base step k before the first pull of that step;
+* the outside: an `Observer` sees an `ObservedExecution`, a read-only view; a `Manipulator` sees a
+  `ManipulatedExecution` (time and input overrides).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from harness.master.execution import Execution
 
 #: The variable types the master transfers and observes.
 NUMERIC = ("Real", "Integer", "Boolean")
@@ -88,10 +94,107 @@ class Connection:
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
 
 
-class Observer(Protocol):
-    """Read-only: may call `Execution.watch` in `attach`, never sets values."""
+class Clock(Protocol):
+    """The time of an execution: t_k = start_time + k * step_size (integer counter k)."""
 
-    def attach(self, execution: Execution) -> None: ...
+    start_time: float
+    step_size: float
+
+
+class Schedule(Protocol):
+    """What a coupling needs to know of the algorithm that steps the components."""
+
+    order: list[str]
+
+    def sees_stepped(self, source: str, destination: str) -> bool:
+        """True when, during a base step, `source` has already published its step-end outputs
+        by the time `destination` pulls (Gauss-Seidel: `source` is earlier in the order)."""
+        ...
+
+
+class Pulls(Protocol):
+    """A coupling bound to a transfer (`Coupling.bind`): the pull protocol of the algorithms.
+
+    `pull_of(component)` is made once per component at set-up and called at every step the
+    component takes; `commence(k)`, when not None, is called once at the start of base step k (every
+    published value is still the one of t_k), before the first pull of that step."""
+
+    commence: Callable[[int], None] | None
+
+    def pull_of(self, component: str) -> Callable[[], None]: ...
+
+
+@dataclass(frozen=True)
+class BoundPulls:
+    """`Pulls` as a record: `pull_of`, and `commence` (None: nothing to do at a step's start)."""
+
+    pull_of: Callable[[str], Callable[[], None]]
+    commence: Callable[[int], None] | None = field(default=None)
+
+
+class ObservedExecution(Protocol):
+    """What an observer sees: the time, the components' variables, the watched values (read-only
+    arrays updated in place), the published outputs; `watch` only in `attach`."""
+
+    start_time: float
+    step_size: float
+
+    def variables(self, component: str) -> Mapping[str, VarInfo]: ...
+
+    def watch(self, component: str, variable: str) -> None: ...
+
+    def watched_arrays(self, component: str, variable: str) -> tuple[np.ndarray, int]: ...
+
+    def refresh_probes(self) -> None: ...
+
+    def joint(self, kind: str = "Real") -> np.ndarray: ...
+
+    def joint_index(self, component: str, variable: str) -> int: ...
+
+    def output_type(self, component: str, variable: str) -> str: ...
+
+    def published(self, component: str, variable: str) -> float: ...
+
+    def source_of(self, component: str, variable: str) -> Connection | None: ...
+
+    def nonfinite_culprit(self) -> tuple[str, list[str]] | None: ...
+
+
+class ManipulatedExecution(Protocol):
+    """What a manipulator sees: the time and the overrides of inputs."""
+
+    start_time: float
+    step_size: float
+
+    def override(self, component: str, variable: str, value: float) -> None: ...
+
+    def release(self, component: str, variable: str) -> None: ...
+
+
+class AlgorithmProtocol(Protocol):
+    """The step API the execution drives (`harness.master.algorithms.Algorithm`), in this order:
+
+    1. `connect(transfer)` (when the execution is made): the algorithm owns the transfer;
+    2. `setup(clock)` (in `Execution.initialize`, after the transfer's `build`): `order` is
+       computed, the coupling bound (`Coupling.bind(transfer, self)`) and the per-step plan made;
+    3. `step(k)` for k = 0, 1, ...: advance every due component from t_k to t_{k+1} (pull, do_step,
+       publish through the transfer), ending with the feed-through resolution.
+    """
+
+    order: list[str]
+    transfer: Any  # harness.master.transfer.Transfer
+
+    def connect(self, transfer: Any) -> None: ...
+
+    def setup(self, clock: Clock) -> None: ...
+
+    def step(self, k: int) -> None: ...
+
+
+class Observer(Protocol):
+    """Read-only: may call `watch` in `attach`, never sets values."""
+
+    def attach(self, execution: ObservedExecution) -> None: ...
 
     def sample(self, k: int, t: float) -> None:
         """Called at every communication point k (t = t0 + k*h) once its outputs are published."""
@@ -100,9 +203,9 @@ class Observer(Protocol):
 
 
 class Manipulator(Protocol):
-    """Scenario events: may call `Execution.override` / `release`."""
+    """Scenario events: may call `override` / `release`."""
 
-    def attach(self, execution: Execution) -> None: ...
+    def attach(self, execution: ManipulatedExecution) -> None: ...
 
     def step_commencing(self, k: int, t: float) -> None:
         """Called before the inputs of communication point k are set."""

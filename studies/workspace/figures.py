@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from studies.workspace import reach as ws
-from studies.workspace.study import SLICE_HEIGHTS
+from studies.workspace.tables import SLICE_HEIGHTS
 
 
 def _plt():

@@ -21,10 +21,10 @@ from harness.errors import HarnessError
 from studies.workspace import reach as ws
 from studies.workspace.cosim import SCENARIOS, merge, plan, write_spec
 from studies.workspace.linear import COLUMNS, PAYLOADS, chunk_rows
+from studies.workspace.tables import SLICE_HEIGHTS, columns_of, read_csv_rows
 
 SEED = 16
 CHUNK = 200  # poses per linear-map task (x 3 payloads x 2 schemes rows)
-SLICE_HEIGHTS = (1.2, 1.4, 1.6)
 MIN_GRID = 200  # below this many poses the map is random poses only
 
 
@@ -87,11 +87,6 @@ def _write_csv(path: Path, rows: list[dict], columns: list[str]) -> None:
     tmp.replace(path)
 
 
-def read_csv_rows(path: Path) -> list[dict]:
-    with path.open(newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(f))
-
-
 def linear_map(client, poses: np.ndarray, out: Path, chunk: int, log: Callable[[str], None]) -> dict:
     """Run the missing chunks as Dask tasks; each chunk's rows land in out/linear_chunks/<key>.csv."""
     from distributed import as_completed
@@ -121,17 +116,6 @@ def _timed_chunk(poses: np.ndarray, payloads: tuple[float, ...]) -> tuple[list[d
     t = time.perf_counter()
     rows = chunk_rows(poses, payloads)
     return rows, time.perf_counter() - t
-
-
-def _table(rows: list[dict]) -> dict[str, np.ndarray]:
-    cols = {}
-    for c in rows[0]:
-        vals = [r[c] for r in rows]
-        try:
-            cols[c] = np.array([float(v) if v != "" else math.nan for v in vals])
-        except ValueError:
-            cols[c] = np.array(vals)
-    return cols
 
 
 def run(opts: Options, log: Callable[[str], None] | None = None) -> dict:
@@ -168,7 +152,7 @@ def run(opts: Options, log: Callable[[str], None] | None = None) -> dict:
         _write_csv(out / "linear_map.csv", rows, [*COLUMNS, "set"])
         record["linear_map"] = lm | {"rows": len(rows)}
         log(f"linear map: {len(rows)} rows in {out / 'linear_map.csv'} ({lm['wall_s']:.1f} s)")
-        table = _table(rows)
+        table = columns_of(rows)
         cosim_rows = _cosim(client, table, archives, out, opts, record, log) if opts.cosim else []
     from studies.workspace import figures
     from studies.workspace.cosim import rerun, worst_rows

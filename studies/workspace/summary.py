@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from studies.workspace.reach import POSE_NAMES
-from studies.workspace.study import _table, read_csv_rows
+from studies.workspace.tables import columns_of, read_csv_rows
 
 NOMINAL = (0.0, 0.0, 1.4, 0.0, 0.0, 0.0)
 #: half-ranges of the workspace per axis (its extent from the nominal pose, m and rad), for the
@@ -102,7 +102,7 @@ def cosim_tables(rows: list[dict]) -> list[str]:
 
 
 def write(out: Path) -> Path:
-    t = _table(read_csv_rows(out / "linear_map.csv"))
+    t = columns_of(read_csv_rows(out / "linear_map.csv"))
     rec = json.loads((out / "study.json").read_text()) if (out / "study.json").is_file() else {}
     lines = ["# Workspace study: summary", ""]
     if rec:

@@ -38,6 +38,9 @@ class StandInExecution:
                         self._where[c, v] = (arr, i)
         self.watched: list[tuple[str, str]] = []
 
+    def variables(self, component: str):
+        return self.by_name[component].variables
+
     def watch(self, component: str, variable: str) -> None:
         self.watched.append((component, variable))
 

@@ -9,7 +9,7 @@ import pytest
 from master_mocks import Probe, counter, gain
 
 from harness.errors import HarnessError
-from harness.master import Connection, Execution, GaussSeidel, Jacobi, ZeroOrderHold
+from harness.master import BoundPulls, Connection, Execution, GaussSeidel, Jacobi, ZeroOrderHold
 from harness.master.connections import CheckedConnections, check_against_slaves
 
 
@@ -49,14 +49,23 @@ class _CountingHold(ZeroOrderHold):
     def __init__(self) -> None:
         self.pulls: list[tuple[str, int]] = []
 
-    def bind(self, execution):
-        hold = super().bind(execution)
+    def bind(self, transfer, schedule):
+        hold = super().bind(transfer, schedule)
+        step = {"k": None}
 
-        def pull(name: str) -> None:
-            self.pulls.append((name, execution.k))
-            hold(name)
+        def commence(k: int) -> None:  # the pull protocol: once at the start of each base step
+            step["k"] = k
 
-        return pull
+        def pull_of(name: str):
+            held = hold.pull_of(name)
+
+            def pull() -> None:
+                self.pulls.append((name, step["k"]))
+                held()
+
+            return pull
+
+        return BoundPulls(pull_of, commence)
 
 
 @pytest.mark.parametrize("algorithm", [GaussSeidel, Jacobi])

@@ -58,9 +58,9 @@ def test_initialisation_failure_names_the_component_with_nonfinite_outputs(algor
 def test_a_failure_with_finite_outputs_upstream_names_the_failing_component():
     log: list = []
     ex = _chain(_source("first", log, 1.0), log)
-    ex.wiring["second"].slave.values["u"] = math.nan  # not from the connection: pull overwrites it
+    ex.transfer.ports["second"].slave.values["u"] = math.nan  # not from the connection: pull overwrites it
     ex.initialize(1.0)  # the connection delivers 1.0: nothing fails
-    assert ex.wiring["second"].slave.mode == "step"
+    assert ex.transfer.ports["second"].slave.mode == "step"
 
 
 def test_guard_stops_at_nonfinite_outputs_names_the_source_and_keeps_the_earlier_rows():

@@ -61,7 +61,7 @@ def test_published_outputs_are_the_joint_buffer_with_or_without_the_values_param
         assert seen == [[k, 2.0 * k, 6.0 * k] for k in (1.0, 2.0, 3.0, 4.0)]
     else:  # each sees the value of the previous point: a delay of one step per link
         assert seen == [[1.0, 0.0, 0.0], [2.0, 2.0, 0.0], [3.0, 4.0, 6.0], [4.0, 6.0, 12.0]]
-    block = ex.wiring["g3"].out_blocks["Real"]
+    block = ex.transfer.ports["g3"].outputs["Real"]
     assert np.shares_memory(block.values, joint) == (make is MockSlave)
 
 

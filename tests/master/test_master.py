@@ -126,8 +126,10 @@ def test_value_transfer_call_order_within_a_step():
         ("get", "g"),
     ]
     del log[:]
-    ex.algorithm = Jacobi()
-    ex.algorithm.setup(ex)
+    jacobi = Jacobi()
+    jacobi.connect(ex.transfer)
+    jacobi.setup(ex)
+    ex.algorithm = jacobi
     ex.step()
     kinds = [(e[0], e[1]) for e in log]
     assert kinds == [
