@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fmus.common.vocabulary import PLATFORM, POSE, POSE_UNITS, SETPOINT
+from harness.master import timegrid
 
 POSE_AXES = POSE  # the pose axes, from the vocabulary
 AXIS_UNITS = dict(zip(POSE, POSE_UNITS, strict=True))
@@ -203,7 +204,13 @@ def pose_step_metrics(
         t_step, y0, y_final = float(t[0]), float(y[0]), float(sp[-1])
     step = step_metrics(t, pairs[axis][1], t_step, y0, y_final, band)
     sel = t >= t_step
-    in_window = sel & (t <= t_step + window * (1 + 1e-9))
+    # the window's end on the samples' grid (the host's time rule, in sample intervals)
+    h = float(t[1] - t[0])
+    edge = t_step + window
+    if h > 0:
+        in_window = sel & ((t - edge) / h <= timegrid.tolerance((edge - t[0]) / h))
+    else:
+        in_window = sel & (t <= edge)
     others, integrals = {}, {}
     for ax in POSE_AXES:
         col = cols.get(f"{platform}.{ax}")

@@ -26,6 +26,7 @@ from harness.master import (
     make_coupling,
     n_steps_for,
     resolve_coupling,
+    timegrid,
 )
 from harness.master.connections import CheckedConnections
 from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
@@ -238,16 +239,15 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
         problems += check_loops(scenario, loaded, connections)
     variables, found = _select_variables(options.variables, scenario, loaded)
     problems += found
-    if options.interval is not None and step is not None and step > 0:
-        n = options.interval / step
-        if not (math.isfinite(n) and round(n) >= 1 and abs(n - round(n)) < 1e-6):
-            problems.append(
-                Problem(
-                    "--interval",
-                    f"{options.interval:g}",
-                    f"the output interval must be a positive multiple of the step {step:g} s",
-                )
+    if (options.interval is not None and step is not None and step > 0
+            and timegrid.whole_steps(options.interval, step) is None):
+        problems.append(
+            Problem(
+                "--interval",
+                f"{options.interval:g}",
+                f"the output interval must be a positive multiple of the step {step:g} s",
             )
+        )
     return Prepared(
         path, scenario, loaded, connections, params, dec, start, stop, step, variables, problems, warnings
     )
@@ -259,7 +259,7 @@ def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]
     if step is None or base is None or not (math.isfinite(step) and math.isfinite(base) and base > 0):
         return []
     factor = step / base
-    if factor > MAX_STEP_FACTOR * (1 + 1e-9):
+    if timegrid.exceeds(step, MAX_STEP_FACTOR * base, base):
         problems.append(
             Problem("--step", f"{step:g}", f"{factor:.3g} x the archive's base step {base:g} s, the "
                     f"largest step its accuracy was established for; more than {MAX_STEP_FACTOR:g} x is "
@@ -267,7 +267,7 @@ def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]
                     f"{MAX_STEP_FACTOR * base:g} s)")
         )
         return []
-    if factor > 1 + 1e-9:
+    if timegrid.exceeds(step, base, base):
         return [Problem("--step", f"{step:g}", f"{factor:.3g} x the archive's base step {base:g} s, the "
                         "largest step its accuracy was established for: expect a larger error, and the "
                         "Jacobi coupling may be unstable")]
@@ -478,7 +478,7 @@ def run_scenario(
             say(f"harness: warning: {warning}")
         assert prep.step is not None and prep.stop is not None
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
-        every = 1 if options.interval is None else round(options.interval / prep.step)
+        every = 1 if options.interval is None else timegrid.whole_steps(options.interval, prep.step)
         recorder = Recorder(output, prep.variables, every)
         observers: list[object] = [recorder]
         if options.progress:

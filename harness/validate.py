@@ -22,7 +22,7 @@ from harness.binary_check import check_binary
 from harness.errors import HarnessError, Problem
 from harness.extract_cache import extract_fmu
 from harness.fmu import ModelInfo, read_model
-from harness.master import Connection, VarInfo, describe_loop, find_algebraic_loops
+from harness.master import Connection, VarInfo, describe_loop, find_algebraic_loops, timegrid
 from harness.master.connections import CheckedConnections, End, check_links
 from harness.ssp import (
     ComponentDecl,
@@ -270,7 +270,7 @@ def check_experiment(label: str, start: float, stop: float | None, step: float |
         )
     elif step is not None and math.isfinite(step) and step > 0 and math.isfinite(start):
         n = (stop - start) / step
-        if step > (stop - start) * (1 + 1e-9):
+        if timegrid.exceeds(step, stop - start, step):
             problems.append(
                 Problem(label, "step", f"the step {step:g} s is longer than the run ({stop - start:g} s)")
             )
@@ -301,8 +301,8 @@ def decimations(scenario: Scenario, step: float | None) -> tuple[dict[str, int],
                         f"osp:StepSizeHint {hint:g} s is not a usable multiple of the step {step:g} s")
             )
             continue
-        n = round(ratio)
-        if n < 1 or abs(n * step - hint) > 1e-9 * max(hint, step):
+        n = timegrid.whole_steps(hint, step)
+        if n is None:
             problems.append(
                 Problem(
                     scenario.ssd_file,

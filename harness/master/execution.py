@@ -46,6 +46,7 @@ import numpy as np
 
 from harness import signals
 from harness.errors import HarnessError, StepFailedError
+from harness.master import timegrid
 from harness.master.algorithms import Algorithm, GaussSeidel
 from harness.master.protocols import Connection, Manipulator, Observer, Slave, VarInfo
 from harness.master.transfer import Transfer
@@ -355,7 +356,5 @@ class ExecutionView:
 
 
 def n_steps_for(start: float, stop: float, step: float) -> int:
-    """Number of base steps from start to stop: round when within 1e-6 steps, else ceil."""
-    n = (stop - start) / step
-    r = round(n)
-    return int(r) if abs(n - r) < 1e-6 else math.ceil(n)
+    """Number of base steps from start to reach stop (`harness.master.timegrid.n_steps`)."""
+    return timegrid.n_steps(start, stop, step)

@@ -8,10 +8,10 @@ an override wins over a connection). Parameters given with `--set` are applied b
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from harness.master.protocols import ManipulatedExecution
+from harness.master.timegrid import first_index_at_or_after
 
 
 @dataclass
@@ -27,11 +27,9 @@ class InputOverride:
     def attach(self, execution: ManipulatedExecution) -> None:
         self._ex = execution
         self._active = False
-        h = execution.step_size
-        self._k_start = math.ceil((self.t_start - execution.start_time) / h - 1e-9)
-        self._k_end = (
-            None if self.t_end is None else math.ceil((self.t_end - execution.start_time) / h - 1e-9)
-        )
+        start, h = execution.start_time, execution.step_size
+        self._k_start = first_index_at_or_after(self.t_start, start, h)
+        self._k_end = None if self.t_end is None else first_index_at_or_after(self.t_end, start, h)
 
     def step_commencing(self, k: int, t: float) -> None:
         on = k >= self._k_start and (self._k_end is None or k < self._k_end)
