@@ -51,7 +51,7 @@ from fmus.common.vocabulary import (
 )
 from harness.errors import HarnessError
 from harness.metrics import PoseStepMetrics
-from harness.recorder import read_output
+from harness.results import read_output
 
 MAX_PANELS = 8
 #: Formats the Agg canvas writes (checked before a run, so a bad --plot fails before simulating).
@@ -307,10 +307,21 @@ def plot_csv(
     units: Mapping[str, str | None] | None = None,
     title: str | None = None,
 ) -> Path:
-    """The panels `choose_panels` picks for a recorder CSV (`units`: the columns' units; default
-    `vocabulary_units`), stacked on one time axis."""
+    """`plot_columns` of a recorded file (CSV or Parquet)."""
+    return plot_columns(read_output(csv), png, metrics, units, title)
+
+
+def plot_columns(
+    columns: Mapping[str, np.ndarray],
+    png: Path,
+    metrics: PoseStepMetrics | None = None,
+    units: Mapping[str, str | None] | None = None,
+    title: str | None = None,
+) -> Path:
+    """The panels `choose_panels` picks for recorded columns (`time` first; `units`: the columns'
+    units, default `vocabulary_units`), stacked on one time axis."""
     plt = pyplot()
-    data = {k: np.asarray(v, dtype=float) for k, v in read_output(csv).items()}
+    data = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
     t = data["time"]
     units = vocabulary_units(list(data)) if units is None else units
     axis = metrics.axis if metrics is not None else commanded_axis(data)

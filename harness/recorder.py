@@ -1,13 +1,11 @@
 """The recorder: an observer that streams sampled values to a file as the run goes.
 
-The format is chosen by the output's extension (`FORMATS`):
+The format is chosen by the output's extension; the formats are `harness.results`'s (CSV: one row
+per recorded communication point, every `every` base steps starting with t0; Parquet).
 
-* `.csv`: a header `time,component.variable,...`, then one row per recorded communication point
-  (every `every` base steps, starting with t0). Values are written with Python's shortest
-  round-trip representation (`repr`), so the file holds exactly the doubles the FMUs returned.
-* `.parquet` (needs pyarrow, `pip install 'stewart-cosim[parquet]'`): the same columns, one row
-  group per block; Real columns float64, Integer int32, Boolean bool; each column's unit from the
-  modelDescription in its field metadata (`unit`).
+`keep`: columns whose samples the recorder also keeps in memory (`samples()`), so that what the
+run computes from its own samples (metrics, the plot) does not read its file back; one copy per
+block, not per row.
 
 `sample` copies the values into a preallocated block (no formatting; one compiled call per row,
 harness.row_gather, or numpy without numba); a full block, or one older than `flush_seconds` of
@@ -29,43 +27,40 @@ from __future__ import annotations
 import os
 import tempfile
 import time as _time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import BinaryIO
 
 import numpy as np
 
-from harness import csv_text, row_gather
+from harness import row_gather
 from harness.errors import HarnessError
 from harness.master.protocols import ObservedExecution
+from harness.results import (
+    FORMATS,
+    CsvWriter,
+    ParquetWriter,
+    format_rows,
+    output_format,
+    read_csv,
+    read_output,
+)
 
-#: Output extensions -> (format name, the module it needs, the pip extra that installs it).
-FORMATS: dict[str, tuple[str, str | None, str | None]] = {
-    ".csv": ("csv", None, None),
-    ".parquet": ("parquet", "pyarrow", "parquet"),
-}
+__all__ = [
+    "CSV_BLOCK_ROWS",
+    "FORMATS",
+    "PARQUET_BLOCK_VALUES",
+    "CsvRecorder",
+    "Recorder",
+    "format_rows",
+    "output_format",
+    "read_csv",
+    "read_output",
+]
+
 #: Rows per block: a CSV block is flushed at this size (or after `flush_seconds`); a Parquet block
 #: is one row group of about a million values.
 CSV_BLOCK_ROWS = 512
 PARQUET_BLOCK_VALUES = 1 << 20
-
-
-def output_format(path: Path) -> str:
-    """The format of an output path by its extension; HarnessError naming --output if unknown or
-    if the format's optional dependency is missing (checked before a run starts)."""
-    ext = Path(path).suffix.lower()
-    if ext not in FORMATS:
-        known = ", ".join(FORMATS)
-        raise HarnessError(f"unknown output format {Path(path).suffix or '(none)'!r} (one of {known})",
-                           "--output", str(path))
-    name, module, extra = FORMATS[ext]
-    if module is not None:
-        import importlib.util
-
-        if importlib.util.find_spec(module) is None:
-            raise HarnessError(f"the {ext} output needs {module}: pip install 'stewart-cosim[{extra}]'",
-                               "--output", str(path))
-    return name
 
 
 class Recorder:
@@ -77,6 +72,7 @@ class Recorder:
         variables: Sequence[tuple[str, str]],
         every: int = 1,
         flush_seconds: float = 0.5,
+        keep: Sequence[str] | Callable[[str], bool] = (),
     ) -> None:
         if every < 1:
             raise HarnessError(f"the output interval must be at least one step, got {every} steps")
@@ -86,7 +82,12 @@ class Recorder:
         self.every = int(every)
         self.flush_seconds = flush_seconds
         self.rows = 0
-        self._sink: _CsvSink | _ParquetSink | None = None
+        wanted = keep if callable(keep) else set(keep).__contains__
+        #: (column name, position in a row of values) of the kept columns; the time is always kept
+        self._keep = [(c, j) for j, c in enumerate(self.columns[1:]) if wanted(c)]
+        self._keep_index = np.array([j for _c, j in self._keep], dtype=np.intp)
+        self._kept: list[tuple[np.ndarray, np.ndarray]] = []
+        self._sink: CsvWriter | ParquetWriter | None = None
         self._ex: ObservedExecution | None = None
         self._arrays: list[np.ndarray] = []
         self._flat_index: np.ndarray | None = None
@@ -127,10 +128,10 @@ class Recorder:
             os.umask(umask)
             os.fchmod(fd, 0o666 & ~umask)
             if self.format == "csv":
-                self._sink = _CsvSink(fd, self.columns)
+                self._sink = CsvWriter(fd, self.columns)
             else:
                 os.close(fd)
-                self._sink = _ParquetSink(self._tmp, self.columns, [i.type for i in infos],
+                self._sink = ParquetWriter(self._tmp, self.columns, [i.type for i in infos],
                                           [i.unit for i in infos])
         except OSError as err:
             raise HarnessError(f"cannot write the output file: {err.strerror}", str(self.path)) from None
@@ -198,7 +199,10 @@ class Recorder:
         if self._sink is None:
             return
         if self._n:
-            self._sink.write(self._times[: self._n], self._values[: self._n])
+            times, values = self._times[: self._n], self._values[: self._n]
+            self._sink.write(times, values)
+            if self._keep:
+                self._kept.append((times.copy(), values[:, self._keep_index]))
             self._n = 0
         self._sink.flush()
         self._last_flush = _time.monotonic()
@@ -210,6 +214,15 @@ class Recorder:
             if self._sink is not None:
                 self._sink.close()
                 self._sink = None
+
+    def samples(self) -> dict[str, np.ndarray]:
+        """The kept columns (and `time`) of every row written so far, by name."""
+        if not self._keep:
+            return {}
+        times = np.concatenate([t for t, _v in self._kept]) if self._kept else np.empty(0)
+        values = (np.concatenate([v for _t, v in self._kept]) if self._kept
+                  else np.empty((0, len(self._keep))))
+        return {"time": times, **{c: values[:, i] for i, (c, _j) in enumerate(self._keep)}}
 
     @property
     def partial_path(self) -> Path:
@@ -244,106 +257,8 @@ class Recorder:
 CsvRecorder = Recorder
 
 
-class _CsvSink:
-    """Rows as CSV text: float64 blocks through the compiled formatter (harness.csv_text, the same
-    bytes as `repr`), other blocks (every recorded variable an Integer or Boolean) and all blocks
-    without numba by one `%` of a repeated row format (`%r` per value)."""
-
-    def __init__(self, fd: int, columns: Sequence[str]) -> None:
-        self._file: BinaryIO = open(fd, "wb")  # noqa: SIM115
-        self._file.write((",".join(columns) + "\n").encode("utf-8"))
-        self._file.flush()
-        self._row = "%r" + ",%r" * (len(columns) - 1) + "\n"
-        self._buf: np.ndarray | None = None
-
-    def write(self, times: np.ndarray, values: np.ndarray) -> None:
-        if csv_text.AVAILABLE and values.dtype == np.float64:
-            self._buf, end = csv_text.format_into(times, values, self._buf)
-            self._file.write(memoryview(self._buf)[:end])
-        else:
-            self._file.write(format_rows(times, values, self._row).encode("ascii"))
-
-    def flush(self) -> None:
-        self._file.flush()
-
-    def close(self) -> None:
-        self._file.close()
-
-
-def format_rows(times: np.ndarray, values: np.ndarray, row: str | None = None) -> str:
-    """CSV lines of a block: `repr` of each time (float) and value (its dtype's Python scalar)."""
-    n, m = values.shape
-    row = row or "%r" + ",%r" * m + "\n"
-    if m == 0:
-        return "".join(row % t for t in times.tolist())
-    flat: list[object] = [None] * (n * (m + 1))
-    flat[:: m + 1] = times.tolist()
-    for j in range(m):
-        flat[j + 1 :: m + 1] = values[:, j].tolist()
-    return (row * n) % tuple(flat)
-
-
-#: FMI type -> (pyarrow type name, numpy dtype) of a Parquet column.
-_PARQUET_TYPES = {
-    "Real": ("float64", np.float64),
-    "Integer": ("int32", np.int32),
-    "Boolean": ("bool_", np.bool_),
-}
-
-
-class _ParquetSink:
-    """Rows as Parquet row groups (pyarrow); the footer is written by `close`."""
-
-    def __init__(self, path: Path, columns: Sequence[str], types: Sequence[str],
-                 units: Sequence[str | None]) -> None:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        self._pa = pa
-        fields = [pa.field("time", pa.float64(), metadata={"unit": "s"})]
-        for name, kind, unit in zip(columns[1:], types, units, strict=True):
-            fields.append(pa.field(name, getattr(pa, _PARQUET_TYPES[kind][0])(),
-                                   metadata={"unit": unit} if unit else None))
-        self._schema = pa.schema(fields)
-        self._dtypes = [_PARQUET_TYPES[kind][1] for kind in types]
-        # no dictionary encoding: sampled doubles rarely repeat, and trying costs 5x the writing
-        self._writer = pq.ParquetWriter(str(path), self._schema, use_dictionary=False)
-
-    def write(self, times: np.ndarray, values: np.ndarray) -> None:
-        pa = self._pa
-        columns = values.T.copy()
-        arrays = [pa.array(times)]
-        for j, dtype in enumerate(self._dtypes):
-            arrays.append(pa.array(columns[j].astype(dtype, copy=False)))
-        self._writer.write_batch(pa.record_batch(arrays, schema=self._schema))
-
-    def flush(self) -> None:
-        pass
-
-    def close(self) -> None:
-        self._writer.close()
-
-
 def _stem(path: Path) -> str:
     ext = path.suffix
     return path.name[: -len(ext)] if ext.lower() in FORMATS else path.name
 
 
-def read_csv(path: Path) -> dict[str, list[float]]:
-    """Columns of a recorder CSV file by name (for tests, metrics and plots)."""
-    with open(path, encoding="utf-8") as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    if data.size == 0:
-        return {name: [] for name in header}
-    return {name: data[:, i] for i, name in enumerate(header)}
-
-
-def read_output(path: Path) -> dict[str, np.ndarray]:
-    """Columns of a recorder output of any format (by extension) by name, as float arrays."""
-    if output_format(Path(path)) == "csv":
-        return {k: np.asarray(v, dtype=float) for k, v in read_csv(path).items()}
-    import pyarrow.parquet as pq
-
-    table = pq.read_table(str(path))
-    return {name: table.column(name).to_numpy().astype(float) for name in table.column_names}

@@ -30,7 +30,8 @@ from harness.master import (
 )
 from harness.master.connections import CheckedConnections
 from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
-from harness.recorder import Recorder, output_format, read_output
+from harness.recorder import Recorder
+from harness.results import output_format
 from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
 from harness.validate import (
     LoadedModels,
@@ -479,7 +480,9 @@ def run_scenario(
         assert prep.step is not None and prep.stop is not None
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
         every = 1 if options.interval is None else timegrid.whole_steps(options.interval, prep.step)
-        recorder = Recorder(output, prep.variables, every)
+        # the columns the metrics read, or every column for a plot: kept from the run's own samples
+        keep = (lambda column: True) if options.plot is not None else is_pose_column
+        recorder = Recorder(output, prep.variables, every, keep=keep)
         observers: list[object] = [recorder]
         if options.progress:
             from harness.master.observers import ProgressBar
@@ -512,30 +515,25 @@ def run_scenario(
         coupling=resolve_coupling(options.coupling, options.algorithm),
         feedthrough=options.feedthrough,
     )
+    samples = recorder.samples()
     if written is not None and recorder.rows >= 2:
-        result.metrics = _metrics_from_csv(written, recorder.columns)
-    from harness.plot import column_units, plot_csv
+        result.metrics = _metrics_of(samples)
+    from harness.plot import column_units, plot_columns
 
     result.units = column_units(prep)
     if options.plot is not None and written is not None and recorder.rows >= 1:
-        result.plot = plot_csv(written, Path(options.plot), result.metrics, result.units, path.name)
+        result.plot = plot_columns(samples, Path(options.plot), result.metrics, result.units, path.name)
     if outcome.error is not None:
         outcome.error.result = result  # type: ignore[attr-defined]
         raise outcome.error
     return result
 
 
-def _metrics_from_csv(output: Path, columns: list[str]) -> PoseStepMetrics | None:
-    import numpy as np
-
-    wanted = [i for i, c in enumerate(columns) if is_pose_column(c)]
-    if len(wanted) < 3:
+def _metrics_of(samples: dict) -> PoseStepMetrics | None:
+    """The step metrics of the recorded pose and setpoint columns (None when there are none)."""
+    cols = {c: v for c, v in samples.items() if is_pose_column(c)}
+    if len(cols) < 3:
         return None
-    if output.suffix.lower() == ".csv":
-        data = np.loadtxt(output, delimiter=",", skiprows=1, usecols=wanted, ndmin=2)
-        cols = {columns[i]: data[:, j] for j, i in enumerate(wanted)}
-    else:
-        cols = {columns[i]: v for i, v in enumerate(read_output(output).values()) if i in wanted}
     try:
         return pose_step_metrics(cols)
     except ValueError:

@@ -34,9 +34,15 @@ from pathlib import Path
 import numpy as np
 
 from fmus.common.vocabulary import POSE
-from harness.coupling import COUPLINGS, DEFAULT_COUPLING, resolve_coupling
 from harness.errors import HarnessError
-from harness.master import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
+from harness.master import (
+    COUPLINGS,
+    DEFAULT_COUPLING,
+    DEFAULT_FEEDTHROUGH,
+    FEEDTHROUGH_MODES,
+    resolve_coupling,
+)
+from harness.results import read_csv
 from harness.run import RunOptions, run_scenario
 from studies.monolithic import MonolithicModel, MonolithicResult
 from studies.scenario_values import read_system
@@ -128,8 +134,9 @@ def cosim_error(
             inf = math.inf
             return AccuracyRow(name, algorithm, step, stop, inf, inf, inf, wall, status, coupling,
                                feedthrough)
-        data = np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)
-    t, q = data[:, 0], data[:, 1:4]
+        cols = read_csv(out)
+    names = list(cols)
+    t, q = cols["time"], np.column_stack([cols[n] for n in names[1:4]])
     ref = reference.state(t)[:, :3]
     with np.errstate(invalid="ignore"):
         err = np.abs(q - ref).max(axis=0)

@@ -228,7 +228,7 @@ def cosim(run: str, candidates: Sequence[Candidate], out: Path, workers: int,
           gains_of: dict[str, RateGains | ForceGains] | None = None, rounds: int = 5) -> None:
     """Run the rule's ladder in the co-simulation (`harness sweep`) until every candidate's edge is
     bracketed; with `gains_of` only those fixed gains (one run per candidate, no ladder)."""
-    from harness.recorder import read_csv
+    from harness.results import read_csv
     from harness.sweep import run_sweep
     from harness.sweep.store import read_results
 

@@ -14,7 +14,7 @@ import numpy as np
 from fmus.common.vocabulary import DESIRED, DESIRED_POSE, PLATFORM, POSE, POSE_UNITS, SETPOINT, column
 from harness.metrics import PoseStepMetrics
 from harness.plot import DASHED, Line, Panel, draw_panel, pyplot, save_figure
-from harness.recorder import read_csv
+from harness.results import read_csv
 from harness.run import RunOptions, run_scenario
 
 #: What each comparison run records: the platform pose and the setpoint (small CSVs).

@@ -39,6 +39,7 @@ from fmus.controllers.design import linear_analysis as la
 from fmus.controllers.force_controller.table import force_settings
 from fmus.environment.contact import Push
 from fmus.environment.table import plane_contact, push_schedule
+from harness.results import read_csv
 from harness.run import RunOptions, run_scenario
 from studies.scenario_values import read_system
 
@@ -51,12 +52,6 @@ DESIRED_COLUMNS = tuple(column(SETPOINT, d) for d in DESIRED)
 FIGURES = REPO_ROOT / "docs" / "figures"
 #: the last 50 ms of a run: stable = the normal force has settled there
 LATE = 0.05
-
-
-def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """A `harness run` CSV as columns."""
-    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="")
-    return {n: data[n] for n in data.dtype.names}
 
 
 # --------------------------------------------------------------------------- contact

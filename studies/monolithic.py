@@ -40,7 +40,6 @@ the measured pose is FK of the exact limb lengths with the controller's geometry
 
 from __future__ import annotations
 
-import csv
 import time as _time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -93,6 +92,7 @@ from fmus.hydraulics.actuator import (
 from fmus.hydraulics.table import actuator_parameters, initial_actuator_state
 from fmus.platform_dynamics.rigid_body import RigidBodyModel
 from fmus.platform_dynamics.table import initial_pose, rigid_body_parameters
+from harness.results import write_columns
 from studies.scenario_values import SystemSpec, read_system
 
 #: evaluation times inside a piece are kept this far from its end, so a step profile (which counts
@@ -480,17 +480,7 @@ class MonolithicResult:
 
     def write_csv(self, path: Path | str) -> Path:
         """Write `columns()` as a CSV in the format of `harness run` (header, repr of the doubles)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        cols = self.columns()
-        names = list(cols)
-        data = np.column_stack([cols[n] for n in names])
-        with open(path, "w", encoding="utf-8", newline="") as fh:
-            w = csv.writer(fh, lineterminator="\n")
-            w.writerow(names)
-            for row in data.tolist():
-                w.writerow([repr(v) for v in row])
-        return path
+        return write_columns(path, self.columns())
 
 
 def monolithic(

@@ -144,7 +144,7 @@ def worst_trajectories(path: Path, traces: list[tuple[dict, Path]]) -> Path | No
     """z and the x/y deviations over time of the re-run variants (nominal and worst per scenario)."""
     if not traces:
         return None
-    from harness.recorder import read_csv
+    from harness.results import read_csv
 
     plt = _plt()
     scenarios = list(dict.fromkeys(r["scenario"] for r, _ in traces))

@@ -207,3 +207,22 @@ def test_a_scenario_recorded_to_parquet_holds_the_csv_values(tmp_path):
     for name in csv:
         assert np.array_equal(bits(csv[name]), bits(parquet[name])), name
     assert results[".parquet"].metrics == results[".csv"].metrics
+
+
+@pytest.mark.parametrize("every", [1, 3])
+def test_the_kept_samples_are_the_rows_of_the_file(tmp_path, every):
+    """`keep`: the run's metrics and plot read the recorder's own samples, bit for bit the file's."""
+    rec = Recorder(tmp_path / "out.csv", VARIABLES, every=every, keep=["a.v", "b.f"])
+    fed = feed(rec, 1300, every=every)
+    rec.commit(True)
+    kept = rec.samples()
+    assert list(kept) == ["time", "b.f", "a.v"]
+    back = read_output(tmp_path / "out.csv")
+    for name in kept:
+        assert np.array_equal(bits(kept[name]), bits(back[name]))
+    assert np.array_equal(bits(kept["time"]), bits([t for t, _v in fed]))
+    everything = Recorder(tmp_path / "all.csv", VARIABLES, keep=lambda column: True)
+    feed(everything, 5)
+    everything.commit(True)
+    assert list(everything.samples()) == everything.columns
+    assert Recorder(tmp_path / "none.csv", VARIABLES).samples() == {}
