@@ -1,37 +1,32 @@
-"""Physical-plausibility guards: an observer that stops a run whose state cannot be physical.
+"""Plausibility guard: an observer that stops a run whose state cannot be physical.
 
-Checked at every communication point, before the recorder samples it (so the CSV keeps exactly
+Checked at every communication point, before the recorder samples it (so the output keeps exactly
 the rows before the bad point; the guard is the first observer):
 
 * every published Real output is finite (NaN, inf: the culprit is the first component in the
-  algorithm's order with non-finite outputs and finite inputs, `Execution.nonfinite_culprit`);
-* every limb stays within its stroke: for each component with an input `L` connected from another
-  component's output and the stroke parameters `b1`, `b2` (the HydraulicActuator: L in
-  [b2, b1 + b2]), the connected length may leave the stroke by at most the end-stop penetration at
-  which the stop would push back with ten times the largest force the cylinder can produce,
-  `10 ps max(A1, A2) / k_stop` (2 cm with the reference parameters). A co-simulation that drives a
-  limb further (a too large step, an unstable coupling) has left the reachable range: the master
-  stops, naming the actuator, the time and the length.
+  algorithm's order with non-finite outputs and finite inputs, `nonfinite_culprit`);
+* every `RangeRule`: a connected Real input stays within [low, high]. The rules come from the
+  host plug-ins (`harness.plugins`; the Stewart platform's: every limb within its stroke widened by
+  the end-stop penetration, `harness.plugins.stewart`). A co-simulation that drives the value
+  further (a too large step, an unstable coupling) has left the reachable range: the master stops,
+  naming the component, the time, the source and the value.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from harness.errors import HarnessError, StepFailedError
-from harness.master.protocols import Connection, ObservedExecution, VarInfo
-
-#: The end stop may be penetrated until it pushes back with this multiple of the largest cylinder force.
-STOP_FORCE_FACTOR = 10.0
+from harness.master.protocols import ObservedExecution
 
 
 @dataclass(frozen=True)
-class StrokeRule:
-    """`component.L` (fed by `source.source_var`) must stay in [low, high] (m)."""
+class RangeRule:
+    """The input of `component` fed by `source.source_var` must stay in [low, high]; `stroke` is
+    its nominal range (shown in the message), `quantity` / `unit` / `why` word the message."""
 
     component: str
     source: str
@@ -39,30 +34,15 @@ class StrokeRule:
     low: float
     high: float
     stroke: tuple[float, float]
+    quantity: str = "input"
+    unit: str = ""
+    range_name: str = "range"
+    why: str = ("by more than its margin: the state left the reachable range (step too large or "
+                "coupling unstable?)")
 
 
-def stroke_rules(
-    variables: Mapping[str, Mapping[str, VarInfo]],
-    parameters: Mapping[str, Sequence[tuple[str, object]]],
-    connections: Sequence[Connection],
-) -> list[StrokeRule]:
-    """The stroke rules of a system: `variables` by component, the bound `parameters` (later wins)."""
-    rules = []
-    for c in connections:
-        comp_vars = variables.get(c.dst, {})
-        if c.dst_var != "L" or not {"b1", "b2", "k_stop", "ps", "A1", "A2"} <= set(comp_vars):
-            continue
-        value = {n: v.start for n, v in comp_vars.items()}
-        value.update(dict(parameters.get(c.dst, ())))
-        try:
-            b1, b2, k_stop, ps, a1, a2 = (float(value[n]) for n in ("b1", "b2", "k_stop", "ps", "A1", "A2"))
-        except (TypeError, ValueError):
-            continue
-        if not all(math.isfinite(x) for x in (b1, b2, k_stop, ps, a1, a2)) or k_stop <= 0:
-            continue  # the component refuses such parameters itself
-        margin = STOP_FORCE_FACTOR * ps * max(a1, a2) / k_stop
-        rules.append(StrokeRule(c.dst, c.src, c.src_var, b2 - margin, b1 + b2 + margin, (b2, b1 + b2)))
-    return rules
+#: The rule's earlier name.
+StrokeRule = RangeRule
 
 
 def _all_finite(values: np.ndarray):
@@ -81,15 +61,15 @@ class PlausibilityGuard:
 
     Per point: `isfinite` of the joint array of every published Real output (`Execution.joint`)
     into a ready buffer and its `logical_and` reduction (two ufunc calls: no arithmetic, so no
-    overflow or floating-point warning), and a range test of each limb length (one `take` of the
-    lengths; `python bench/overhead.py --guard`)."""
+    overflow or floating-point warning), and a range test of each ruled input (one `take` of the
+    values; `python bench/overhead.py --guard`)."""
 
-    def __init__(self, rules: Sequence[StrokeRule] = ()) -> None:
+    def __init__(self, rules: Sequence[RangeRule] = ()) -> None:
         self.rules = list(rules)
         self._ex: ObservedExecution | None = None
         self._resolved = False
         self._finite_test = None
-        self._limb_index = np.zeros(0, dtype=np.intp)
+        self._value_index = np.zeros(0, dtype=np.intp)
         self._take = None
         self._bounds: list[tuple[float, float]] = []
 
@@ -104,10 +84,10 @@ class PlausibilityGuard:
         index = []
         for rule in self.rules:
             if ex.output_type(rule.source, rule.source_var) != "Real":
-                raise HarnessError(f"limb length {rule.source}.{rule.source_var} is not a Real",
+                raise HarnessError(f"{rule.quantity} {rule.source}.{rule.source_var} is not a Real",
                                    element=rule.component)
             index.append(ex.joint_index(rule.source, rule.source_var))
-        self._limb_index = np.array(index, dtype=np.intp)
+        self._value_index = np.array(index, dtype=np.intp)
         self._take = reals.take
         self._bounds = [(r.low, r.high) for r in self.rules]
         self._resolved = True
@@ -121,19 +101,19 @@ class PlausibilityGuard:
         if not finite_test():
             self._nonfinite(t)
         if self._bounds:
-            limbs = self._take(self._limb_index).tolist()
-            for value, (low, high) in zip(limbs, self._bounds, strict=True):
+            values = self._take(self._value_index).tolist()
+            for value, (low, high) in zip(values, self._bounds, strict=True):
                 if not low <= value <= high:
-                    self._beyond(t, limbs)
+                    self._beyond(t, values)
 
-    def _beyond(self, t: float, limbs: list[float]) -> None:
-        for rule, L in zip(self.rules, limbs, strict=True):
-            if not rule.low <= L <= rule.high:
+    def _beyond(self, t: float, values: list[float]) -> None:
+        for rule, value in zip(self.rules, values, strict=True):
+            if not rule.low <= value <= rule.high:
+                low, high = rule.stroke
                 raise StepFailedError(
                     rule.component, t,
-                    f"limb length {rule.source}.{rule.source_var} = {L:.6g} m is beyond the stroke "
-                    f"[{rule.stroke[0]:.6g}, {rule.stroke[1]:.6g}] m by more than the end stops allow: "
-                    "the state left the reachable range (step too large or coupling unstable?)",
+                    f"{rule.quantity} {rule.source}.{rule.source_var} = {value:.6g} {rule.unit} is beyond "
+                    f"the {rule.range_name} [{low:.6g}, {high:.6g}] {rule.unit} {rule.why}",
                 )
 
     def _nonfinite(self, t: float) -> None:

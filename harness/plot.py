@@ -98,15 +98,6 @@ def vocabulary_units(columns: Sequence[str]) -> dict[str, str | None]:
     return {c: known.get(c.split(".", 1)[-1]) for c in columns}
 
 
-def column_units(prepared: object) -> dict[str, str | None]:
-    """`component.variable` -> unit of every recorded column of a prepared run (harness.run.Prepared)."""
-    out: dict[str, str | None] = {}
-    for comp, var in prepared.variables:  # type: ignore[attr-defined]
-        model = prepared.loaded.models[prepared.scenario.components[comp].source]  # type: ignore[attr-defined]
-        out[f"{comp}.{var}"] = model.variables[var].unit
-    return out
-
-
 def _split(column: str) -> tuple[str, str, int | None]:
     """(component, base variable, limb number or None): `controller.i[3]` -> (controller, i, 3);
     `actuator3.F` -> (actuator3, F, 3)."""

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from harness import signals
 from harness.errors import HarnessError, Problem, ProblemsError, say
-from harness.guards import PlausibilityGuard, stroke_rules
+from harness.guards import PlausibilityGuard
 from harness.master import (
     ALGORITHMS,
     COUPLINGS,
@@ -29,7 +29,7 @@ from harness.master import (
     timegrid,
 )
 from harness.master.connections import CheckedConnections
-from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
+from harness.plugins import HostPlugin, RunMetrics, plugins_for
 from harness.recorder import Recorder
 from harness.results import output_format
 from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
@@ -42,7 +42,6 @@ from harness.validate import (
     check_loops,
     check_names,
     check_parameters,
-    check_shared_geometry,
     coerce,
     decimations,
     load_models,
@@ -94,7 +93,7 @@ class RunResult:
     order: list[str]
     wall_time: float
     real_time_factor: float
-    metrics: PoseStepMetrics | None = None
+    metrics: RunMetrics | None = None  # from the host plug-in of the system's FMUs, if any
     plot: Path | None = None
     units: dict[str, str | None] | None = None  # column -> modelDescription unit
     coupling: str = DEFAULT_COUPLING
@@ -117,6 +116,8 @@ class Prepared:
     variables: list[tuple[str, str]]
     problems: list[Problem] = field(default_factory=list)
     warnings: list[Problem] = field(default_factory=list)
+    #: the host plug-ins of the system's FMUs (`harness.plugins`)
+    plugins: list[HostPlugin] = field(default_factory=list)
 
     def order(self, algorithm: str = "gauss-seidel") -> list[str]:
         names = list(self.scenario.components)
@@ -222,7 +223,9 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
     exp_label = "options" if options.stop_time is not None or options.step is not None else scenario.ssd_file
     problems += check_experiment(exp_label, start, stop, step)
     warnings = _step_advice(options.step, scenario, problems)
-    warnings += check_shared_geometry(scenario, loaded, params)
+    plugins = plugins_for(m.model_name for m in loaded.models.values())
+    for plugin in plugins:
+        warnings += plugin.warnings(scenario, loaded, params)
     dec, found = decimations(scenario, step)
     problems += found
     if options.algorithm not in ALGORITHMS:
@@ -250,7 +253,8 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
             )
         )
     return Prepared(
-        path, scenario, loaded, connections, params, dec, start, stop, step, variables, problems, warnings
+        path, scenario, loaded, connections, params, dec, start, stop, step, variables, problems, warnings,
+        plugins,
     )
 
 
@@ -414,7 +418,9 @@ def _simulate(
     master = ALGORITHMS[algorithm](make_coupling(resolve_coupling(coupling, algorithm)), feedthrough)
     ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
     variables = {s.name: s.variables for s in slaves}
-    ex.add_observer(PlausibilityGuard(stroke_rules(variables, parameters, prep.connections)))
+    rules = [rule for plugin in prep.plugins
+             for rule in plugin.guard_rules(variables, parameters, prep.connections)]
+    ex.add_observer(PlausibilityGuard(rules))
     for observer in observers:
         ex.add_observer(observer)
     for event in events:
@@ -481,7 +487,9 @@ def run_scenario(
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
         every = 1 if options.interval is None else timegrid.whole_steps(options.interval, prep.step)
         # the columns the metrics read, or every column for a plot: kept from the run's own samples
-        keep = (lambda column: True) if options.plot is not None else is_pose_column
+        plugins = prep.plugins
+        keep = ((lambda column: True) if options.plot is not None
+                else (lambda column: any(p.keeps(column) for p in plugins)))
         recorder = Recorder(output, prep.variables, every, keep=keep)
         observers: list[object] = [recorder]
         if options.progress:
@@ -517,11 +525,11 @@ def run_scenario(
     )
     samples = recorder.samples()
     if written is not None and recorder.rows >= 2:
-        result.metrics = _metrics_of(samples)
-    from harness.plot import column_units, plot_columns
-
+        result.metrics = next((m for p in prep.plugins if (m := p.metrics(samples)) is not None), None)
     result.units = column_units(prep)
     if options.plot is not None and written is not None and recorder.rows >= 1:
+        from harness.plot import plot_columns
+
         result.plot = plot_columns(samples, Path(options.plot), result.metrics, result.units, path.name)
     if outcome.error is not None:
         outcome.error.result = result  # type: ignore[attr-defined]
@@ -529,12 +537,10 @@ def run_scenario(
     return result
 
 
-def _metrics_of(samples: dict) -> PoseStepMetrics | None:
-    """The step metrics of the recorded pose and setpoint columns (None when there are none)."""
-    cols = {c: v for c, v in samples.items() if is_pose_column(c)}
-    if len(cols) < 3:
-        return None
-    try:
-        return pose_step_metrics(cols)
-    except ValueError:
-        return None
+def column_units(prepared: Prepared) -> dict[str, str | None]:
+    """`component.variable` -> the modelDescription unit of every recorded column of a prepared run."""
+    out: dict[str, str | None] = {}
+    for comp, var in prepared.variables:
+        model = prepared.loaded.models[prepared.scenario.components[comp].source]
+        out[f"{comp}.{var}"] = model.variables[var].unit
+    return out

@@ -355,39 +355,3 @@ def check_names(scenario: Scenario) -> list[Problem]:
                         "CSV columns (component.variable) and --set targets")
             )
     return problems
-
-
-def check_shared_geometry(scenario: Scenario, loaded: LoadedModels, params: dict[str, list]) -> list[Problem]:
-    """Warnings: components whose FMUs declare the shared geometry parameters
-    (`fmus.common.geometry_table`, the plant and the controllers' kinematics) with different values.
-    A warning, not a problem: a study may give a controller a deliberately wrong geometry."""
-    from fmus.common.geometry_table import GEOMETRY_NAMES
-
-    effective: list[tuple[str, dict[str, float]]] = []
-    for comp in scenario.components.values():
-        model = loaded.models.get(comp.source)
-        if model is None or not all(n in model.variables for n in GEOMETRY_NAMES):
-            continue
-        values: dict[str, float] = {}
-        for n in GEOMETRY_NAMES:
-            try:
-                values[n] = float(model.variables[n].start)  # type: ignore[arg-type]
-            except (TypeError, ValueError):
-                values[n] = math.nan
-        for name, value in params.get(comp.name, []):
-            if name in values:
-                values[name] = float(value)
-        effective.append((comp.name, values))
-    warnings = []
-    for name, values in effective[1:]:
-        ref_name, ref = effective[0]
-        differ = [
-            n for n in GEOMETRY_NAMES if not math.isclose(values[n], ref[n], rel_tol=1e-12, abs_tol=1e-15)
-        ]
-        if differ:
-            shown = ", ".join(f"{n} {values[n]:.9g} vs {ref[n]:.9g}" for n in differ[:3])
-            warnings.append(
-                Problem(scenario.ssd_file, f"Component {name}", f"its geometry differs from {ref_name}'s "
-                        f"({shown}{', ...' if len(differ) > 3 else ''}): the two kinematics will not agree")
-            )
-    return warnings

@@ -11,8 +11,9 @@ from master_mocks import MockSlave, Probe, gain
 
 from harness import signals
 from harness.errors import HarnessError, StepFailedError
-from harness.guards import PlausibilityGuard, stroke_rules
+from harness.guards import PlausibilityGuard
 from harness.master import Connection, Execution, GaussSeidel, Jacobi, VarInfo
+from harness.plugins.stewart import stroke_rules
 
 
 def _source(name: str, log: list, value: float, nan_from: float = math.inf) -> MockSlave:
