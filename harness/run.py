@@ -22,7 +22,6 @@ from harness.master import (
     NUMERIC,
     Execution,
     InputOverride,
-    gauss_seidel_order,
     make_coupling,
     n_steps_for,
     resolve_coupling,
@@ -34,17 +33,12 @@ from harness.recorder import Recorder
 from harness.results import output_format
 from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
 from harness.validate import (
+    Composition,
     LoadedModels,
-    _Shape,
-    check_connections,
-    check_connectors,
+    check_composition,
     check_experiment,
-    check_loops,
-    check_names,
-    check_parameters,
     coerce,
     decimations,
-    load_models,
     safe_column_name,
 )
 
@@ -102,12 +96,11 @@ class RunResult:
 
 @dataclass
 class Prepared:
-    """A read and checked archive, ready to instantiate."""
+    """A read and checked archive, ready to instantiate: its `composition` (`harness.validate`), the
+    parameters to set (the bound ones, then `--set`), the experiment and what a run records."""
 
     path: Path
-    scenario: Scenario
-    loaded: LoadedModels
-    connections: CheckedConnections
+    composition: Composition
     parameters: dict[str, list[tuple[str, object]]]
     decimation: dict[str, int]
     start: float
@@ -119,30 +112,32 @@ class Prepared:
     #: the host plug-ins of the system's FMUs (`harness.plugins`)
     plugins: list[HostPlugin] = field(default_factory=list)
 
+    @property
+    def scenario(self) -> Scenario:
+        return self.composition.scenario
+
+    @property
+    def loaded(self) -> LoadedModels:
+        return self.composition.loaded
+
+    @property
+    def connections(self) -> CheckedConnections:
+        return self.composition.connections
+
     def order(self, algorithm: str = "gauss-seidel") -> list[str]:
-        names = list(self.scenario.components)
-        if algorithm != "gauss-seidel" or any(
-            c.source not in self.loaded.models for c in self.scenario.components.values()
-        ):
-            return names
-        shapes = [
-            _Shape(c.name, self.loaded.models[c.source].variables) for c in self.scenario.components.values()
-        ]
-        try:
-            return gauss_seidel_order(shapes, self.connections)  # type: ignore[arg-type]
-        except HarnessError:
-            return names
+        """The stepping order of `algorithm` (`Composition.order`)."""
+        return self.composition.order(algorithm)
 
 
-def _parse_set(spec: str, scenario: Scenario, loaded: LoadedModels) -> tuple[str, str, object]:
+def _parse_set(spec: str, composition: Composition) -> tuple[str, str, object]:
     if "=" not in spec or "." not in spec.split("=", 1)[0]:
         raise HarnessError("expected component.parameter=value", "--set", spec)
     target, raw = spec.split("=", 1)
     comp_name, var = target.split(".", 1)
-    comp = scenario.components.get(comp_name)
+    comp = composition.scenario.components.get(comp_name)
     if comp is None:
         raise HarnessError(f"unknown component {comp_name!r}", "--set", spec)
-    model = loaded.models.get(comp.source)
+    model = composition.loaded.models.get(comp.source)
     if model is None:
         raise HarnessError(f"the FMU of {comp_name} could not be loaded", "--set", spec)
     info = model.variables.get(var)
@@ -161,13 +156,13 @@ def _parse_set(spec: str, scenario: Scenario, loaded: LoadedModels) -> tuple[str
 
 
 def _select_variables(
-    patterns: Sequence[str] | None, scenario: Scenario, loaded: LoadedModels
+    patterns: Sequence[str] | None, composition: Composition
 ) -> tuple[list[tuple[str, str]], list[Problem]]:
     """Recorded variables: `component.variable` names or fnmatch patterns (`platform.L[[]*`
     matches the limb lengths); default all outputs."""
     allv = []
-    for comp in scenario.components.values():
-        model = loaded.models.get(comp.source)
+    for comp in composition.scenario.components.values():
+        model = composition.loaded.models.get(comp.source)
         if model is not None:
             allv.extend((comp.name, v.name, v) for v in model.variables.values())
     if not patterns:
@@ -201,18 +196,13 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
     budget = ExtractionBudget(options.max_archive_bytes)
     root = open_archive(path, workdir, budget=budget)
     scenario = read_scenario(root, path.name)
-    problems = list(scenario.problems)
-    problems += check_names(scenario)
-    loaded, found = load_models(scenario, workdir, budget)
-    problems += found
-    problems += check_connectors(scenario, loaded)
-    connections, found = check_connections(scenario, loaded)
-    problems += found
-    params, found = check_parameters(scenario, loaded)
-    problems += found
+    composition = check_composition(scenario, workdir, budget)
+    loaded = composition.loaded
+    problems = list(composition.problems)
+    params = {name: list(values) for name, values in composition.parameters.items()}
     for spec in options.sets:
         try:
-            comp, var, value = _parse_set(spec, scenario, loaded)
+            comp, var, value = _parse_set(spec, composition)
         except HarnessError as err:
             problems.append(err.problem)
             continue
@@ -240,8 +230,8 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
         problems.append(Problem("--feedthrough", options.feedthrough,
                                 f"unknown mode (one of {', '.join(FEEDTHROUGH_MODES)})"))
     if options.algorithm == "gauss-seidel":
-        problems += check_loops(scenario, loaded, connections)
-    variables, found = _select_variables(options.variables, scenario, loaded)
+        problems += composition.loops()
+    variables, found = _select_variables(options.variables, composition)
     problems += found
     if (options.interval is not None and step is not None and step > 0
             and timegrid.whole_steps(options.interval, step) is None):
@@ -252,10 +242,7 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
                 f"the output interval must be a positive multiple of the step {step:g} s",
             )
         )
-    return Prepared(
-        path, scenario, loaded, connections, params, dec, start, stop, step, variables, problems, warnings,
-        plugins,
-    )
+    return Prepared(path, composition, params, dec, start, stop, step, variables, problems, warnings, plugins)
 
 
 def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]) -> list[Problem]:
@@ -355,53 +342,61 @@ class Outcome:
     order: list[str]
 
 
+@dataclass(frozen=True)
+class Simulation:
+    """How one prepared archive is simulated: the base step and stop time, the algorithm, its
+    coupling and feed-through mode, the scenario events and the parameter overrides (component,
+    parameter, value), applied after the archive's parameters."""
+
+    step: float
+    stop_time: float
+    algorithm: str = "gauss-seidel"
+    coupling: str = DEFAULT_COUPLING
+    feedthrough: str = DEFAULT_FEEDTHROUGH
+    events: Sequence[InputOverride] = ()
+    overrides: Sequence[tuple[str, str, object]] = ()
+
+    @classmethod
+    def of(cls, prep: Prepared, options: RunOptions) -> Simulation:
+        """The simulation `options` ask for on `prep` (its step and stop time already resolved)."""
+        assert prep.step is not None and prep.stop is not None
+        return cls(prep.step, prep.stop, options.algorithm, options.coupling, options.feedthrough,
+                   tuple(options.events))
+
+
 def simulate_prepared(
     prep: Prepared,
-    step: float,
-    stop_time: float,
-    algorithm: str = "gauss-seidel",
+    simulation: Simulation,
     observers: Sequence[object] = (),
-    events: Sequence[InputOverride] = (),
-    overrides: Sequence[tuple[str, str, object]] = (),
-    coupling: str = DEFAULT_COUPLING,
-    feedthrough: str = DEFAULT_FEEDTHROUGH,
     on_initialized: Callable[[], None] | None = None,
 ) -> Outcome:
-    """Instantiate the components of a prepared archive, apply its parameters (then `overrides`,
-    (component, parameter, value) triples), initialise, step to `stop_time` and terminate;
-    `on_initialized` is called between the initialisation and the first step.
+    """Instantiate the components of a prepared archive, apply its parameters (then the
+    simulation's overrides), initialise, step to the stop time and terminate; `on_initialized` is
+    called between the initialisation and the first step.
 
     The shared core of `run_scenario` and the sweep's tasks. Raises HarnessError before anything
     runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
     """
     with signals.simulating():
-        return _simulate(
-            prep, step, stop_time, algorithm, observers, events, overrides, coupling, feedthrough,
-            on_initialized,
-        )
+        return _simulate(prep, simulation, observers, on_initialized)
 
 
 def _simulate(
     prep: Prepared,
-    step: float,
-    stop_time: float,
-    algorithm: str,
+    sim: Simulation,
     observers: Sequence[object],
-    events: Sequence[InputOverride],
-    overrides: Sequence[tuple[str, str, object]],
-    coupling: str = DEFAULT_COUPLING,
-    feedthrough: str = DEFAULT_FEEDTHROUGH,
-    on_initialized: Callable[[], None] | None = None,
+    on_initialized: Callable[[], None] | None,
 ) -> Outcome:
     from harness.fmu import FmuSlave
 
+    step, stop_time = sim.step, sim.stop_time
     problems = check_experiment(prep.scenario.label, prep.start, stop_time, step)
     decimation, found = decimations(prep.scenario, step)
     problems += found
     if problems:
         raise ProblemsError(problems)
     parameters = {name: list(values) for name, values in prep.parameters.items()}
-    for comp, var, value in overrides:
+    for comp, var, value in sim.overrides:
         parameters.setdefault(comp, []).append((var, value))
     slaves: list[FmuSlave] = []
     try:
@@ -415,7 +410,8 @@ def _simulate(
         for s in slaves:
             s.free()
         raise
-    master = ALGORITHMS[algorithm](make_coupling(resolve_coupling(coupling, algorithm)), feedthrough)
+    coupling = make_coupling(resolve_coupling(sim.coupling, sim.algorithm))
+    master = ALGORITHMS[sim.algorithm](coupling, sim.feedthrough)
     ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
     variables = {s.name: s.variables for s in slaves}
     rules = [rule for plugin in prep.plugins
@@ -423,7 +419,7 @@ def _simulate(
     ex.add_observer(PlausibilityGuard(rules))
     for observer in observers:
         ex.add_observer(observer)
-    for event in events:
+    for event in sim.events:
         ex.add_manipulator(event)
     error: HarnessError | None = None
     wall0 = _time.perf_counter()
@@ -497,10 +493,7 @@ def run_scenario(
 
             observers.append(ProgressBar(n_steps))
         try:
-            outcome = simulate_prepared(
-                prep, prep.step, prep.stop, options.algorithm, observers, options.events,
-                coupling=options.coupling, feedthrough=options.feedthrough, on_initialized=on_initialized,
-            )
+            outcome = simulate_prepared(prep, Simulation.of(prep, options), observers, on_initialized)
         except BaseException:
             recorder.discard()
             raise

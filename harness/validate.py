@@ -22,7 +22,14 @@ from harness.binary_check import check_binary
 from harness.errors import HarnessError, Problem
 from harness.extract_cache import extract_fmu
 from harness.fmu import ModelInfo, read_model
-from harness.master import Connection, VarInfo, describe_loop, find_algebraic_loops, timegrid
+from harness.master import (
+    Connection,
+    VarInfo,
+    describe_loop,
+    find_algebraic_loops,
+    gauss_seidel_order,
+    timegrid,
+)
 from harness.master.connections import CheckedConnections, End, check_links
 from harness.ssp import (
     ComponentDecl,
@@ -315,25 +322,73 @@ def decimations(scenario: Scenario, step: float | None) -> tuple[dict[str, int],
     return out, problems
 
 
-class _Shape:
-    """Just enough of a Slave for the loop check."""
+@dataclass(frozen=True)
+class ComponentShape:
+    """A component as the dependency graph sees it: its name and its FMU's variables."""
 
-    def __init__(self, name: str, variables: dict[str, VarInfo]) -> None:
-        self.name = name
-        self.variables = variables
+    name: str
+    variables: dict[str, VarInfo]
+
+
+@dataclass
+class Composition:
+    """An archive's system checked against its FMUs (`check_composition`): the scenario, the loaded
+    FMUs, the accepted connections, the bound parameters by component, the problems found."""
+
+    scenario: Scenario
+    loaded: LoadedModels
+    connections: CheckedConnections
+    parameters: dict[str, list]
+    problems: list[Problem]
+
+    def shapes(self) -> list[ComponentShape]:
+        """The components whose FMU could be loaded, in declaration order."""
+        return [
+            ComponentShape(c.name, self.loaded.models[c.source].variables)
+            for c in self.scenario.components.values()
+            if c.source in self.loaded.models
+        ]
+
+    def loops(self) -> list[Problem]:
+        """Algebraic loops (cycles of direct dependencies), one problem each."""
+        return [
+            Problem(self.scenario.ssd_file, "Connections", describe_loop(loop))
+            for loop in find_algebraic_loops(self.shapes(), self.connections)  # type: ignore[arg-type]
+        ]
+
+    def order(self, algorithm: str = "gauss-seidel") -> list[str]:
+        """The stepping order: Gauss-Seidel's when every FMU is loaded and there is no algebraic
+        loop, else declaration order."""
+        names = list(self.scenario.components)
+        shapes = self.shapes()
+        if algorithm != "gauss-seidel" or len(shapes) != len(names):
+            return names
+        try:
+            return gauss_seidel_order(shapes, self.connections)  # type: ignore[arg-type]
+        except HarnessError:
+            return names
+
+
+def check_composition(
+    scenario: Scenario, workdir: Path, budget: ExtractionBudget | None = None
+) -> Composition:
+    """Every composition check that needs no run option: component names, the FMUs (extracted into
+    `workdir`), the declared connectors, the connections, the bound parameters."""
+    problems = list(scenario.problems)
+    problems += check_names(scenario)
+    loaded, found = load_models(scenario, workdir, budget)
+    problems += found
+    problems += check_connectors(scenario, loaded)
+    connections, found = check_connections(scenario, loaded)
+    problems += found
+    parameters, found = check_parameters(scenario, loaded)
+    problems += found
+    return Composition(scenario, loaded, connections, parameters, problems)
 
 
 def check_loops(scenario: Scenario, loaded: LoadedModels, connections: list[Connection]) -> list[Problem]:
     """Algebraic loops (cycles of direct dependencies), one problem each."""
-    shapes = [
-        _Shape(c.name, loaded.models[c.source].variables)
-        for c in scenario.components.values()
-        if c.source in loaded.models
-    ]
-    return [
-        Problem(scenario.ssd_file, "Connections", describe_loop(loop))
-        for loop in find_algebraic_loops(shapes, connections)
-    ]  # type: ignore[arg-type]
+    return Composition(scenario, loaded, CheckedConnections(connections), {}, []).loops()
 
 
 def safe_column_name(name: str) -> str | None:

@@ -221,15 +221,14 @@ def execute(prep: Any, task: VariantTask) -> tuple[dict[str, Any], bytes | None]
     (StepFailedError carries `.row` with the partial figures).
     """
     from harness.master import n_steps_for
-    from harness.run import simulate_prepared
+    from harness.run import Simulation, simulate_prepared
 
     wanted = prep.variables if task.trace else [
         (c, v) for c, v in prep.variables if c in (PLATFORM, SETPOINT)]
     rec = _ArrayRecorder(list(wanted), n_steps_for(prep.start, task.stop_time, task.step))
-    outcome = simulate_prepared(
-        prep, task.step, task.stop_time, task.algorithm, [rec], overrides=task.overrides,
-        coupling=task.coupling, feedthrough=task.feedthrough,
-    )
+    simulation = Simulation(task.step, task.stop_time, task.algorithm, task.coupling, task.feedthrough,
+                            overrides=task.overrides)
+    outcome = simulate_prepared(prep, simulation, [rec])
     ex, error = outcome.execution, outcome.error
     row: dict[str, Any] = {"steps_done": ex.k, "end_time": ex.time(ex.k)}
     if error is None:

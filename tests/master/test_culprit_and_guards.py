@@ -211,3 +211,36 @@ def test_start_value_read_back_skips_an_fmu_that_refuses_get_before_initialisati
     slave.model = type("M", (), {"model_name": "Strict"})()
     with pytest.raises(HarnessError, match="reads 5.0 before any set, not its declared start '2.0'"):
         slave.check_start_values()
+
+
+class _Refusing(MockSlave):
+    """Refuses to leave initialisation with a message about its input `L` (as the actuator does)."""
+
+    def exit_initialization_mode(self) -> None:
+        raise StepFailedError(self.name, 0.0, "initial limb length L = 99.9 m is outside the stroke")
+
+    def do_step(self, t: float, h: float) -> None:
+        raise StepFailedError(self.name, t, "Ldot beyond the valve's reach; L fine")
+
+
+@pytest.mark.parametrize("fail_in", ["initialisation", "step"])
+def test_an_error_about_an_input_names_where_the_input_came_from(fail_in):
+    log: list = []
+    platform = MockSlave("platform", outputs={"L[1]": (), "Ldot[1]": ()}, log=log,
+                         output_fn=lambda v, s: {"L[1]": 99.9, "Ldot[1]": 0.0})
+    cls = _Refusing if fail_in == "initialisation" else MockSlave
+    actuator = cls("actuator1", inputs={"L": 1.0, "Ldot": 0.0, "i": 0.0}, outputs={"F": ()}, log=log)
+    if fail_in == "step":
+        actuator.do_step = _Refusing.do_step.__get__(actuator)
+    conns = [Connection("platform", "L[1]", "actuator1", "L"),
+             Connection("platform", "Ldot[1]", "actuator1", "Ldot")]
+    ex = Execution([platform, actuator], conns, 0.1, 0.0, GaussSeidel())
+    with pytest.raises(StepFailedError) as info:
+        ex.initialize(1.0)
+        ex.run(2)
+    message = str(info.value)
+    assert info.value.component == "actuator1"
+    if fail_in == "initialisation":
+        assert message.endswith("(inputs: L = 99.9 from platform.L[1])")
+    else:  # both inputs are named in the message; `i` is not connected, `F` is no input
+        assert "(inputs: L = 99.9 from platform.L[1], Ldot = 0 from platform.Ldot[1])" in message
