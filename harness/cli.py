@@ -147,7 +147,7 @@ class _UsageError(Exception):
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The CLI's parser. `command`: the subcommand the arguments name, if known; `sweep` (and its
-    imports, ~50 ms) is added unless it is one of the others."""
+    imports, which cost start-up time) is added unless it is one of the others."""
     from harness.master.algorithms import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
     from harness.master.couplings import COUPLINGS, DEFAULT_COUPLING
 
@@ -287,16 +287,16 @@ BLAS_THREADS_ENV = "OPENBLAS_NUM_THREADS"
 def _single_threaded_blas() -> None:
     """One OpenBLAS thread (set before numpy and scipy load their OpenBLAS), unless the environment
     says otherwise. Every BLAS/LAPACK call of a run is on tiny matrices (a 2x2 expm per servovalve,
-    3- to 6-element products in the kernels), where a worker thread only costs: each expm took
-    10-20 ms instead of 0.04 ms, and the workers kept spinning on the second core (~0.15 s of CPU
-    of a short run); one thread computes the same results."""
+    3- to 6-element products in the kernels), where a worker thread only costs: each expm waits
+    for the workers, which then keep spinning on another core; one thread computes the same
+    results (`python bench/startup.py` measures the start-up)."""
     os.environ.setdefault(BLAS_THREADS_ENV, "1")
 
 
 def _pause_gc_for_start_up() -> None:
-    """Switch the cyclic collector off for the start-up. It creates ~10^6 objects that live to the end
-    (modules, numba's types, each FMU's bundled modules) and few cycles to collect; the collector
-    would traverse the young ones every few thousand allocations (~50 ms of a short run)."""
+    """Switch the cyclic collector off for the start-up. It creates about a million objects that live
+    to the end (modules, numba's types, each FMU's bundled modules) and few cycles to collect; the
+    collector would traverse the young ones every few thousand allocations."""
     global _GC_PAUSED
     if gc.isenabled():
         gc.disable()
@@ -334,8 +334,8 @@ def entry() -> None:
     with contextlib.suppress(OSError, ValueError, AttributeError):
         sys.stderr.flush()
     # the interpreter's shutdown runs full garbage collections over every live object (numba's
-    # types, each FMU's modules): ~0.4 s of a short run. Everything is written and closed by now and
-    # the process ends, so move the survivors out of the collector's reach (destructors still run).
+    # types, each FMU's modules), a noticeable part of a short run. Everything is written and closed
+    # by now and the process ends, so move the survivors out of the collector's reach (destructors still run).
     gc.freeze()
     sys.exit(code)
 

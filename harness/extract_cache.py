@@ -10,7 +10,8 @@ anything else, or a folder without its manifest, is extracted anew. A changed ar
 digest, so a stale folder is never used.
 
 `known_valid`/`remember_valid`: fmpy's validation of a modelDescription.xml (schema and model
-checks, ~15 ms an FMU) is done once per content and fmpy version, marked in `<cache>/valid/`.
+checks, the larger part of reading an FMU) is done once per content and fmpy version, marked in
+`<cache>/valid/`.
 
 The folder appears complete or not at all (extracted under a temporary name, then renamed); two
 runs extracting at once each finish, and one folder wins. At most `MAX_ENTRIES` FMUs are kept (the
@@ -205,7 +206,7 @@ def _crc32(path: str) -> int:
 @functools.cache
 def _fmpy_version() -> str | None:
     """fmpy's version: its `__version__` (fmpy is imported by every run anyway; the installed
-    package's metadata, which a scan of sys.path finds in ~10 ms, when fmpy has no such attribute)."""
+    package's metadata, found by a slower scan of sys.path, when fmpy has no such attribute)."""
     try:
         import fmpy
 

@@ -112,7 +112,7 @@ class ParquetWriter:
                                    metadata={"unit": unit} if unit else None))
         self._schema = pa.schema(fields)
         self._dtypes = [_PARQUET_TYPES[kind][1] for kind in types]
-        # no dictionary encoding: sampled doubles rarely repeat, and trying costs 5x the writing
+        # no dictionary encoding: sampled doubles rarely repeat, and trying costs more than the writing
         self._writer = pq.ParquetWriter(str(path), self._schema, use_dictionary=False)
 
     def write(self, times: np.ndarray, values: np.ndarray) -> None:

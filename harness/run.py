@@ -43,8 +43,8 @@ from harness.validate import (
 )
 
 #: `--step` may exceed the archive's base step (the largest step its accuracy was established for,
-#: README "Scenarios") with a warning up to this factor, the largest the accuracy study measured;
-#: beyond it nothing supports the result (Jacobi was already unstable at 2x and 5x).
+#: README "Scenarios") with a warning up to this factor, the largest the accuracy study measured
+#: (README "The co-simulation against a monolithic reference"); beyond it nothing supports the result.
 MAX_STEP_FACTOR = 10.0
 
 

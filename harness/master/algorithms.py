@@ -24,7 +24,9 @@ couplings start from them. Without it (`feedthrough="off"`, libcosim's and Ecos'
 masters) such an output lags its inputs by a step under Jacobi (a step of delay in every control
 loop), and under Gauss-Seidel with an averaging coupling it is the law at the step average its
 doStep saw. (Re-reading under Gauss-Seidel right after the component's own publish, so that the
-later components of the same sweep see it, was measured too and is not used: README "Coupling".)
+later components of the same sweep see it, was measured too and is not used: no gain on the force
+scheme, a larger error on the rate scheme; README "The co-simulation against a monolithic
+reference" has the measured errors of the modes in use.)
 
 A component with decimation N steps at base steps k with k % N == 0, from t_k over N*h, and
 publishes at the end of its step, i.e. during base step k with (k + 1) % N == 0.

@@ -122,8 +122,10 @@ SCHEMES: dict[str, Scheme] = {
         Scheme("quadratic-ahead", 2, stepped_end=True),
     )
 }
-#: "auto": the coupling each algorithm runs best with (measured: README "Accuracy" and
-#: "Coupling"): the midpoint for both, with the feed-through resolution (`harness.master.algorithms`).
+#: "auto": the coupling each algorithm runs best with (measured: README "The co-simulation against a
+#: monolithic reference"): the midpoint for both, with the feed-through resolution
+#: (`harness.master.algorithms`); `midpoint-ahead` damps a growing oscillation and the hold under
+#: Jacobi calls a stable loop unstable, so neither is the default.
 AUTO = "auto"
 AUTO_COUPLING = {"gauss-seidel": "midpoint", "jacobi": "midpoint"}
 COUPLINGS = (AUTO, *SCHEMES)
