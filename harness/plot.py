@@ -1,19 +1,12 @@
 """Figures of recorded runs (matplotlib, Agg backend): one panel per quantity, one unit per panel.
 
-`choose_panels(columns, units, axis)` is the layout, a pure function of the recorded column names and
-their units (the modelDescription units the run knows; `vocabulary_units` for a CSV alone):
-
-1. the commanded axis against its setpoint;
-2. the deviations of the other pose axes from their initial value (positions, then angles);
-3. the contact force (Environment);
-4. limb forces (actuator F solid, controller F_des dashed), chamber pressures (p1 solid, p2 dashed),
-   spool openings (actuator xs solid, commanded xs dashed), valve currents;
-5. every other recorded quantity, one panel per (variable, unit), up to `MAX_PANELS`.
-
-Per-limb signals are coloured by limb and labelled `limb k`; constant setpoints of the other axes and
-the platform's holding forces are left out. Values are plotted in SI units, scaled by a decimal
-prefix where it reads better (mm, um, kN, MPa, mA); the axis label states the unit. The same code
-draws `harness run --plot`, `harness compare` and the README figures.
+A `Layout` chooses the panels from the recorded column names and their units (`panels(columns,
+units, axis)`), gives units for a file read without its run (`units(columns)`) and the commanded axis
+(`commanded_axis(columns)`). `GENERIC` (here) draws one panel per (variable, unit), the vector
+entries `name[k]` of a variable coloured by k; a host plug-in may bring its own (the Stewart
+platform's: `harness.plugins.stewart.LAYOUT`, the figures of `harness run --plot`, `harness compare`
+and the READMEs). Values are plotted in SI units, scaled by a decimal prefix where it reads better
+(mm, um, kN, MPa, mA); the axis label states the unit.
 """
 
 from __future__ import annotations
@@ -21,37 +14,18 @@ from __future__ import annotations
 import math
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from fmus.common.vocabulary import (
-    ACTUATORS,
-    CHAMBER_PRESSURES,
-    COMMANDED_WRENCH,
-    DESIRED,
-    DESIRED_LIMB_FORCE,
-    DESIRED_POSE,
-    DESIRED_TWIST,
-    ENVIRONMENT_WRENCH,
-    EXTERNAL_WRENCH,
-    HOLDING_FORCE,
-    LIMB_FORCE,
-    MEASURED_FORCE,
-    NORMAL_FORCE,
-    POSE,
-    POSE_UNITS,
-    SPOOL_COMMAND,
-    TWIST,
-    TWIST_UNITS,
-    VALVE_CURRENT,
-    WRENCH_UNITS,
-)
 from harness.errors import HarnessError
-from harness.metrics import PoseStepMetrics
 from harness.results import read_output
+
+if TYPE_CHECKING:
+    from harness.plugins import RunMetrics
 
 MAX_PANELS = 8
 #: Formats the Agg canvas writes (checked before a run, so a bad --plot fails before simulating).
@@ -61,7 +35,7 @@ PREFIXES = ((1e6, "M"), (1e3, "k"), (1.0, ""), (1e-3, "m"), (1e-6, "u"))
 #: units a prefix may precede (not m3/s: "mm3/s" would mean something else)
 PREFIXABLE = {"m", "rad", "N", "N.m", "Pa", "A", "m/s", "rad/s"}
 SOLID, DASHED = "-", "--"
-_LIMB = re.compile(r"^(?P<base>[A-Za-z_]\w*)\[(?P<k>\d+)\]$")
+VECTOR_ENTRY = re.compile(r"^(?P<base>[A-Za-z_]\w*)\[(?P<k>\d+)\]$")
 
 
 # ------------------------------------------------------------------------------ layout
@@ -87,125 +61,16 @@ class Panel:
     by_range: bool = False  # choose the prefix from the range, not the peak (a move about an offset)
 
 
-def vocabulary_units(columns: Sequence[str]) -> dict[str, str | None]:
-    """Units of the columns the vocabulary knows (pose, twist, wrenches); None for the others.
-    For a CSV without its run (the run passes the modelDescription units instead)."""
-    known = dict(zip(POSE + DESIRED_POSE, POSE_UNITS * 2, strict=True))
-    known.update(zip(TWIST + DESIRED_TWIST, TWIST_UNITS * 2, strict=True))
-    for names in (ENVIRONMENT_WRENCH, EXTERNAL_WRENCH, COMMANDED_WRENCH):
-        known.update(zip(names, WRENCH_UNITS, strict=True))
-    known[NORMAL_FORCE] = "N"
-    return {c: known.get(c.split(".", 1)[-1]) for c in columns}
-
-
-def _split(column: str) -> tuple[str, str, int | None]:
-    """(component, base variable, limb number or None): `controller.i[3]` -> (controller, i, 3);
-    `actuator3.F` -> (actuator3, F, 3)."""
+def split_column(column: str) -> tuple[str, str, int | None]:
+    """(component, base variable, vector index or None): `controller.i[3]` -> (controller, i, 3)."""
     comp, _, var = column.partition(".")
-    m = _LIMB.match(var)
+    m = VECTOR_ENTRY.match(var)
     if m:
         return comp, m["base"], int(m["k"])
-    if comp in ACTUATORS:
-        return comp, var, ACTUATORS.index(comp) + 1
     return comp, var, None
 
 
-def commanded_axis(columns: Mapping[str, Sequence[float]]) -> str | None:
-    """The pose axis whose desired value changes during the record (the first one), else None."""
-    for axis, desired in zip(POSE, DESIRED_POSE, strict=True):
-        for name, values in columns.items():
-            if name.endswith(f".{desired}") and len(values) and np.ptp(np.asarray(values, float)) > 0:
-                return axis
-    return None
-
-
-#: per-limb quantities, one panel each: (title, quantity, [(variable, style)], what the dashed lines are)
-LIMB_PANELS = (
-    ("limb forces", "limb force", ((LIMB_FORCE, SOLID), (DESIRED_LIMB_FORCE, DASHED)),
-     f"{LIMB_FORCE} solid, {DESIRED_LIMB_FORCE} dashed"),
-    ("chamber pressures", "pressure", ((CHAMBER_PRESSURES[0], SOLID), (CHAMBER_PRESSURES[1], DASHED)),
-     f"{CHAMBER_PRESSURES[0]} solid, {CHAMBER_PRESSURES[1]} dashed"),
-    ("spool openings", "spool", ((SPOOL_COMMAND, SOLID),), "actuator solid, commanded dashed"),
-    ("valve currents", "current", ((VALVE_CURRENT, SOLID),), ""),
-    ("measured limb forces", "measured limb force", ((MEASURED_FORCE, SOLID),), ""),
-)
-
-
-def choose_panels(
-    columns: Sequence[str], units: Mapping[str, str | None], axis: str | None = None
-) -> list[Panel]:
-    """The figure's panels for the recorded `columns` (`time` ignored) with their `units`; `axis`
-    is the commanded pose axis (None: the pose axes are drawn as deviations only)."""
-    cols = [c for c in columns if c != "time"]
-    split = {c: _split(c) for c in cols}
-    used: set[str] = set()
-    panels: list[Panel] = []
-
-    def unit(c: str) -> str | None:
-        return units.get(c)
-
-    # 1-2: the pose
-    pose_cols = {v: c for c, (comp, v, k) in split.items() if v in POSE and k is None}
-    desired_cols = {v: c for c, (comp, v, k) in split.items() if v in DESIRED and k is None}
-    if axis is not None and axis in pose_cols:
-        p = Panel(f"commanded axis {axis}", axis, unit(pose_cols[axis]), [Line(pose_cols[axis], "response")],
-                  by_range=True)
-        sp = desired_cols.get(DESIRED_POSE[POSE.index(axis)])
-        if sp is not None:
-            p.lines.append(Line(sp, "setpoint", DASHED))
-        panels.append(p)
-    for kind in ("m", "rad"):
-        names = [a for a in POSE if a in pose_cols and a != axis and unit(pose_cols[a]) == kind]
-        if names:
-            what = "positions" if kind == "m" else "angles"
-            title = f"other {what}" if axis else what
-            panels.append(Panel(f"{title}: deviation from the initial value", "deviation", kind,
-                                [Line(pose_cols[a], a, deviation=True) for a in names]))
-    used.update(pose_cols.values())
-    used.update(desired_cols.values())  # the other setpoints are constant lines; the axis's is drawn
-
-    # 3: the contact
-    for c, (comp, v, _) in split.items():
-        if v == NORMAL_FORCE:
-            panels.append(Panel("contact normal force", "normal force", unit(c), [Line(c, comp)]))
-            used.add(c)
-
-    # 4: per-limb quantities
-    limb_cols = {c: s for c, s in split.items() if s[2] is not None and c not in used}
-    used.update(c for c, (_, v, _) in limb_cols.items() if v == HOLDING_FORCE)  # constants
-    for title, quantity, members, styles in LIMB_PANELS:
-        lines = []
-        for var, style in members:
-            for c, (comp, v, k) in limb_cols.items():
-                if v != var or c in used:
-                    continue
-                # the controller's xs[k] is the commanded spool opening; the actuator's xs the opening
-                st = DASHED if var == SPOOL_COMMAND and comp not in ACTUATORS else style
-                lines.append(Line(c, f"limb {k}", st, k))
-        if not lines:
-            continue
-        lines.sort(key=lambda ln: ln.style != SOLID)  # the legend labels the solid lines
-        us = {unit(ln.column) for ln in lines}
-        for u in sorted(us, key=str):  # one panel per unit, should a quantity mix them
-            sel = [ln for ln in lines if unit(ln.column) == u]
-            both = len({ln.style for ln in sel}) > 1
-            name = f"{title} ({styles})" if both else title
-            panels.append(Panel(name, quantity, u, _one_label_per_limb(sel)))
-            used.update(ln.column for ln in sel)
-
-    # 5: the rest, one panel per (variable, unit)
-    rest: dict[tuple[str, str | None], list[Line]] = {}
-    for c in cols:
-        if c in used:
-            continue
-        comp, v, k = split[c]
-        rest.setdefault((v, unit(c)), []).append(Line(c, f"limb {k}" if k else comp, SOLID, k))
-    for (v, u), lines in rest.items():
-        panels.append(Panel(v, v, u, _one_label_per_limb(lines)))
-    return panels[:MAX_PANELS]
-
-
-def _one_label_per_limb(lines: list[Line]) -> list[Line]:
+def one_label_per_limb(lines: list[Line]) -> list[Line]:
     """Keep the legend to one entry per limb (the line styles are stated in the title)."""
     seen: set[str | None] = set()
     out = []
@@ -213,6 +78,49 @@ def _one_label_per_limb(lines: list[Line]) -> list[Line]:
         out.append(ln if ln.label not in seen else Line(ln.column, None, ln.style, ln.limb, ln.deviation))
         seen.add(ln.label)
     return out
+
+
+class Layout(Protocol):
+    """How a family of systems is drawn (see the module docstring)."""
+
+    def panels(self, columns: Sequence[str], units: Mapping[str, str | None],
+               axis: str | None = None) -> list[Panel]: ...
+
+    def units(self, columns: Sequence[str]) -> dict[str, str | None]: ...
+
+    def commanded_axis(self, columns: Mapping[str, Sequence[float]]) -> str | None: ...
+
+
+class GenericLayout:
+    """One panel per (variable, unit), in the order recorded, up to `MAX_PANELS`."""
+
+    def panels(self, columns: Sequence[str], units: Mapping[str, str | None],
+               axis: str | None = None) -> list[Panel]:
+        return rest_panels([c for c in columns if c != "time"], units)[:MAX_PANELS]
+
+    def units(self, columns: Sequence[str]) -> dict[str, str | None]:
+        return {c: None for c in columns}
+
+    def commanded_axis(self, columns: Mapping[str, Sequence[float]]) -> str | None:
+        return None
+
+
+def rest_panels(
+    columns: Sequence[str],
+    units: Mapping[str, str | None],
+    split: Callable[[str], tuple[str, str, int | None]] = split_column,
+    entry_label: Callable[[int], str] = lambda k: f"[{k}]",
+) -> list[Panel]:
+    """One panel per (variable, unit) of `columns`; `split(column)` -> (component, variable, index),
+    a vector entry labelled `entry_label(index)`, any other line by its component."""
+    rest: dict[tuple[str, str | None], list[Line]] = {}
+    for c in columns:
+        comp, v, k = split(c)
+        rest.setdefault((v, units.get(c)), []).append(Line(c, entry_label(k) if k else comp, SOLID, k))
+    return [Panel(v, v, u, one_label_per_limb(lines)) for (v, u), lines in rest.items()]
+
+
+GENERIC = GenericLayout()
 
 
 def unit_scale(unit: str | None, peak: float) -> tuple[float, str]:
@@ -294,29 +202,31 @@ def check_plot_path(png: Path) -> None:
 def plot_csv(
     csv: Path,
     png: Path,
-    metrics: PoseStepMetrics | None = None,
+    metrics: RunMetrics | None = None,
     units: Mapping[str, str | None] | None = None,
     title: str | None = None,
+    layout: Layout = GENERIC,
 ) -> Path:
     """`plot_columns` of a recorded file (CSV or Parquet)."""
-    return plot_columns(read_output(csv), png, metrics, units, title)
+    return plot_columns(read_output(csv), png, metrics, units, title, layout)
 
 
 def plot_columns(
     columns: Mapping[str, np.ndarray],
     png: Path,
-    metrics: PoseStepMetrics | None = None,
+    metrics: RunMetrics | None = None,
     units: Mapping[str, str | None] | None = None,
     title: str | None = None,
+    layout: Layout = GENERIC,
 ) -> Path:
-    """The panels `choose_panels` picks for recorded columns (`time` first; `units`: the columns'
-    units, default `vocabulary_units`), stacked on one time axis."""
+    """The panels `layout` picks for recorded columns (`time` first; `units`: the columns' units,
+    default the layout's), stacked on one time axis."""
     plt = pyplot()
     data = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
     t = data["time"]
-    units = vocabulary_units(list(data)) if units is None else units
-    axis = metrics.axis if metrics is not None else commanded_axis(data)
-    panels = choose_panels(list(data), units, axis)
+    units = layout.units(list(data)) if units is None else units
+    axis = metrics.axis if metrics is not None else layout.commanded_axis(data)
+    panels = layout.panels(list(data), units, axis)
     fig, axes = plt.subplots(len(panels) or 1, 1, figsize=(9, 2.1 * max(len(panels), 1) + 0.7),
                              sharex=True, squeeze=False)
     for ax, panel in zip(axes[:, 0], panels, strict=False):

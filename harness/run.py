@@ -521,9 +521,11 @@ def run_scenario(
         result.metrics = next((m for p in prep.plugins if (m := p.metrics(samples)) is not None), None)
     result.units = column_units(prep)
     if options.plot is not None and written is not None and recorder.rows >= 1:
-        from harness.plot import plot_columns
+        from harness.plot import GENERIC, plot_columns
 
-        result.plot = plot_columns(samples, Path(options.plot), result.metrics, result.units, path.name)
+        layout = prep.plugins[0].layout if prep.plugins else GENERIC
+        result.plot = plot_columns(samples, Path(options.plot), result.metrics, result.units, path.name,
+                                   layout)
     if outcome.error is not None:
         outcome.error.result = result  # type: ignore[attr-defined]
         raise outcome.error

@@ -7,7 +7,9 @@ for a system made of the FMUs it knows (`HostPlugin`):
   every communication point by the plausibility guard;
 * `warnings`: composition warnings of `harness run` / `harness validate`;
 * `keeps` / `metrics`: the recorded columns its metrics read, and the metrics of a run, computed
-  from the run's own samples (printed in the summary, `RunResult.metrics`).
+  from the run's own samples (printed in the summary, `RunResult.metrics`);
+* `layout`: the figure layout of `--plot` (`harness.plot.Layout`; without a plug-in, one panel per
+  variable and unit).
 
 Registration is here, in `REGISTERED`: a plug-in module and the FMU model names (`modelName` of
 modelDescription.xml) it knows. A plug-in is imported only for a system with one of them, so a
@@ -58,6 +60,11 @@ class HostPlugin(Protocol):
 
     def metrics(self, samples: Mapping[str, np.ndarray]) -> RunMetrics | None:
         """The run's metrics from its recorded samples (`time` and the kept columns), or None."""
+        ...
+
+    @property
+    def layout(self) -> Any:
+        """The `harness.plot.Layout` of its systems' figures."""
         ...
 
 

@@ -99,6 +99,12 @@ class StewartPlugin:
 
     name = "stewart"
 
+    @property
+    def layout(self):  # noqa: ANN201 - harness.plot.Layout, imported with the figures only
+        from harness.plugins.stewart_plot import LAYOUT
+
+        return LAYOUT
+
     def guard_rules(self, variables, parameters, connections) -> list[RangeRule]:  # noqa: ANN001
         return stroke_rules(variables, parameters, connections)
 

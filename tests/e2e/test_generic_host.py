@@ -68,3 +68,13 @@ def test_the_probe_sees_a_stewart_module_when_one_is_loaded(toy_ssp: Path, tmp_p
                            str(tmp_path / "t.csv"), "--quiet"], capture_output=True, text=True, timeout=300)
     stewart = json.loads(proc.stdout.strip().splitlines()[-1])["stewart"]
     assert "harness.plugins.stewart" in stewart and "fmus.common.vocabulary" in stewart
+
+
+def test_a_toy_figure_is_drawn_with_the_generic_layout_and_no_stewart_module(toy_ssp: Path, tmp_path: Path):
+    png = tmp_path / "toy.png"
+    args = ["run", str(toy_ssp), "--output", str(tmp_path / "t.csv"), "--plot", str(png), "--quiet"]
+    proc = subprocess.run([sys.executable, "-c", _RUN, *args], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    stewart = json.loads(proc.stdout.strip().splitlines()[-1])["stewart"]
+    assert stewart == ["harness.plot"]  # the generic figures only
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

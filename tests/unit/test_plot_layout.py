@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.plot import choose_panels, commanded_axis, plot_csv, unit_scale, vocabulary_units
+from harness.plot import GENERIC, plot_csv, unit_scale
+from harness.plugins.stewart_plot import LAYOUT, choose_panels, commanded_axis, vocabulary_units
 
 POSE_UNITS = {"x": "m", "y": "m", "z": "m", "alpha": "rad", "beta": "rad", "gamma": "rad"}
 
@@ -119,5 +120,19 @@ def test_plot_csv_writes_a_png(tmp_path: Path) -> None:
         for tk in t:
             w.writerow([tk, *(1.4 + (0.002 if (c == "setpoint.z_d" and tk > 0.1) else 0.0) * (c != "time")
                               for c in list(cols)[1:])])
-    png = plot_csv(tmp_path / "run.csv", tmp_path / "fig" / "run.png", units=cols, title="run")
+    png = plot_csv(tmp_path / "run.csv", tmp_path / "fig" / "run.png", units=cols, title="run", layout=LAYOUT)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    generic = plot_csv(tmp_path / "run.csv", tmp_path / "fig" / "generic.png", title="run")
+    assert generic.read_bytes() != png.read_bytes()
+
+
+def test_the_generic_layout_draws_one_panel_per_variable_and_unit() -> None:
+    cols = {"time": "s", "src.y": "m", "gain.y": "m", "gain.u": "m", "lag.v[1]": "N", "lag.v[2]": "N",
+            "lag.y": "1"}
+    panels = GENERIC.panels(list(cols), cols, axis="ignored")
+    assert [(p.title, p.unit, [ln.column for ln in p.lines]) for p in panels] == [
+        ("y", "m", ["src.y", "gain.y"]), ("u", "m", ["gain.u"]), ("v", "N", ["lag.v[1]", "lag.v[2]"]),
+        ("y", "1", ["lag.y"]),
+    ]
+    assert [ln.label for ln in panels[2].lines] == ["[1]", "[2]"]
+    assert GENERIC.units(list(cols)) == {c: None for c in cols} and GENERIC.commanded_axis({}) is None
