@@ -1,6 +1,7 @@
 """Measure the master's own cost per base step with zero-cost components shaped like the platform.
 
-    python bench/overhead.py [--steps N] [--algorithm gauss-seidel|jacobi] [--record] [--guard]
+    python bench/overhead.py [--steps N] [--algorithm gauss-seidel|jacobi] [--coupling NAME]
+                             [--record] [--guard]
 
 Nine null components (setpoint, controller, six actuators, platform) with the connections of the
 rate-control scheme; their blocks and do_step cost nothing, so the time per step is the master's
@@ -31,7 +32,15 @@ from fmus.common.vocabulary import (
     scheme_connections,
 )
 from harness.guards import PlausibilityGuard, StrokeRule
-from harness.master import ALGORITHMS, Connection, Execution, VarInfo
+from harness.master import (
+    ALGORITHMS,
+    COUPLINGS,
+    Connection,
+    Execution,
+    VarInfo,
+    make_coupling,
+    resolve_coupling,
+)
 from harness.recorder import CsvRecorder
 
 
@@ -100,10 +109,11 @@ def platform_like() -> tuple[list[NullSlave], list[Connection]]:
     return slaves, conns
 
 
-def measure(n_steps: int, algorithm: str, record: bool, guard: bool = False) -> float:
-    """Seconds per base step of the master with null components."""
+def measure(n_steps: int, algorithm: str, record: bool, guard: bool = False, coupling: str = "zoh") -> float:
+    """Seconds per base step of the master with null components (`coupling`: one of COUPLINGS)."""
     slaves, conns = platform_like()
-    ex = Execution(slaves, conns, 1e-4, 0.0, ALGORITHMS[algorithm]())
+    ex = Execution(slaves, conns, 1e-4, 0.0,
+                   ALGORITHMS[algorithm](make_coupling(resolve_coupling(coupling, algorithm))))
     if guard:
         limits = (-1.0, 1.0)
         rules = [StrokeRule(a, PLATFORM, limb(LIMB_LENGTH, k), *limits, limits)
@@ -125,12 +135,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--algorithm", choices=tuple(ALGORITHMS), default="gauss-seidel")
+    parser.add_argument("--coupling", choices=COUPLINGS, default="zoh", help="input coupling (default zoh)")
     parser.add_argument("--record", action="store_true", help="also record every output every step")
     parser.add_argument("--guard", action="store_true", help="also run the plausibility guard")
     args = parser.parse_args(argv)
-    per_step = min(measure(args.steps, args.algorithm, args.record, args.guard) for _ in range(3))
+    per_step = min(measure(args.steps, args.algorithm, args.record, args.guard, args.coupling)
+                   for _ in range(3))
     n = len(platform_like()[0])
-    extras = (" + recorder" if args.record else "") + (" + guard" if args.guard else "")
+    extras = ((f" {args.coupling}" if args.coupling != "zoh" else "") + (" + recorder" if args.record else "")
+              + (" + guard" if args.guard else ""))
     print(
         f"{args.algorithm}{extras}: {per_step * 1e6:.1f} us per base step, "
         f"{per_step * 1e6 / n:.2f} us per component per step ({n} components)"
