@@ -292,7 +292,7 @@ class ExecutionView:
 
     def __init__(self, execution: Execution) -> None:
         self._ex = execution
-        self._readonly: dict[int, np.ndarray] = {}
+        self._readonly: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id -> (array, its read-only view)
 
     @property
     def start_time(self) -> float:
@@ -322,11 +322,13 @@ class ExecutionView:
         self._ex.transfer.watch(component, variable)
 
     def _frozen(self, array: np.ndarray) -> np.ndarray:
-        view = self._readonly.get(id(array))
-        if view is None or view.base is not array:
-            view = array.view()
-            view.flags.writeable = False
-            self._readonly[id(array)] = view
+        """One read-only view per array (the same object each time: observers may group by it)."""
+        known = self._readonly.get(id(array))
+        if known is not None and known[0] is array:
+            return known[1]
+        view = array.view()
+        view.flags.writeable = False
+        self._readonly[id(array)] = (array, view)
         return view
 
     def watched_arrays(self, component: str, variable: str) -> tuple[np.ndarray, int]:

@@ -180,3 +180,31 @@ def test_the_ctypes_buffer_of_a_given_array_is_that_memory():
     values = np.arange(3.0)
     block = _Block(slave, "Real", [7, 9, 7], values)
     assert ctypes.addressof(block._buf) == values.ctypes.data
+
+
+def test_observers_see_read_only_views_of_the_live_buffers():
+    """An observer's arrays are the transfer's buffers, read-only, one view object per buffer."""
+    seen = {}
+
+    class Grab:
+        def attach(self, execution) -> None:
+            self.ex = execution
+            execution.watch("g3", "y")
+
+        def sample(self, k: int, t: float) -> None:
+            arr, i = self.ex.watched_arrays("g3", "y")
+            again, _ = self.ex.watched_arrays("g3", "y")
+            seen[k] = (arr, float(arr[i]), again is arr, self.ex.joint("Real") is self.ex.joint("Real"))
+
+        def finish(self) -> None:
+            pass
+
+    ex, _log = _chain(MockSlave, GaussSeidel)
+    ex.add_observer(Grab())
+    ex.initialize(1.0)
+    ex.run(2)
+    arr, value, same, same_joint = seen[2]
+    assert same and same_joint and not arr.flags.writeable
+    assert value == ex.published("g3", "y")
+    with pytest.raises(ValueError):
+        arr[0] = 1.0
