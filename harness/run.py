@@ -11,42 +11,40 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness import signals
-from harness.coupling import COUPLINGS, DEFAULT_COUPLING, make_coupling, resolve_coupling
 from harness.errors import HarnessError, Problem, ProblemsError, say
-from harness.guards import PlausibilityGuard, stroke_rules
+from harness.guards import PlausibilityGuard
 from harness.master import (
     ALGORITHMS,
+    COUPLINGS,
+    DEFAULT_COUPLING,
     DEFAULT_FEEDTHROUGH,
     FEEDTHROUGH_MODES,
     NUMERIC,
     Execution,
     InputOverride,
-    gauss_seidel_order,
+    make_coupling,
     n_steps_for,
+    resolve_coupling,
+    timegrid,
 )
 from harness.master.connections import CheckedConnections
-from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
-from harness.recorder import Recorder, output_format, read_output
+from harness.plugins import HostPlugin, RunMetrics, plugins_for
+from harness.recorder import Recorder
+from harness.results import output_format
 from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
 from harness.validate import (
+    Composition,
     LoadedModels,
-    _Shape,
-    check_connections,
-    check_connectors,
+    check_composition,
     check_experiment,
-    check_loops,
-    check_names,
-    check_parameters,
-    check_shared_geometry,
     coerce,
     decimations,
-    load_models,
     safe_column_name,
 )
 
 #: `--step` may exceed the archive's base step (the largest step its accuracy was established for,
-#: README "Scenarios") with a warning up to this factor, the largest the accuracy study measured;
-#: beyond it nothing supports the result (Jacobi was already unstable at 2x and 5x).
+#: README "Scenarios") with a warning up to this factor, the largest the accuracy study measured
+#: (README "The co-simulation against a monolithic reference"); beyond it nothing supports the result.
 MAX_STEP_FACTOR = 10.0
 
 
@@ -89,7 +87,7 @@ class RunResult:
     order: list[str]
     wall_time: float
     real_time_factor: float
-    metrics: PoseStepMetrics | None = None
+    metrics: RunMetrics | None = None  # from the host plug-in of the system's FMUs, if any
     plot: Path | None = None
     units: dict[str, str | None] | None = None  # column -> modelDescription unit
     coupling: str = DEFAULT_COUPLING
@@ -98,12 +96,11 @@ class RunResult:
 
 @dataclass
 class Prepared:
-    """A read and checked archive, ready to instantiate."""
+    """A read and checked archive, ready to instantiate: its `composition` (`harness.validate`), the
+    parameters to set (the bound ones, then `--set`), the experiment and what a run records."""
 
     path: Path
-    scenario: Scenario
-    loaded: LoadedModels
-    connections: CheckedConnections
+    composition: Composition
     parameters: dict[str, list[tuple[str, object]]]
     decimation: dict[str, int]
     start: float
@@ -112,31 +109,35 @@ class Prepared:
     variables: list[tuple[str, str]]
     problems: list[Problem] = field(default_factory=list)
     warnings: list[Problem] = field(default_factory=list)
+    #: the host plug-ins of the system's FMUs (`harness.plugins`)
+    plugins: list[HostPlugin] = field(default_factory=list)
+
+    @property
+    def scenario(self) -> Scenario:
+        return self.composition.scenario
+
+    @property
+    def loaded(self) -> LoadedModels:
+        return self.composition.loaded
+
+    @property
+    def connections(self) -> CheckedConnections:
+        return self.composition.connections
 
     def order(self, algorithm: str = "gauss-seidel") -> list[str]:
-        names = list(self.scenario.components)
-        if algorithm != "gauss-seidel" or any(
-            c.source not in self.loaded.models for c in self.scenario.components.values()
-        ):
-            return names
-        shapes = [
-            _Shape(c.name, self.loaded.models[c.source].variables) for c in self.scenario.components.values()
-        ]
-        try:
-            return gauss_seidel_order(shapes, self.connections)  # type: ignore[arg-type]
-        except HarnessError:
-            return names
+        """The stepping order of `algorithm` (`Composition.order`)."""
+        return self.composition.order(algorithm)
 
 
-def _parse_set(spec: str, scenario: Scenario, loaded: LoadedModels) -> tuple[str, str, object]:
+def _parse_set(spec: str, composition: Composition) -> tuple[str, str, object]:
     if "=" not in spec or "." not in spec.split("=", 1)[0]:
         raise HarnessError("expected component.parameter=value", "--set", spec)
     target, raw = spec.split("=", 1)
     comp_name, var = target.split(".", 1)
-    comp = scenario.components.get(comp_name)
+    comp = composition.scenario.components.get(comp_name)
     if comp is None:
         raise HarnessError(f"unknown component {comp_name!r}", "--set", spec)
-    model = loaded.models.get(comp.source)
+    model = composition.loaded.models.get(comp.source)
     if model is None:
         raise HarnessError(f"the FMU of {comp_name} could not be loaded", "--set", spec)
     info = model.variables.get(var)
@@ -155,13 +156,13 @@ def _parse_set(spec: str, scenario: Scenario, loaded: LoadedModels) -> tuple[str
 
 
 def _select_variables(
-    patterns: Sequence[str] | None, scenario: Scenario, loaded: LoadedModels
+    patterns: Sequence[str] | None, composition: Composition
 ) -> tuple[list[tuple[str, str]], list[Problem]]:
     """Recorded variables: `component.variable` names or fnmatch patterns (`platform.L[[]*`
     matches the limb lengths); default all outputs."""
     allv = []
-    for comp in scenario.components.values():
-        model = loaded.models.get(comp.source)
+    for comp in composition.scenario.components.values():
+        model = composition.loaded.models.get(comp.source)
         if model is not None:
             allv.extend((comp.name, v.name, v) for v in model.variables.values())
     if not patterns:
@@ -195,18 +196,13 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
     budget = ExtractionBudget(options.max_archive_bytes)
     root = open_archive(path, workdir, budget=budget)
     scenario = read_scenario(root, path.name)
-    problems = list(scenario.problems)
-    problems += check_names(scenario)
-    loaded, found = load_models(scenario, workdir, budget)
-    problems += found
-    problems += check_connectors(scenario, loaded)
-    connections, found = check_connections(scenario, loaded)
-    problems += found
-    params, found = check_parameters(scenario, loaded)
-    problems += found
+    composition = check_composition(scenario, workdir, budget)
+    loaded = composition.loaded
+    problems = list(composition.problems)
+    params = {name: list(values) for name, values in composition.parameters.items()}
     for spec in options.sets:
         try:
-            comp, var, value = _parse_set(spec, scenario, loaded)
+            comp, var, value = _parse_set(spec, composition)
         except HarnessError as err:
             problems.append(err.problem)
             continue
@@ -217,7 +213,9 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
     exp_label = "options" if options.stop_time is not None or options.step is not None else scenario.ssd_file
     problems += check_experiment(exp_label, start, stop, step)
     warnings = _step_advice(options.step, scenario, problems)
-    warnings += check_shared_geometry(scenario, loaded, params)
+    plugins = plugins_for(m.model_name for m in loaded.models.values())
+    for plugin in plugins:
+        warnings += plugin.warnings(scenario, loaded, params)
     dec, found = decimations(scenario, step)
     problems += found
     if options.algorithm not in ALGORITHMS:
@@ -232,22 +230,19 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
         problems.append(Problem("--feedthrough", options.feedthrough,
                                 f"unknown mode (one of {', '.join(FEEDTHROUGH_MODES)})"))
     if options.algorithm == "gauss-seidel":
-        problems += check_loops(scenario, loaded, connections)
-    variables, found = _select_variables(options.variables, scenario, loaded)
+        problems += composition.loops()
+    variables, found = _select_variables(options.variables, composition)
     problems += found
-    if options.interval is not None and step is not None and step > 0:
-        n = options.interval / step
-        if not (math.isfinite(n) and round(n) >= 1 and abs(n - round(n)) < 1e-6):
-            problems.append(
-                Problem(
-                    "--interval",
-                    f"{options.interval:g}",
-                    f"the output interval must be a positive multiple of the step {step:g} s",
-                )
+    if (options.interval is not None and step is not None and step > 0
+            and timegrid.whole_steps(options.interval, step) is None):
+        problems.append(
+            Problem(
+                "--interval",
+                f"{options.interval:g}",
+                f"the output interval must be a positive multiple of the step {step:g} s",
             )
-    return Prepared(
-        path, scenario, loaded, connections, params, dec, start, stop, step, variables, problems, warnings
-    )
+        )
+    return Prepared(path, composition, params, dec, start, stop, step, variables, problems, warnings, plugins)
 
 
 def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]) -> list[Problem]:
@@ -256,7 +251,7 @@ def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]
     if step is None or base is None or not (math.isfinite(step) and math.isfinite(base) and base > 0):
         return []
     factor = step / base
-    if factor > MAX_STEP_FACTOR * (1 + 1e-9):
+    if timegrid.exceeds(step, MAX_STEP_FACTOR * base, base):
         problems.append(
             Problem("--step", f"{step:g}", f"{factor:.3g} x the archive's base step {base:g} s, the "
                     f"largest step its accuracy was established for; more than {MAX_STEP_FACTOR:g} x is "
@@ -264,7 +259,7 @@ def _step_advice(step: float | None, scenario: Scenario, problems: list[Problem]
                     f"{MAX_STEP_FACTOR * base:g} s)")
         )
         return []
-    if factor > 1 + 1e-9:
+    if timegrid.exceeds(step, base, base):
         return [Problem("--step", f"{step:g}", f"{factor:.3g} x the archive's base step {base:g} s, the "
                         "largest step its accuracy was established for: expect a larger error, and the "
                         "Jacobi coupling may be unstable")]
@@ -347,53 +342,61 @@ class Outcome:
     order: list[str]
 
 
+@dataclass(frozen=True)
+class Simulation:
+    """How one prepared archive is simulated: the base step and stop time, the algorithm, its
+    coupling and feed-through mode, the scenario events and the parameter overrides (component,
+    parameter, value), applied after the archive's parameters."""
+
+    step: float
+    stop_time: float
+    algorithm: str = "gauss-seidel"
+    coupling: str = DEFAULT_COUPLING
+    feedthrough: str = DEFAULT_FEEDTHROUGH
+    events: Sequence[InputOverride] = ()
+    overrides: Sequence[tuple[str, str, object]] = ()
+
+    @classmethod
+    def of(cls, prep: Prepared, options: RunOptions) -> Simulation:
+        """The simulation `options` ask for on `prep` (its step and stop time already resolved)."""
+        assert prep.step is not None and prep.stop is not None
+        return cls(prep.step, prep.stop, options.algorithm, options.coupling, options.feedthrough,
+                   tuple(options.events))
+
+
 def simulate_prepared(
     prep: Prepared,
-    step: float,
-    stop_time: float,
-    algorithm: str = "gauss-seidel",
+    simulation: Simulation,
     observers: Sequence[object] = (),
-    events: Sequence[InputOverride] = (),
-    overrides: Sequence[tuple[str, str, object]] = (),
-    coupling: str = DEFAULT_COUPLING,
-    feedthrough: str = DEFAULT_FEEDTHROUGH,
     on_initialized: Callable[[], None] | None = None,
 ) -> Outcome:
-    """Instantiate the components of a prepared archive, apply its parameters (then `overrides`,
-    (component, parameter, value) triples), initialise, step to `stop_time` and terminate;
-    `on_initialized` is called between the initialisation and the first step.
+    """Instantiate the components of a prepared archive, apply its parameters (then the
+    simulation's overrides), initialise, step to the stop time and terminate; `on_initialized` is
+    called between the initialisation and the first step.
 
     The shared core of `run_scenario` and the sweep's tasks. Raises HarnessError before anything
     runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
     """
     with signals.simulating():
-        return _simulate(
-            prep, step, stop_time, algorithm, observers, events, overrides, coupling, feedthrough,
-            on_initialized,
-        )
+        return _simulate(prep, simulation, observers, on_initialized)
 
 
 def _simulate(
     prep: Prepared,
-    step: float,
-    stop_time: float,
-    algorithm: str,
+    sim: Simulation,
     observers: Sequence[object],
-    events: Sequence[InputOverride],
-    overrides: Sequence[tuple[str, str, object]],
-    coupling: str = DEFAULT_COUPLING,
-    feedthrough: str = DEFAULT_FEEDTHROUGH,
-    on_initialized: Callable[[], None] | None = None,
+    on_initialized: Callable[[], None] | None,
 ) -> Outcome:
     from harness.fmu import FmuSlave
 
+    step, stop_time = sim.step, sim.stop_time
     problems = check_experiment(prep.scenario.label, prep.start, stop_time, step)
     decimation, found = decimations(prep.scenario, step)
     problems += found
     if problems:
         raise ProblemsError(problems)
     parameters = {name: list(values) for name, values in prep.parameters.items()}
-    for comp, var, value in overrides:
+    for comp, var, value in sim.overrides:
         parameters.setdefault(comp, []).append((var, value))
     slaves: list[FmuSlave] = []
     try:
@@ -407,13 +410,16 @@ def _simulate(
         for s in slaves:
             s.free()
         raise
-    master = ALGORITHMS[algorithm](make_coupling(resolve_coupling(coupling, algorithm)), feedthrough)
+    coupling = make_coupling(resolve_coupling(sim.coupling, sim.algorithm))
+    master = ALGORITHMS[sim.algorithm](coupling, sim.feedthrough)
     ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
     variables = {s.name: s.variables for s in slaves}
-    ex.add_observer(PlausibilityGuard(stroke_rules(variables, parameters, prep.connections)))
+    rules = [rule for plugin in prep.plugins
+             for rule in plugin.guard_rules(variables, parameters, prep.connections)]
+    ex.add_observer(PlausibilityGuard(rules))
     for observer in observers:
         ex.add_observer(observer)
-    for event in events:
+    for event in sim.events:
         ex.add_manipulator(event)
     error: HarnessError | None = None
     wall0 = _time.perf_counter()
@@ -475,18 +481,19 @@ def run_scenario(
             say(f"harness: warning: {warning}")
         assert prep.step is not None and prep.stop is not None
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
-        every = 1 if options.interval is None else round(options.interval / prep.step)
-        recorder = Recorder(output, prep.variables, every)
+        every = 1 if options.interval is None else timegrid.whole_steps(options.interval, prep.step)
+        # the columns the metrics read, or every column for a plot: kept from the run's own samples
+        plugins = prep.plugins
+        keep = ((lambda column: True) if options.plot is not None
+                else (lambda column: any(p.keeps(column) for p in plugins)))
+        recorder = Recorder(output, prep.variables, every, keep=keep)
         observers: list[object] = [recorder]
         if options.progress:
             from harness.master.observers import ProgressBar
 
             observers.append(ProgressBar(n_steps))
         try:
-            outcome = simulate_prepared(
-                prep, prep.step, prep.stop, options.algorithm, observers, options.events,
-                coupling=options.coupling, feedthrough=options.feedthrough, on_initialized=on_initialized,
-            )
+            outcome = simulate_prepared(prep, Simulation.of(prep, options), observers, on_initialized)
         except BaseException:
             recorder.discard()
             raise
@@ -509,31 +516,26 @@ def run_scenario(
         coupling=resolve_coupling(options.coupling, options.algorithm),
         feedthrough=options.feedthrough,
     )
+    samples = recorder.samples()
     if written is not None and recorder.rows >= 2:
-        result.metrics = _metrics_from_csv(written, recorder.columns)
-    from harness.plot import column_units, plot_csv
-
+        result.metrics = next((m for p in prep.plugins if (m := p.metrics(samples)) is not None), None)
     result.units = column_units(prep)
     if options.plot is not None and written is not None and recorder.rows >= 1:
-        result.plot = plot_csv(written, Path(options.plot), result.metrics, result.units, path.name)
+        from harness.plot import GENERIC, plot_columns
+
+        layout = prep.plugins[0].layout if prep.plugins else GENERIC
+        result.plot = plot_columns(samples, Path(options.plot), result.metrics, result.units, path.name,
+                                   layout)
     if outcome.error is not None:
         outcome.error.result = result  # type: ignore[attr-defined]
         raise outcome.error
     return result
 
 
-def _metrics_from_csv(output: Path, columns: list[str]) -> PoseStepMetrics | None:
-    import numpy as np
-
-    wanted = [i for i, c in enumerate(columns) if is_pose_column(c)]
-    if len(wanted) < 3:
-        return None
-    if output.suffix.lower() == ".csv":
-        data = np.loadtxt(output, delimiter=",", skiprows=1, usecols=wanted, ndmin=2)
-        cols = {columns[i]: data[:, j] for j, i in enumerate(wanted)}
-    else:
-        cols = {columns[i]: v for i, v in enumerate(read_output(output).values()) if i in wanted}
-    try:
-        return pose_step_metrics(cols)
-    except ValueError:
-        return None
+def column_units(prepared: Prepared) -> dict[str, str | None]:
+    """`component.variable` -> the modelDescription unit of every recorded column of a prepared run."""
+    out: dict[str, str | None] = {}
+    for comp, var in prepared.variables:
+        model = prepared.loaded.models[prepared.scenario.components[comp].source]
+        out[f"{comp}.{var}"] = model.variables[var].unit
+    return out

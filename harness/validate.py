@@ -22,7 +22,14 @@ from harness.binary_check import check_binary
 from harness.errors import HarnessError, Problem
 from harness.extract_cache import extract_fmu
 from harness.fmu import ModelInfo, read_model
-from harness.master import Connection, VarInfo, describe_loop, find_algebraic_loops
+from harness.master import (
+    Connection,
+    VarInfo,
+    describe_loop,
+    find_algebraic_loops,
+    gauss_seidel_order,
+    timegrid,
+)
 from harness.master.connections import CheckedConnections, End, check_links
 from harness.ssp import (
     ComponentDecl,
@@ -270,7 +277,7 @@ def check_experiment(label: str, start: float, stop: float | None, step: float |
         )
     elif step is not None and math.isfinite(step) and step > 0 and math.isfinite(start):
         n = (stop - start) / step
-        if step > (stop - start) * (1 + 1e-9):
+        if timegrid.exceeds(step, stop - start, step):
             problems.append(
                 Problem(label, "step", f"the step {step:g} s is longer than the run ({stop - start:g} s)")
             )
@@ -301,8 +308,8 @@ def decimations(scenario: Scenario, step: float | None) -> tuple[dict[str, int],
                         f"osp:StepSizeHint {hint:g} s is not a usable multiple of the step {step:g} s")
             )
             continue
-        n = round(ratio)
-        if n < 1 or abs(n * step - hint) > 1e-9 * max(hint, step):
+        n = timegrid.whole_steps(hint, step)
+        if n is None:
             problems.append(
                 Problem(
                     scenario.ssd_file,
@@ -315,25 +322,73 @@ def decimations(scenario: Scenario, step: float | None) -> tuple[dict[str, int],
     return out, problems
 
 
-class _Shape:
-    """Just enough of a Slave for the loop check."""
+@dataclass(frozen=True)
+class ComponentShape:
+    """A component as the dependency graph sees it: its name and its FMU's variables."""
 
-    def __init__(self, name: str, variables: dict[str, VarInfo]) -> None:
-        self.name = name
-        self.variables = variables
+    name: str
+    variables: dict[str, VarInfo]
+
+
+@dataclass
+class Composition:
+    """An archive's system checked against its FMUs (`check_composition`): the scenario, the loaded
+    FMUs, the accepted connections, the bound parameters by component, the problems found."""
+
+    scenario: Scenario
+    loaded: LoadedModels
+    connections: CheckedConnections
+    parameters: dict[str, list]
+    problems: list[Problem]
+
+    def shapes(self) -> list[ComponentShape]:
+        """The components whose FMU could be loaded, in declaration order."""
+        return [
+            ComponentShape(c.name, self.loaded.models[c.source].variables)
+            for c in self.scenario.components.values()
+            if c.source in self.loaded.models
+        ]
+
+    def loops(self) -> list[Problem]:
+        """Algebraic loops (cycles of direct dependencies), one problem each."""
+        return [
+            Problem(self.scenario.ssd_file, "Connections", describe_loop(loop))
+            for loop in find_algebraic_loops(self.shapes(), self.connections)  # type: ignore[arg-type]
+        ]
+
+    def order(self, algorithm: str = "gauss-seidel") -> list[str]:
+        """The stepping order: Gauss-Seidel's when every FMU is loaded and there is no algebraic
+        loop, else declaration order."""
+        names = list(self.scenario.components)
+        shapes = self.shapes()
+        if algorithm != "gauss-seidel" or len(shapes) != len(names):
+            return names
+        try:
+            return gauss_seidel_order(shapes, self.connections)  # type: ignore[arg-type]
+        except HarnessError:
+            return names
+
+
+def check_composition(
+    scenario: Scenario, workdir: Path, budget: ExtractionBudget | None = None
+) -> Composition:
+    """Every composition check that needs no run option: component names, the FMUs (extracted into
+    `workdir`), the declared connectors, the connections, the bound parameters."""
+    problems = list(scenario.problems)
+    problems += check_names(scenario)
+    loaded, found = load_models(scenario, workdir, budget)
+    problems += found
+    problems += check_connectors(scenario, loaded)
+    connections, found = check_connections(scenario, loaded)
+    problems += found
+    parameters, found = check_parameters(scenario, loaded)
+    problems += found
+    return Composition(scenario, loaded, connections, parameters, problems)
 
 
 def check_loops(scenario: Scenario, loaded: LoadedModels, connections: list[Connection]) -> list[Problem]:
     """Algebraic loops (cycles of direct dependencies), one problem each."""
-    shapes = [
-        _Shape(c.name, loaded.models[c.source].variables)
-        for c in scenario.components.values()
-        if c.source in loaded.models
-    ]
-    return [
-        Problem(scenario.ssd_file, "Connections", describe_loop(loop))
-        for loop in find_algebraic_loops(shapes, connections)
-    ]  # type: ignore[arg-type]
+    return Composition(scenario, loaded, CheckedConnections(connections), {}, []).loops()
 
 
 def safe_column_name(name: str) -> str | None:
@@ -355,39 +410,3 @@ def check_names(scenario: Scenario) -> list[Problem]:
                         "CSV columns (component.variable) and --set targets")
             )
     return problems
-
-
-def check_shared_geometry(scenario: Scenario, loaded: LoadedModels, params: dict[str, list]) -> list[Problem]:
-    """Warnings: components whose FMUs declare the shared geometry parameters
-    (`fmus.common.geometry_table`, the plant and the controllers' kinematics) with different values.
-    A warning, not a problem: a study may give a controller a deliberately wrong geometry."""
-    from fmus.common.geometry_table import GEOMETRY_NAMES
-
-    effective: list[tuple[str, dict[str, float]]] = []
-    for comp in scenario.components.values():
-        model = loaded.models.get(comp.source)
-        if model is None or not all(n in model.variables for n in GEOMETRY_NAMES):
-            continue
-        values: dict[str, float] = {}
-        for n in GEOMETRY_NAMES:
-            try:
-                values[n] = float(model.variables[n].start)  # type: ignore[arg-type]
-            except (TypeError, ValueError):
-                values[n] = math.nan
-        for name, value in params.get(comp.name, []):
-            if name in values:
-                values[name] = float(value)
-        effective.append((comp.name, values))
-    warnings = []
-    for name, values in effective[1:]:
-        ref_name, ref = effective[0]
-        differ = [
-            n for n in GEOMETRY_NAMES if not math.isclose(values[n], ref[n], rel_tol=1e-12, abs_tol=1e-15)
-        ]
-        if differ:
-            shown = ", ".join(f"{n} {values[n]:.9g} vs {ref[n]:.9g}" for n in differ[:3])
-            warnings.append(
-                Problem(scenario.ssd_file, f"Component {name}", f"its geometry differs from {ref_name}'s "
-                        f"({shown}{', ...' if len(differ) > 3 else ''}): the two kinematics will not agree")
-            )
-    return warnings

@@ -1,19 +1,17 @@
 """Manipulators: what changes values during a run (scenario events, the runtime input overrides).
 
 A manipulator is told `step_commencing(k, t_k)` before the inputs of communication point k are
-set, and changes inputs through `Execution.override` / `Execution.release` (an override wins over
-a connection). Parameters given with `--set` are applied before initialisation
+set, and changes inputs through `override` / `release` (`harness.master.protocols.ManipulatedExecution`;
+an override wins over a connection). Parameters given with `--set` are applied before initialisation
 (`harness.run.simulate_prepared`), not by a manipulator.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from harness.master.execution import Execution
+from harness.master.protocols import ManipulatedExecution
+from harness.master.timegrid import first_index_at_or_after
 
 
 @dataclass
@@ -26,14 +24,12 @@ class InputOverride:
     t_start: float
     t_end: float | None = None
 
-    def attach(self, execution: Execution) -> None:
+    def attach(self, execution: ManipulatedExecution) -> None:
         self._ex = execution
         self._active = False
-        h = execution.step_size
-        self._k_start = math.ceil((self.t_start - execution.start_time) / h - 1e-9)
-        self._k_end = (
-            None if self.t_end is None else math.ceil((self.t_end - execution.start_time) / h - 1e-9)
-        )
+        start, h = execution.start_time, execution.step_size
+        self._k_start = first_index_at_or_after(self.t_start, start, h)
+        self._k_end = None if self.t_end is None else first_index_at_or_after(self.t_end, start, h)
 
     def step_commencing(self, k: int, t: float) -> None:
         on = k >= self._k_start and (self._k_end is None or k < self._k_end)

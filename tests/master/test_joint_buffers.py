@@ -61,7 +61,7 @@ def test_published_outputs_are_the_joint_buffer_with_or_without_the_values_param
         assert seen == [[k, 2.0 * k, 6.0 * k] for k in (1.0, 2.0, 3.0, 4.0)]
     else:  # each sees the value of the previous point: a delay of one step per link
         assert seen == [[1.0, 0.0, 0.0], [2.0, 2.0, 0.0], [3.0, 4.0, 6.0], [4.0, 6.0, 12.0]]
-    block = ex.wiring["g3"].out_blocks["Real"]
+    block = ex.transfer.ports["g3"].outputs["Real"]
     assert np.shares_memory(block.values, joint) == (make is MockSlave)
 
 
@@ -180,3 +180,31 @@ def test_the_ctypes_buffer_of_a_given_array_is_that_memory():
     values = np.arange(3.0)
     block = _Block(slave, "Real", [7, 9, 7], values)
     assert ctypes.addressof(block._buf) == values.ctypes.data
+
+
+def test_observers_see_read_only_views_of_the_live_buffers():
+    """An observer's arrays are the transfer's buffers, read-only, one view object per buffer."""
+    seen = {}
+
+    class Grab:
+        def attach(self, execution) -> None:
+            self.ex = execution
+            execution.watch("g3", "y")
+
+        def sample(self, k: int, t: float) -> None:
+            arr, i = self.ex.watched_arrays("g3", "y")
+            again, _ = self.ex.watched_arrays("g3", "y")
+            seen[k] = (arr, float(arr[i]), again is arr, self.ex.joint("Real") is self.ex.joint("Real"))
+
+        def finish(self) -> None:
+            pass
+
+    ex, _log = _chain(MockSlave, GaussSeidel)
+    ex.add_observer(Grab())
+    ex.initialize(1.0)
+    ex.run(2)
+    arr, value, same, same_joint = seen[2]
+    assert same and same_joint and not arr.flags.writeable
+    assert value == ex.published("g3", "y")
+    with pytest.raises(ValueError):
+        arr[0] = 1.0
