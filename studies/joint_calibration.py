@@ -44,7 +44,7 @@ from fmus.common.vocabulary import PLATFORM, POSE, column
 from fmus.controllers.design.linear_analysis import gain_margin, linear_model, scaled_gains
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
-from studies.calibration import (
+from studies.paper_rule import (
     PAPER_FORCE,
     PAPER_IMPROVEMENT,
     RUNS,
