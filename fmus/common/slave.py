@@ -23,15 +23,18 @@ size or other inputs); any other exception is a bug and returns fmi2Error with i
 Call order seen from the host: instantiate -> set parameters/inputs -> enterInitializationMode
 -> (set/get)* -> exitInitializationMode -> (set inputs, doStep, get outputs)* -> terminate.
 
-The saved FMU state (fmi2GetFMUstate) is a deep copy of every attribute of the instance except the
-plumbing listed in `_PLUMBING`, so a subclass's internal state is covered without registration.
+The saved FMU state (fmi2GetFMUstate) is a dict of named entries: a copy of the array of Reals,
+the other variables' values, the set-up flags and the model's own state, the attributes a subclass
+names in `STATE` (dotted paths; arrays copied). Everything else a subclass holds (parameters, laws,
+steppers, caches) is derived from the parameters by `setup()`: a state whose parameters differ from
+the instance's (a state read back into a new instance) is restored by running `setup()` on them first,
+then writing every entry. Serialized (`fmus.common.state_format`) it is data only.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-import pickle
 from collections.abc import Callable, Iterator, MutableMapping, Sequence
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
@@ -41,15 +44,18 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.fmi2slave import Fmi2Slave
 from pythonfmu.variables import Boolean, Integer, Real, String
 
+from fmus.common import state_format
 from fmus.common.errors import ModelError
+from fmus.common.time_rule import TIME_TOLERANCE
 from fmus.common.variables import UNIT_BASE, Variable, check_table, xml_real
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
-_PLUMBING = frozenset(
-    {"vars", "log_queue", "_in_init", "resources", "instance_name", "guid", "_has_feedthrough", "_names",
-     "_real_vrs", "_parameter_vrs", "_feedthrough_vrs", "_real_outputs", "_input_slots", "_vec_slots",
-     "reals"}
-)
+#: the set-up flags of every TableSlave, saved with the state: (entry name, attribute)
+_FLAGS = (("flags.in_init", "_in_init"), ("flags.dirty", "_dirty"), ("flags.stale", "_stale"))
+#: the entries the export library adds to a state (machine state, the FMU's time): kept, not applied here
+_BRIDGE_ENTRIES = {"fmi2.state": int, "fmi2.time": float}
+_ABSENT = object()
+_VALUE_TYPES = {"Integer": int, "Boolean": bool, "String": str}
 
 
 class ValueTable(MutableMapping):
@@ -135,6 +141,14 @@ class TableSlave(Fmi2Slave):
     """Base class: registers `VARIABLES` and writes a complete FMI 2.0 modelDescription."""
 
     VARIABLES: ClassVar[Sequence[Variable]] = ()
+    #: the model's own state: dotted attribute paths saved with the FMU state (see the module doc)
+    STATE: ClassVar[tuple[str, ...]] = ()
+    #: the serialized state format this class writes and reads (fmus.common.state_format); the export
+    #: library serializes only the states of classes that declare one
+    FMU_STATE_FORMAT: ClassVar[int] = state_format.FORMAT_VERSION
+    #: the tolerance of the project's time rule: the export library checks fmi2DoStep's communication
+    #: point against the FMU's own time with it
+    time_tolerance: ClassVar[float] = TIME_TOLERANCE
     author = "Stewart co-simulation project"
     license = "MIT"
     version = "0.1.0"
@@ -156,6 +170,13 @@ class TableSlave(Fmi2Slave):
         self._stale = False
         self._input_slots = real_slots(self.VARIABLES, self._real_inputs)
         self._vec_slots: dict[tuple[str, int], slice | np.ndarray] = {}
+        self._other_names = [v.name for v in self.VARIABLES if v.type != "Real"]
+        self._other_types = {v.name: _VALUE_TYPES[v.type] for v in self.VARIABLES if v.type != "Real"}
+        self._parameter_slots = np.array(
+            [vr for vr, v in enumerate(self.VARIABLES) if v.causality == "parameter" and v.type == "Real"],
+            dtype=np.intp)
+        self._other_parameters = [
+            v.name for v in self.VARIABLES if v.causality == "parameter" and v.type != "Real"]
         for var in self.VARIABLES:
             self.register_variable(self._fmi_variable(var), nested=False)
 
@@ -351,22 +372,122 @@ class TableSlave(Fmi2Slave):
 
     # ----------------------------------------------------------------- FMU state
     def _get_fmu_state(self) -> dict[str, Any]:
-        return copy.deepcopy({k: v for k, v in self.__dict__.items() if k not in _PLUMBING})
+        """The named state: copies of the Reals, the other values, the flags and the `STATE` entries."""
+        state: dict[str, Any] = {"reals": self.reals.copy()}
+        other = self.values
+        for name in self._other_names:
+            state[f"values.{name}"] = other[name]
+        for entry, attribute in _FLAGS:
+            state[entry] = getattr(self, attribute)
+        for path in self.STATE:
+            value = _lookup(self, path)
+            if value is not _ABSENT:
+                state[f"model.{path}"] = value.copy() if isinstance(value, np.ndarray) else value
+        return state
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        restored = copy.deepcopy(state)
-        values = restored.pop("values")
-        for key, value in restored.items():
-            setattr(self, key, value)
-        self.values.update(values)  # in place: the getters, setters and the bridge hold this table
+        """Make `state` the instance's (see the module doc); a state that does not fit this FMU raises
+        ValueError and changes nothing."""
+        self._check_state_layout(state)
+        rebuilt = False
+        if not state["flags.dirty"] and (self._dirty or not self._same_parameters(state)):
+            backup = self._get_fmu_state()
+            messages = len(self.log_queue)
+            try:
+                self._write_values(state)
+                self.setup()  # the derived objects of the state's parameters; every entry is written below
+            except Exception:
+                self._write_state(backup)
+                raise
+            finally:
+                del self.log_queue[messages:]
+            rebuilt = True
+        try:
+            self._check_model_entries(state, set_up=not state["flags.dirty"])
+        except ValueError:
+            if rebuilt:
+                self._write_state(backup)
+            raise
+        self._write_state(state)
 
-    @staticmethod
-    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        return pickle.dumps(state)
+    def _fmu_state_to_bytes(self, state: dict[str, Any], guid: str | None = None) -> bytes:
+        """The serialized state (fmus.common.state_format) for the FMU `guid` (default: this instance's)."""
+        return state_format.encode(str(self.guid) if guid is None else guid, state)
 
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        return pickle.loads(state)
+    def _fmu_state_from_bytes(self, data: bytes, guid: str | None = None) -> dict[str, Any]:
+        """The state in `data`, parsed as data only and checked against this instance's variables."""
+        state = state_format.decode(data, str(self.guid) if guid is None else guid)
+        self._check_state_layout(state)
+        self._check_model_entries(state, set_up=False)
+        return state
+
+    def _same_parameters(self, state: dict[str, Any]) -> bool:
+        slots = self._parameter_slots
+        return np.array_equal(self.reals[slots], state["reals"][slots]) and all(
+            self.values[name] == state[f"values.{name}"] for name in self._other_parameters)
+
+    def _check_state_layout(self, state: Any) -> None:
+        """Every entry of this class present with its type (the Reals: float64 of this FMU's size), and
+        no other: ValueError naming the first that is not."""
+        if not isinstance(state, dict):
+            raise ValueError(f"an FMU state is a dict of named entries, not {type(state).__name__}")
+        reals = state.get("reals")
+        fits = isinstance(reals, np.ndarray) and reals.dtype == np.float64 and reals.shape == self.reals.shape
+        if not fits:
+            got = f"{reals.dtype} {reals.shape}" if isinstance(reals, np.ndarray) else type(reals).__name__
+            raise ValueError(f"FMU state entry reals: not {self.reals.shape[0]} float64 values (got {got})")
+        for name in self._other_names:
+            value, kind = state.get(f"values.{name}", _ABSENT), self._other_types[name]
+            if type(value) is not kind:
+                raise ValueError(f"FMU state entry values.{name}: not a {kind.__name__}")
+        for entry, _ in _FLAGS:
+            if type(state.get(entry)) is not bool:
+                raise ValueError(f"FMU state entry {entry}: missing or not a bool")
+        for entry, kind in _BRIDGE_ENTRIES.items():
+            if entry in state and type(state[entry]) is not kind:
+                raise ValueError(f"FMU state entry {entry}: not a {kind.__name__}")
+        known = {f"model.{path}" for path in self.STATE}
+        known |= {"reals", *(f"values.{name}" for name in self._other_names), *dict(_FLAGS), *_BRIDGE_ENTRIES}
+        extra = [k for k in state if k not in known]
+        if extra:
+            raise ValueError(f"FMU state entry {extra[0]}: not an entry of {type(self).__name__}")
+
+    def _check_model_entries(self, state: dict[str, Any], set_up: bool) -> None:
+        """Each `STATE` entry of `state` of the kind (dtype, shape) the instance holds there; all of them
+        present when the instance is `set_up`."""
+        for path in self.STATE:
+            saved = state.get(f"model.{path}", _ABSENT)
+            current = _lookup(self, path)
+            if saved is _ABSENT:
+                if set_up and current is not _ABSENT:
+                    raise ValueError(f"FMU state entry model.{path}: missing")
+                continue
+            if current is _ABSENT or current is None or saved is None:
+                continue  # not set up here or there: nothing to compare with
+            misfit = state_format.kind_of(saved) != state_format.kind_of(current)
+            if not misfit and isinstance(current, np.ndarray):
+                misfit = saved.dtype != current.dtype or saved.shape != current.shape
+            if not misfit and isinstance(current, tuple):
+                misfit = len(saved) != len(current)
+            if misfit:
+                raise ValueError(f"FMU state entry model.{path}: does not fit this FMU's {path}")
+
+    def _write_values(self, state: dict[str, Any]) -> None:
+        self.reals[:] = state["reals"]  # in place: the bridge and the getters hold this array
+        for name in self._other_names:
+            self.values[name] = state[f"values.{name}"]
+
+    def _write_state(self, state: dict[str, Any]) -> None:
+        self._write_values(state)
+        for entry, attribute in _FLAGS:
+            setattr(self, attribute, state[entry])
+        for path in self.STATE:
+            value = state.get(f"model.{path}", _ABSENT)
+            owner_path, _, attribute = path.rpartition(".")
+            owner = _lookup(self, owner_path) if owner_path else self
+            if value is _ABSENT or owner is _ABSENT or owner is None:
+                continue
+            setattr(owner, attribute, value.copy() if isinstance(value, np.ndarray) else value)
 
     # ----------------------------------------------------------------- modelDescription
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
@@ -413,3 +534,12 @@ class TableSlave(Fmi2Slave):
             init_el = SubElement(structure, "InitialUnknowns")
             for v in outputs:
                 SubElement(init_el, "Unknown", index=str(index[v.name]))
+
+
+def _lookup(obj: Any, path: str) -> Any:
+    """The attribute at the dotted `path` of `obj`, or _ABSENT when an object on the way is None."""
+    for name in path.split("."):
+        if obj is None:
+            return _ABSENT
+        obj = getattr(obj, name)
+    return obj

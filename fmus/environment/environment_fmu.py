@@ -36,6 +36,7 @@ class Environment(TableSlave):
     of time t + h, recomputed when new inputs are set."""
 
     VARIABLES = ENVIRONMENT_VARIABLES
+    STATE = ("start_time", "time")
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

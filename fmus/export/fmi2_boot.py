@@ -8,6 +8,7 @@ once per FMU binary (it is never imported, so two builds' copies cannot shadow e
   (`harness build` renames them, see buildtools/fmi_export.py), so every FMU, and every build of it,
   imports its own code in a process that loads several.
 * `describe_exception(exc)`: one bounded line for the host's log: type, message, where.
+* `describe_slave(slave)`: the time tolerance and the variables the bridge checks every call against.
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 MAX_MESSAGE = 2000
+#: time tolerance (s, relative beyond 1 s) for a slave class that names none; the project's slaves
+#: carry the one of fmus/common/time_rule.py as `time_tolerance`
+DEFAULT_TIME_TOLERANCE = 1e-9
 
 
 def _recorded(resources: Path, key: str) -> list[str]:
@@ -69,7 +73,7 @@ def load_slave_class(resources: str, guid: str) -> type:
     derived Fmi2Slave subclass it defines."""
     folder = Path(resources)
     expected = _built_guid(folder)
-    if guid and expected is not None and guid != expected:
+    if expected is not None and guid != expected:
         raise ValueError(f"GUID {guid!r} is not this FMU's: it was built as {expected!r}")
     try:
         module_name = (folder / "slavemodule.txt").read_text(encoding="utf-8").strip()
@@ -103,3 +107,19 @@ def describe_exception(exc: BaseException) -> str:
         where = f" (at {Path(last.filename).name}:{last.lineno} in {last.name})"
     line = f"{type(exc).__name__}: {text}{where}"
     return line if len(line) <= MAX_MESSAGE else line[: MAX_MESSAGE - 3] + "..."
+
+
+def _enum_name(value: object) -> str:
+    return "" if value is None else str(getattr(value, "name", value))
+
+
+def describe_slave(slave: object) -> tuple[float, list[tuple[int, str, str, str, str, str]]]:
+    """(time tolerance, rows): one row per registered variable, (value reference, name, type,
+    causality, variability, initial), '' where the variable does not set one."""
+    tolerance = float(getattr(slave, "time_tolerance", DEFAULT_TIME_TOLERANCE))
+    rows = [
+        (int(vr), str(var.name), type(var).__name__, _enum_name(var.causality), _enum_name(var.variability),
+         _enum_name(var.initial))
+        for vr, var in slave.vars.items()
+    ]
+    return tolerance, rows

@@ -30,6 +30,7 @@ class HydraulicActuator(TableSlave):
     `ActuatorStepper.advance_values`, so a step builds no records; `state` is its `ActuatorState`."""
 
     VARIABLES = VARIABLES
+    STATE = ("state_values",)
     description = "Hydraulic actuator of one Stewart platform limb: cylinder and valve (Nanua, App. B)"
 
     def __init__(self, **kwargs: Any) -> None:

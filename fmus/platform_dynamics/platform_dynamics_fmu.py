@@ -34,6 +34,7 @@ class PlatformDynamics(TableSlave):
     (N, N m), outputs pose, twist, L, Ldot."""
 
     VARIABLES = VARIABLES
+    STATE = ("y",)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)

@@ -117,4 +117,4 @@ def test_fmu_state_round_trip_restores_the_array_in_place() -> None:
     assert not np.array_equal(reals, before)
     slave._set_fmu_state(slave._fmu_state_from_bytes(slave._fmu_state_to_bytes(state)))
     assert slave.reals is reals and np.array_equal(reals, before)
-    assert slave.state_values == state["state_values"]
+    assert slave.state_values == state["model.state_values"]

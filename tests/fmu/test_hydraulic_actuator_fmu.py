@@ -128,17 +128,24 @@ def test_nan_input_is_an_fmi_error_not_garbage(slave):
 
 def test_nan_written_in_place_is_fmi2discard_naming_the_input_and_the_instance_goes_on(slave, capfd):
     """fmi2SetReal writes into the slave's array of Reals in place: a NaN among them still refuses
-    the step (fmi2Discard, status 2) with the input named, and valid inputs then step again."""
+    the step (fmi2Discard, status 2) with the input named. The instance is then in stepFailed (FMI
+    2.0): a state saved before the step brings it back, and valid inputs step again."""
     from fmpy.fmi1 import FMICallException
 
     _init(slave)
     names = ["i", "L", "Ldot"]
     good = _get(slave, names)
+    saved = slave.getFMUstate()
     slave.setReal([slave.vr[n] for n in names], [good[0], good[1], float("nan")])
     with pytest.raises(FMICallException) as caught:
         slave.doStep(0.0, 1e-3)
     assert caught.value.status == 2
     assert "input Ldot is not finite (nan)" in capfd.readouterr().out
+    with pytest.raises(FMICallException):  # stepFailed: no new inputs, no step before a restore
+        slave.setReal([slave.vr[n] for n in names], good)
+    assert "fmi2SetReal: not allowed in state stepFailed" in capfd.readouterr().out
+    slave.setFMUstate(saved)
+    slave.freeFMUstate(saved)
     slave.setReal([slave.vr[n] for n in names], good)
     slave.doStep(0.0, 1e-3)
     assert all(math.isfinite(x) for x in _get(slave, ["F", "p1", "p2"]))

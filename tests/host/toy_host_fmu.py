@@ -30,6 +30,7 @@ def _libpython() -> str:
 class ToyHost(TableSlave):
     """y = k u; x = integral of k u (explicit Euler over the communication steps)."""
 
+    STATE = ("x",)
     VARIABLES = (
         Variable("k", "parameter", 2.0, "1", "gain"),
         Variable("x0", "parameter", 0.0, "m", "initial value of x"),

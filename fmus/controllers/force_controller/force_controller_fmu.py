@@ -35,6 +35,8 @@ class ForceController(TableSlave):
     initialisation and doStep only: the feed-forward of the last sampling instant."""
 
     VARIABLES = FORCE_CONTROLLER_VARIABLES
+    STATE = ("time", "cond_warned", "law.seed_pose", "law.w_ff", "law.estimator.wrench_sum",
+             "law.estimator.samples")
     description = (
         "Force-based scheme: six proportional-valve spool commands from task-space PD and force loops"
     )

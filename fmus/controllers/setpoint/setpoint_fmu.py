@@ -16,6 +16,7 @@ class Setpoint(TableSlave):
     """Step, smooth point-to-point or sine reference; outputs after doStep(t, h) are those of t + h."""
 
     VARIABLES = SETPOINT_VARIABLES
+    STATE = ("start_time",)
     description = "Desired pose and twist of the Stewart platform's top member"
 
     def __init__(self, **kwargs: Any) -> None:

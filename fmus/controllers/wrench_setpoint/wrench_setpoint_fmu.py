@@ -22,6 +22,7 @@ class WrenchSetpoint(TableSlave):
     of t + h (as the Setpoint's)."""
 
     VARIABLES = WRENCH_SETPOINT_VARIABLES
+    STATE = ("start_time",)
     description = "Desired wrench on the top member for the ForceController's force mode"
 
     def __init__(self, **kwargs: Any) -> None:

@@ -16,6 +16,7 @@ from fmus.common.variables import Variable
 class SweepToyPlant(TableSlave):
     """Second-order servo following input u; output y (no feed-through)."""
 
+    STATE = ("pos", "vel")
     VARIABLES = (
         Variable("wn", "parameter", 20.0, "1/s", "natural frequency"),
         Variable("zeta", "parameter", 0.7, "1", "damping ratio"),
