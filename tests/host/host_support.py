@@ -84,6 +84,12 @@ def host_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def hostile_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/host/fmi2_hostile.c: FMI calls in any order with any arguments (script and fuzz)."""
+    return _compile_host("fmi2_hostile.c", tmp_path_factory.mktemp("hostile"), "-lm")
+
+
+@pytest.fixture(scope="session")
 def threads_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """tests/host/fmi2_threads.c: several FMUs instantiated at the same moment from threads."""
     return _compile_host("fmi2_threads.c", tmp_path_factory.mktemp("threads"), "-lpthread")
