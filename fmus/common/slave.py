@@ -171,6 +171,7 @@ class TableSlave(Fmi2Slave):
         self._input_slots = real_slots(self.VARIABLES, self._real_inputs)
         self._vec_slots: dict[tuple[str, int], slice | np.ndarray] = {}
         self._other_names = [v.name for v in self.VARIABLES if v.type != "Real"]
+        self._state_entries: frozenset[str] | None = None  # the names of a state's entries (made once)
         self._other_types = {v.name: _VALUE_TYPES[v.type] for v in self.VARIABLES if v.type != "Real"}
         self._parameter_slots = np.array(
             [vr for vr, v in enumerate(self.VARIABLES) if v.causality == "parameter" and v.type == "Real"],
@@ -422,8 +423,8 @@ class TableSlave(Fmi2Slave):
         return state
 
     def _same_parameters(self, state: dict[str, Any]) -> bool:
-        slots = self._parameter_slots
-        return np.array_equal(self.reals[slots], state["reals"][slots]) and all(
+        slots = self._parameter_slots  # compared bit for bit (a NaN parameter equals itself)
+        return self.reals[slots].tobytes() == state["reals"][slots].tobytes() and all(
             self.values[name] == state[f"values.{name}"] for name in self._other_parameters)
 
     def _check_state_layout(self, state: Any) -> None:
@@ -446,8 +447,11 @@ class TableSlave(Fmi2Slave):
         for entry, kind in _BRIDGE_ENTRIES.items():
             if entry in state and type(state[entry]) is not kind:
                 raise ValueError(f"FMU state entry {entry}: not a {kind.__name__}")
-        known = {f"model.{path}" for path in self.STATE}
-        known |= {"reals", *(f"values.{name}" for name in self._other_names), *dict(_FLAGS), *_BRIDGE_ENTRIES}
+        known = self._state_entries
+        if known is None:
+            known = self._state_entries = frozenset(
+                {"reals", *(f"values.{name}" for name in self._other_names), *dict(_FLAGS), *_BRIDGE_ENTRIES,
+                 *(f"model.{path}" for path in self.STATE)})
         extra = [k for k in state if k not in known]
         if extra:
             raise ValueError(f"FMU state entry {extra[0]}: not an entry of {type(self).__name__}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import shutil
 import subprocess
 import zipfile
@@ -123,3 +124,26 @@ def real_fmu(name: str, tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
     fmu = build_fmu(source, root)
     _real_cache[name] = unzip(fmu, root / "unzipped", name)
     return _real_cache[name]
+
+
+class _Touch:
+    """Unpickling this runs `touch <path>`: what the old pickle-based state did with such bytes."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        import os
+
+        return (os.system, (f"touch {self.path}",))
+
+
+def hostile_state(folder: Path) -> tuple[Path, Path]:
+    """A state file that would create the canary file if anything unpickled it."""
+    canary = folder / "canary"
+    state = folder / "hostile.state"
+    state.write_bytes(pickle.dumps({"values": _Touch(canary)}))
+    pickle.loads(state.read_bytes())  # the file does what it says (then the canary is removed)
+    assert canary.exists()
+    canary.unlink()
+    return state, canary

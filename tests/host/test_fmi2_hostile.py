@@ -7,14 +7,13 @@ FMU runs in its own process. The same checks through fmpy cover a Python host.
 
 from __future__ import annotations
 
-import pickle
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
-from host_support import REAL_FMUS, BuiltFmu, real_fmu
+from host_support import REAL_FMUS, BuiltFmu, hostile_state, real_fmu
 
 EMPTY_ENV = {"PATH": "/usr/bin:/bin"}
 
@@ -113,7 +112,8 @@ def test_fixed_parameters_cannot_be_set_after_initialisation(hostile_exe: Path, 
     ready = ("inst", "setup:0", "enter", "exit", f"step:now:{h}")
     lines = answers(result := script(hostile_exe, fmu, *ready, *sets, f"step:now:{h}", outs,
                                      *ready, f"step:now:{h}", outs))
-    assert [ln for ln in lines if ln.startswith(("setR", "setI"))] == [f"{s} fmi2Error" for s in sets], result.stderr
+    refused = [ln for ln in lines if ln.startswith(("setR", "setI"))]
+    assert refused == [f"{s} fmi2Error" for s in sets], result.stderr
     refusal = (f"fmi2SetReal: {name} (causality parameter, variability fixed) cannot be set "
                "in state stepComplete")
     assert refusal in result.stderr
@@ -142,29 +142,6 @@ def test_pointers_that_are_fine_stay_fine(hostile_exe: Path, fmu: BuiltFmu, tmp_
 
 
 # ------------------------------------------------------------------ a saved state is data
-class _Touch:
-    """Unpickling this runs `touch <path>`: what the old pickle-based state did with such bytes."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-
-    def __reduce__(self):
-        import os
-
-        return (os.system, (f"touch {self.path}",))
-
-
-def hostile_state(folder: Path) -> tuple[Path, Path]:
-    """A state file that would create the canary file if anything unpickled it."""
-    canary = folder / "canary"
-    state = folder / "hostile.state"
-    state.write_bytes(pickle.dumps({"values": _Touch(canary)}))
-    pickle.loads(state.read_bytes())  # the file does what it says (then the canary is removed)
-    assert canary.exists()
-    canary.unlink()
-    return state, canary
-
-
 def test_hostile_state_file_runs_nothing_from_a_c_host(hostile_exe: Path, fmu: BuiltFmu,
                                                        tmp_path: Path) -> None:
     state, canary = hostile_state(tmp_path)
