@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+import re
 import shutil
 import subprocess
 import zipfile
@@ -147,3 +148,13 @@ def hostile_state(folder: Path) -> tuple[Path, Path]:
     assert canary.exists()
     canary.unlink()
     return state, canary
+
+
+def genuine_valgrind_reports(reports: str) -> str:
+    """The valgrind reports without two documented false positives: CPython's small-object allocator
+    probing its own arenas (`address_in_range`, CPython's Misc/README.valgrind) and the word-wise
+    string compares of glibc's dynamic loader reading RPATH strings (`str*` called from dl-load.c)."""
+    blocks = re.split(r"==\d+== \n", reports)
+    loader = re.compile(r"at 0x[0-9A-Fa-f]+: str\w+ \(")
+    return "".join(b for b in blocks if "address_in_range" not in b
+                   and not ("dl-load.c" in b and loader.search(b)))

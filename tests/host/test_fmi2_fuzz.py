@@ -17,7 +17,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from host_support import REAL_FMUS, BuiltFmu, hostile_state, real_fmu
+from host_support import REAL_FMUS, BuiltFmu, genuine_valgrind_reports, hostile_state, real_fmu
 
 SEQUENCES = 4
 CALLS = 150
@@ -71,16 +71,6 @@ def test_random_call_sequences_under_valgrind_access_no_invalid_memory(
     assert SUMMARY.search(result.stdout), result.stdout[-2000:] + result.stderr[-2000:]
     reports = "".join(p.read_text() for p in tmp_path.glob("valgrind.*.log"))
     for kind in ("Invalid read", "Invalid write", "free'd", "Invalid free", "Jump to the invalid address"):
-        assert kind not in _genuine(reports), reports[-4000:]
+        assert kind not in genuine_valgrind_reports(reports), reports[-4000:]
     assert not canary.exists()
     assert os.path.exists(fmu.unzipped)
-
-
-def _genuine(reports: str) -> str:
-    """The valgrind reports without two documented false positives: CPython's small-object allocator
-    probing its own arenas (`address_in_range`, CPython's Misc/README.valgrind) and the word-wise
-    string compares of glibc's dynamic loader reading RPATH strings (`str*` called from dl-load.c)."""
-    blocks = re.split(r"==\d+== \n", reports)
-    loader = re.compile(r"at 0x[0-9A-Fa-f]+: str\w+ \(")
-    return "".join(b for b in blocks if "address_in_range" not in b
-                   and not ("dl-load.c" in b and loader.search(b)))

@@ -7,6 +7,7 @@ FMU runs in its own process. The same checks through fmpy cover a Python host.
 
 from __future__ import annotations
 
+import re
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -235,3 +236,56 @@ def test_serialized_state_continues_a_run_bit_for_bit_in_a_new_instance(fmu: Bui
     assert np.ptp(reference, axis=0).max() > 0.0, "the outputs move over the continued run"
     assert np.array_equal(reference, continued, equal_nan=True)
     assert np.array_equal(reference, repeated, equal_nan=True)
+
+
+# ------------------------------------------------------------------ the state table of docs/HOSTS.md
+HOSTS_MD = Path(__file__).resolve().parents[2] / "docs" / "HOSTS.md"
+STATES = ("instantiated", "initializationMode", "stepComplete", "stepFailed", "terminated", "error")
+
+
+def documented_states() -> dict[str, set[str]]:
+    """function -> the states docs/HOSTS.md allows it in (its state-machine table)."""
+    allowed: dict[str, set[str]] = {}
+    for line in HOSTS_MD.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 1 + len(STATES) and cells[0].startswith("fmi2"):
+            for function in cells[0].split(", "):
+                marks = zip(STATES, cells[1:], strict=True)
+                allowed[function] = {state for state, mark in marks if mark.startswith("x")}
+    return allowed
+
+
+def test_the_state_table_of_the_docs_is_what_the_fmu_does(hostile_exe: Path,
+                                                          tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Each function of the table called in each state (HydraulicActuator: it has inputs for a
+    refused step and a parameter that fails the set-up): refused with `not allowed in state` exactly
+    where the table has no mark."""
+    from fmpy import read_model_description
+
+    fmu = real_fmu("HydraulicActuator", tmp_path_factory)
+    vr = {v.name: v.valueReference for v in read_model_description(str(fmu.fmu)).modelVariables}
+    h = "0.001"
+    reach = {
+        "instantiated": ["inst"],
+        "initializationMode": ["inst", "setup:0", "enter"],
+        "stepComplete": ["inst", "setup:0", "enter", "exit"],
+        "stepFailed": ["inst", "setup:0", "enter", "exit", f"setR:{vr['L']}=nan", f"step:0:{h}"],
+        "terminated": ["inst", "setup:0", "enter", "exit", "terminate"],
+        "error": ["inst", f"setR:{vr['A1']}=0", "setup:0", "enter", "exit"],
+    }
+    calls = {"fmi2SetupExperiment": "setup:0", "fmi2EnterInitializationMode": "enter",
+             "fmi2ExitInitializationMode": "exit", "fmi2DoStep": f"step:now:{h}",
+             "fmi2Terminate": "terminate", "fmi2GetReal": f"getR:{vr['A1']}",
+             "fmi2SetReal": f"setR:{vr['i']}=0", "fmi2GetFMUstate": "getstate"}
+    table = documented_states()
+    assert set(calls) <= set(table), sorted(table)
+    ops, expected = [], []
+    for state, prefix in reach.items():
+        for function, op in calls.items():
+            ops += [*prefix, op]
+            if state not in table[function]:
+                expected.append(f"{function}: not allowed in state {state}")
+    result = script(hostile_exe, fmu, *ops)
+    assert result.returncode == 0, result.stderr[-3000:]
+    refused = sorted(m.group(0) for m in re.finditer(r"fmi2\w+: not allowed in state \w+", result.stderr))
+    assert refused == sorted(expected)
