@@ -439,10 +439,10 @@ class TableSlave(Fmi2Slave):
             raise ValueError(f"FMU state entry reals: not {self.reals.shape[0]} float64 values (got {got})")
         for name in self._other_names:
             value, kind = state.get(f"values.{name}", _ABSENT), self._other_types[name]
-            if type(value) is not kind:
+            if not _is_kind(value, kind):
                 raise ValueError(f"FMU state entry values.{name}: not a {kind.__name__}")
         for entry, _ in _FLAGS:
-            if type(state.get(entry)) is not bool:
+            if not _is_kind(state.get(entry), bool):
                 raise ValueError(f"FMU state entry {entry}: missing or not a bool")
         for entry, kind in _BRIDGE_ENTRIES.items():
             if entry in state and type(state[entry]) is not kind:
@@ -547,3 +547,12 @@ def _lookup(obj: Any, path: str) -> Any:
             return _ABSENT
         obj = getattr(obj, name)
     return obj
+
+
+def _is_kind(value: Any, kind: type) -> bool:
+    """`value` is an int (not a bool), a bool or a str as `kind` says; numpy scalars count as theirs."""
+    if kind is bool:
+        return isinstance(value, bool | np.bool_)
+    if kind is int:
+        return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+    return isinstance(value, kind)
