@@ -997,12 +997,11 @@ static int prepare(Instance *c, Prepared *p, PyObject *factory, const fmi2ValueR
     return 0;
 }
 
-/* The checks of fmi2GetReal / fmi2SetReal; for the array prepared last, one AND. 1 to go on. */
-static int check_reals(Instance *c, const char *function, const Prepared *p, const fmi2ValueReference vr[],
-                       size_t nvr, const void *value, int set) {
-    if (vr && value && is_prepared(p, vr, nvr)) {
-        if (p->states & (unsigned)c->state) return 1;
-    }
+/* The checks of fmi2GetReal / fmi2SetReal; for the array prepared last (`prepared`: vr is that
+ * array, already compared), one AND. 1 to go on. */
+static int check_reals(Instance *c, const char *function, const Prepared *p, int prepared,
+                       const fmi2ValueReference vr[], size_t nvr, const void *value, int set) {
+    if (prepared && value && (p->states & (unsigned)c->state)) return 1;
     return check_values(c, function, vr, nvr, value, 'R', set);
 }
 
@@ -1012,10 +1011,11 @@ EXPORT fmi2Status fmi2py_GetReal(fmi2Component component, const fmi2ValueReferen
     if (!c) return fmi2Error;
     if (!allowed(c, "fmi2GetReal", GET_STATES)) return fmi2Error;
     if (nvr == 0) return fmi2OK;
-    if (!check_reals(c, "fmi2GetReal", &c->get_real, vr, nvr, value, 0)) return fmi2Error;
+    int prepared = vr && is_prepared(&c->get_real, vr, nvr);
+    if (!check_reals(c, "fmi2GetReal", &c->get_real, prepared, vr, nvr, value, 0)) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *seq = NULL;
-    int ready = is_prepared(&c->get_real, vr, nvr)
+    int ready = prepared
                 || prepare(c, &c->get_real, str_real_reader, vr, nvr, vrs_states(c, vr, nvr, 'R', 0)) == 0;
     if (ready && c->get_real.data) {
         /* in place: the hook, then the doubles straight from the slave's array */
@@ -1060,10 +1060,11 @@ EXPORT fmi2Status fmi2py_SetReal(fmi2Component component, const fmi2ValueReferen
     if (!c) return fmi2Error;
     if (!allowed(c, "fmi2SetReal", SET_STATES)) return fmi2Error;
     if (nvr == 0) return fmi2OK;
-    if (!check_reals(c, "fmi2SetReal", &c->set_real, vr, nvr, value, 1)) return fmi2Error;
+    int prepared = vr && is_prepared(&c->set_real, vr, nvr);
+    if (!check_reals(c, "fmi2SetReal", &c->set_real, prepared, vr, nvr, value, 1)) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *result = NULL;
-    int ready = is_prepared(&c->set_real, vr, nvr)
+    int ready = prepared
                 || prepare(c, &c->set_real, str_real_writer, vr, nvr, vrs_states(c, vr, nvr, 'R', 1)) == 0;
     if (ready && c->set_real.data) {
         /* in place: the doubles straight into the slave's array, then the hook */
