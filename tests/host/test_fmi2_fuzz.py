@@ -74,3 +74,8 @@ def test_random_call_sequences_under_valgrind_access_no_invalid_memory(
         assert kind not in genuine_valgrind_reports(reports), reports[-4000:]
     assert not canary.exists()
     assert os.path.exists(fmu.unzipped)
+
+
+def test_docs_name_the_corpus_the_suite_runs() -> None:
+    text = " ".join((Path(__file__).resolve().parents[2] / "docs" / "HOSTS.md").read_text().split())
+    assert f"{SEQUENCES} sequences of {CALLS} calls per FMU" in text
