@@ -597,8 +597,9 @@ EXPORT fmi2Component fmi2py_Instantiate(fmi2String instanceName, fmi2Type fmuTyp
         return NULL;
     }
     if (!instanceName || !fmuGUID || !resources) {
-        log_formatted(c, fmi2Error, "fmi2Instantiate: %s is NULL", !instanceName ? "instanceName"
-                      : !fmuGUID ? "fmuGUID" : "fmuResourceLocation");
+        const char *what = !instanceName ? "instanceName" : !fmuGUID ? "fmuGUID" : "fmuResourceLocation";
+        if (c->callbacks.logger) log_formatted(c, fmi2Error, "fmi2Instantiate: %s is NULL", what);
+        else fprintf(stderr, "[fmi2Error] %s: fmi2Instantiate: %s is NULL\n", c->name, what); /* as the loader */
         free_instance(c);
         return NULL;
     }
