@@ -173,11 +173,13 @@ class TableSlave(Fmi2Slave):
         self._other_names = [v.name for v in self.VARIABLES if v.type != "Real"]
         self._state_entries: frozenset[str] | None = None  # the names of a state's entries (made once)
         self._other_types = {v.name: _VALUE_TYPES[v.type] for v in self.VARIABLES if v.type != "Real"}
+        self._value_entries = [(f"values.{name}", kind) for name, kind in self._other_types.items()]
         self._parameter_slots = np.array(
             [vr for vr, v in enumerate(self.VARIABLES) if v.causality == "parameter" and v.type == "Real"],
             dtype=np.intp)
-        self._other_parameters = [
-            v.name for v in self.VARIABLES if v.causality == "parameter" and v.type != "Real"]
+        self._other_parameters = [  # (name, state entry)
+            (v.name, f"values.{v.name}") for v in self.VARIABLES
+            if v.causality == "parameter" and v.type != "Real"]
         for var in self.VARIABLES:
             self.register_variable(self._fmi_variable(var), nested=False)
 
@@ -424,8 +426,9 @@ class TableSlave(Fmi2Slave):
 
     def _same_parameters(self, state: dict[str, Any]) -> bool:
         slots = self._parameter_slots  # compared bit for bit (a NaN parameter equals itself)
+        values = self.values
         return self.reals[slots].tobytes() == state["reals"][slots].tobytes() and all(
-            self.values[name] == state[f"values.{name}"] for name in self._other_parameters)
+            values[name] == state[entry] for name, entry in self._other_parameters)
 
     def _check_state_layout(self, state: Any) -> None:
         """Every entry of this class present with its type (the Reals: float64 of this FMU's size), and
@@ -437,10 +440,9 @@ class TableSlave(Fmi2Slave):
         if not fits:
             got = f"{reals.dtype} {reals.shape}" if isinstance(reals, np.ndarray) else type(reals).__name__
             raise ValueError(f"FMU state entry reals: not {self.reals.shape[0]} float64 values (got {got})")
-        for name in self._other_names:
-            value, kind = state.get(f"values.{name}", _ABSENT), self._other_types[name]
-            if not _is_kind(value, kind):
-                raise ValueError(f"FMU state entry values.{name}: not a {kind.__name__}")
+        for entry, kind in self._value_entries:
+            if not _is_kind(state.get(entry, _ABSENT), kind):
+                raise ValueError(f"FMU state entry {entry}: not a {kind.__name__}")
         for entry, _ in _FLAGS:
             if not _is_kind(state.get(entry), bool):
                 raise ValueError(f"FMU state entry {entry}: missing or not a bool")
@@ -488,7 +490,7 @@ class TableSlave(Fmi2Slave):
         for path in self.STATE:
             value = state.get(f"model.{path}", _ABSENT)
             owner_path, _, attribute = path.rpartition(".")
-            owner = _lookup(self, owner_path) if owner_path else self
+            owner = _lookup(self, owner_path) if owner_path else self  # a few short paths: cheap
             if value is _ABSENT or owner is _ABSENT or owner is None:
                 continue
             setattr(owner, attribute, value.copy() if isinstance(value, np.ndarray) else value)
@@ -551,6 +553,8 @@ def _lookup(obj: Any, path: str) -> Any:
 
 def _is_kind(value: Any, kind: type) -> bool:
     """`value` is an int (not a bool), a bool or a str as `kind` says; numpy scalars count as theirs."""
+    if type(value) is kind:
+        return True
     if kind is bool:
         return isinstance(value, bool | np.bool_)
     if kind is int:

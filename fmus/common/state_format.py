@@ -63,7 +63,7 @@ def kind_of(value: Any) -> str:
     if isinstance(value, str):
         return "str"
     if isinstance(value, np.ndarray):
-        if value.dtype.newbyteorder("<") not in _CODES and value.dtype not in _CODES:
+        if value.dtype not in _CODES and value.dtype.newbyteorder("<") not in _CODES:
             raise StateFormatError(f"arrays of dtype {value.dtype} cannot be stored")
         return "array"
     if isinstance(value, tuple) and all(isinstance(x, float) for x in value):
