@@ -450,7 +450,8 @@ static int fuzz(int argc, char **argv) {
     unsigned seconds = (unsigned)strtoul(argv[9], NULL, 10);
     const char *canary = argc > 10 ? argv[10] : NULL;
     unsigned clean = 0, signals = 0, hangs = 0, unlogged_seqs = 0;
-    /* the interpreter and the FMU's code loaded once, here: each child starts from this process */
+    /* the interpreter, the FMU's code and its compiled kernels loaded once, here (one legal step):
+     * each child starts from this process */
     load_fmu();
     quiet = 1;
     fmi2Component warm = instantiate("warm-up", fmi2CoSimulation, guid, uri);
@@ -458,6 +459,10 @@ static int fuzz(int argc, char **argv) {
         fprintf(stderr, "fmi2_hostile: fmi2Instantiate returned NULL\n");
         return 5;
     }
+    fmi.SetupExperiment(warm, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    fmi.EnterInitializationMode(warm);
+    fmi.ExitInitializationMode(warm);
+    fmi.DoStep(warm, 0.0, 1e-3, fmi2True);
     fmi.FreeInstance(warm);
     for (unsigned q = 0; q < n_seq; ++q) {
         fflush(stdout);
