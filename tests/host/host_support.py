@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+import re
 import shutil
 import subprocess
 import zipfile
@@ -84,6 +86,12 @@ def host_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def hostile_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """tests/host/fmi2_hostile.c: FMI calls in any order with any arguments (script and fuzz)."""
+    return _compile_host("fmi2_hostile.c", tmp_path_factory.mktemp("hostile"), "-lm")
+
+
+@pytest.fixture(scope="session")
 def threads_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """tests/host/fmi2_threads.c: several FMUs instantiated at the same moment from threads."""
     return _compile_host("fmi2_threads.c", tmp_path_factory.mktemp("threads"), "-lpthread")
@@ -117,3 +125,36 @@ def real_fmu(name: str, tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
     fmu = build_fmu(source, root)
     _real_cache[name] = unzip(fmu, root / "unzipped", name)
     return _real_cache[name]
+
+
+class _Touch:
+    """Unpickling this runs `touch <path>`: what the old pickle-based state did with such bytes."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        import os
+
+        return (os.system, (f"touch {self.path}",))
+
+
+def hostile_state(folder: Path) -> tuple[Path, Path]:
+    """A state file that would create the canary file if anything unpickled it."""
+    canary = folder / "canary"
+    state = folder / "hostile.state"
+    state.write_bytes(pickle.dumps({"values": _Touch(canary)}))
+    pickle.loads(state.read_bytes())  # the file does what it says (then the canary is removed)
+    assert canary.exists()
+    canary.unlink()
+    return state, canary
+
+
+def genuine_valgrind_reports(reports: str) -> str:
+    """The valgrind reports without two documented false positives: CPython's small-object allocator
+    probing its own arenas (`address_in_range`, CPython's Misc/README.valgrind) and the word-wise
+    string compares of glibc's dynamic loader reading RPATH strings (`str*` called from dl-load.c)."""
+    blocks = re.split(r"==\d+== \n", reports)
+    loader = re.compile(r"at 0x[0-9A-Fa-f]+: str\w+ \(")
+    return "".join(b for b in blocks if "address_in_range" not in b
+                   and not ("dl-load.c" in b and loader.search(b)))
