@@ -3,12 +3,14 @@
 `export_fmu(path)` rewrites an archive that pythonfmu's builder wrote:
 
 * `binaries/`: pythonfmu's prebuilt binaries (whose exit-time use-after-free crashes hosts) are
-  replaced by ours, compiled here from `fmus/export/*.c` against this interpreter's headers:
-  `binaries/linux64/<modelIdentifier>.so` (fmi2_loader.c, no libpython dependency) and
-  `binaries/linux64/fmi2_python.so` (fmi2_python.c). Only linux64 is built.
-* `resources/fmi2_python.cfg`: the FMU's GUID as built, and the interpreter it starts in a host
-  that has none (version, libpython, executable, module search path), read at fmi2Instantiate:
-  no environment to set.
+  replaced by ours, compiled here from `fmus/export/*.c`: `binaries/linux64/<modelIdentifier>.so`
+  (fmi2_loader.c + fmi2_runtime.c, no libpython dependency) and one bridge
+  `binaries/linux64/fmi2_python3<minor>.so` (fmi2_python.c) per supported CPython whose headers
+  this machine has (`bridge_includes`: this interpreter, python3.X on PATH, pyenv's versions).
+  Only linux64 is built.
+* `resources/fmi2_python.cfg`: the FMU's GUID as built and the interpreter it was built with
+  (the second choice of a host without Python; the order is in fmus/export/fmi2_runtime.h).
+* `resources/fmi2_probe.py`: run by the loader with each candidate interpreter (what to start).
 * `resources/fmi2_boot.py`: the slave-class loader, run by the bridge.
 * The bundled Python code gets FMU-unique names: `fmus` -> `fmus_<digest>`, `pythonfmu` ->
   `pythonfmu_<digest>` and the slave module `<name>` -> `<name>_<digest>` (imports rewritten), the
@@ -38,15 +40,25 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 EXPORT_SOURCES = REPO_ROOT / "fmus" / "export"
 #: Where the compiled library is cached (keyed by its sources and the interpreter).
 DEFAULT_CACHE = REPO_ROOT / "build" / "export"
-LOADER_SOURCE = EXPORT_SOURCES / "fmi2_loader.c"
+LOADER_SOURCES = (EXPORT_SOURCES / "fmi2_loader.c", EXPORT_SOURCES / "fmi2_runtime.c")
+RUNTIME_HEADER = EXPORT_SOURCES / "fmi2_runtime.h"
 BRIDGE_SOURCE = EXPORT_SOURCES / "fmi2_python.c"
 BOOT_SOURCE = EXPORT_SOURCES / "fmi2_boot.py"
-BRIDGE_NAME = "fmi2_python.so"
+PROBE_SOURCE = EXPORT_SOURCES / "fmi2_probe.py"
 CONFIG_NAME = "fmi2_python.cfg"
 BOOT_NAME = "fmi2_boot.py"
+PROBE_NAME = "fmi2_probe.py"
 BINARY_DIR = "binaries/linux64"
+#: The CPython minor versions (3.x) the bridge is written for; `harness build` compiles one bridge
+#: per version whose headers it finds.
+SUPPORTED_MINORS = (11, 12, 13)
 RENAMED_PACKAGES = ("fmus", "pythonfmu")
 _IMPORT_RE = re.compile(r"^(\s*(?:from|import)\s+)(" + "|".join(RENAMED_PACKAGES) + r")(?=[\s.])", re.M)
+
+
+def bridge_name(minor: int) -> str:
+    """The bridge of CPython 3.<minor> in binaries/linux64 (what fmi2_runtime.c looks for)."""
+    return f"fmi2_python3{minor}.so"
 
 
 # --------------------------------------------------------------------------------- compilation
@@ -75,71 +87,95 @@ def _python_include() -> Path:
     return include
 
 
-def _compile(source: Path, output: Path, includes: Iterable[Path], libs: Iterable[str] = ()) -> None:
+_INCLUDE_QUERY = ("import sys, sysconfig; print(sys.implementation.name, sys.version_info[1], "
+                  "int(bool(sysconfig.get_config_var('Py_GIL_DISABLED'))), sysconfig.get_paths()['include'])")
+
+
+def candidate_interpreters(minor: int) -> list[str]:
+    """Where a CPython 3.<minor> may be: this one, python3.<minor> on PATH, pyenv's versions."""
+    found = [sys.executable] if sys.version_info[:2] == (3, minor) else []
+    on_path = shutil.which(f"python3.{minor}")
+    if on_path:
+        found.append(on_path)
+    pyenv = Path(os.environ.get("PYENV_ROOT") or Path.home() / ".pyenv") / "versions"
+    found += [str(p) for p in sorted(pyenv.glob(f"3.{minor}.*/bin/python3.{minor}"), reverse=True)]
+    return found
+
+
+def bridge_includes() -> dict[int, Path]:
+    """{minor: the folder of Python.h} for every supported CPython found here (this interpreter's
+    own headers for its version, which must exist)."""
+    includes = {sys.version_info[1]: _python_include()}
+    for minor in SUPPORTED_MINORS:
+        for exe in candidate_interpreters(minor):
+            if minor in includes:
+                break
+            try:
+                out = subprocess.run([exe, "-I", "-c", _INCLUDE_QUERY], capture_output=True, text=True,
+                                     timeout=60).stdout.split(maxsplit=3)
+            except (OSError, subprocess.TimeoutExpired):
+                continue
+            if (len(out) == 4 and out[0] == "cpython" and out[1] == str(minor) and out[2] == "0"
+                    and (Path(out[3].strip()) / "Python.h").is_file()):
+                includes[minor] = Path(out[3].strip())
+    return {m: includes[m] for m in sorted(includes) if m in SUPPORTED_MINORS}
+
+
+def _compile(sources: Iterable[Path], output: Path, includes: Iterable[Path],
+             libs: Iterable[str] = ()) -> None:
+    sources = list(sources)
     command = [compiler(), "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared",
-               "-fvisibility=hidden", *(f"-I{p}" for p in includes), "-o", str(output), str(source), *libs]
+               "-fvisibility=hidden", *(f"-I{p}" for p in includes), "-o", str(output),
+               *(str(s) for s in sources), *libs]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
-        raise HarnessError(f"compiling {source.name} failed: {result.stderr.strip()[:2000]}", "harness build")
+        raise HarnessError(f"compiling {sources[0].name} failed: {result.stderr.strip()[:2000]}",
+                           "harness build")
 
 
-def compile_library(cache_dir: Path) -> tuple[Path, Path]:
-    """(loader, bridge) shared objects, compiled once per source and interpreter into `cache_dir`."""
+def compile_library(cache_dir: Path) -> tuple[Path, dict[int, Path]]:
+    """The loader and {minor: bridge} shared objects, compiled once per source and set of
+    interpreter headers into `cache_dir`."""
+    if sys.version_info[1] not in SUPPORTED_MINORS or sys.version_info[0] != 3:
+        raise HarnessError(f"Python {sys.version.split()[0]} cannot build the FMUs: the bridge supports "
+                           f"CPython {', '.join(f'3.{m}' for m in SUPPORTED_MINORS)}", "harness build")
+    includes = bridge_includes()
     key = hashlib.sha256()
-    for part in (LOADER_SOURCE.read_bytes(), BRIDGE_SOURCE.read_bytes(), sys.version.encode(),
-                 str(_python_include()).encode()):
+    for part in (*(s.read_bytes() for s in LOADER_SOURCES), RUNTIME_HEADER.read_bytes(),
+                 BRIDGE_SOURCE.read_bytes(), sys.version.encode(), repr(sorted(includes.items())).encode()):
         key.update(part)
     folder = Path(cache_dir) / key.hexdigest()[:16]
-    loader, bridge = folder / "fmi2_loader.so", folder / BRIDGE_NAME
-    if not (loader.is_file() and bridge.is_file()):
+    loader = folder / "fmi2_loader.so"
+    bridges = {minor: folder / bridge_name(minor) for minor in includes}
+    if not (loader.is_file() and all(b.is_file() for b in bridges.values())):
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            _compile(LOADER_SOURCE, Path(tmp) / loader.name, [_fmi_headers()], ["-ldl", "-lpthread"])
-            _compile(BRIDGE_SOURCE, Path(tmp) / bridge.name, [_python_include(), _fmi_headers()])
-            os.replace(Path(tmp) / loader.name, loader)
-            os.replace(Path(tmp) / bridge.name, bridge)
-    return loader, bridge
+            _compile(LOADER_SOURCES, Path(tmp) / loader.name, [_fmi_headers(), EXPORT_SOURCES],
+                     ["-ldl", "-lpthread"])
+            for minor, include in includes.items():
+                _compile([BRIDGE_SOURCE], Path(tmp) / bridges[minor].name, [include, _fmi_headers()])
+            for built in (loader, *bridges.values()):
+                os.replace(Path(tmp) / built.name, built)
+    return loader, bridges
 
 
 # --------------------------------------------------------------------------------- interpreter
 def libpython_path() -> Path | None:
     """This interpreter's shared libpython, or None when it has none (statically linked)."""
-    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY") or ""
-    if not name.startswith("libpython") or ".so" not in name:
-        return None
-    for folder in (sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LIBPL")):
-        multiarch = sysconfig.get_config_var("MULTIARCH") or ""
-        for candidate in (Path(folder or "") / name, Path(folder or "") / multiarch / name):
-            if folder and candidate.is_file():
-                return candidate.resolve()
-    return None
+    from fmus.export.fmi2_probe import libpython
+
+    found = libpython()
+    return Path(found) if found else None
 
 
-def _search_path(exclude: Iterable[Path]) -> list[str]:
-    """This interpreter's module search path without the project checkout (the FMU bundles it)."""
-    excluded = [p.resolve() for p in exclude]
-    kept = []
-    for entry in sys.path:
-        if not entry or not Path(entry).exists():
-            continue
-        path = Path(entry).resolve()
-        if any(path == e or e in path.parents for e in excluded) and "site-packages" not in path.parts:
-            continue
-        if str(path) not in kept:
-            kept.append(str(path))
-    return kept
-
-
-def runtime_config(project_root: Path, guid: str) -> str:
-    """The text of resources/fmi2_python.cfg for this interpreter and an FMU of `guid`."""
-    libpython = libpython_path()
+def runtime_config(guid: str) -> str:
+    """The text of resources/fmi2_python.cfg for an FMU of `guid` built by this interpreter."""
     lines = [
-        "# The Python this FMU starts in a host that runs none (written by harness build).",
+        "# Written by harness build: the GUID as built, and the interpreter the FMU was built with",
+        "# (the second choice of a host without Python, see fmus/export/fmi2_runtime.h).",
         f"guid={guid}",
         f"version={sys.version_info.major}.{sys.version_info.minor}",
-        f"libpython={libpython or ''}",
         f"executable={sys.executable}",
-        *(f"path={p}" for p in _search_path([project_root])),
     ]
     return "\n".join(lines) + "\n"
 
@@ -313,13 +349,13 @@ def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None
     return path
 
 
-def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE, project_root: Path = REPO_ROOT) -> None:
+def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE) -> None:
     """Rewrite the pythonfmu-built archive `fmu_path` in place for our export library."""
     from buildtools.fmu_postprocess import model_identifier, replace_archive
 
     fmu_path = Path(fmu_path)
     identifier = model_identifier(fmu_path)
-    loader, bridge = compile_library(cache_dir)
+    loader, bridges = compile_library(cache_dir)
     with zipfile.ZipFile(fmu_path) as zin:
         infos = zin.infolist()
         contents = {info.filename: zin.read(info) for info in infos if not info.is_dir()}
@@ -329,13 +365,14 @@ def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE, project_root: Pa
         raise HarnessError(f"resources/slavemodule.txt names {slave_module!r}, not bundled", str(fmu_path))
     renamed, _ = _renamed_resources(resources, slave_module)
     guid = ElementTree.fromstring(contents["modelDescription.xml"]).get("guid", "")
-    renamed[CONFIG_NAME] = runtime_config(project_root, guid).encode()
+    renamed[CONFIG_NAME] = runtime_config(guid).encode()
     renamed[BOOT_NAME] = BOOT_SOURCE.read_bytes()
+    renamed[PROBE_NAME] = PROBE_SOURCE.read_bytes()
     others = {n: d for n, d in contents.items() if not n.startswith(("resources/", "binaries/"))}
     members = {
         **others,
         f"{BINARY_DIR}/{identifier}.so": loader.read_bytes(),
-        f"{BINARY_DIR}/{BRIDGE_NAME}": bridge.read_bytes(),
+        **{f"{BINARY_DIR}/{bridge_name(m)}": b.read_bytes() for m, b in sorted(bridges.items())},
         **{f"resources/{n}": d for n, d in sorted(renamed.items())},
     }
 

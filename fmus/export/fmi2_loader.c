@@ -2,19 +2,29 @@
  *
  * It does not link libpython, so any host can dlopen it (RTLD_LOCAL or RTLD_GLOBAL). On the first
  * fmi2Instantiate it
- *   1. uses the Python runtime already in the process (a Python host such as fmpy or libcosimpy)
- *      if its version is the one the FMU was built with; otherwise loads the libpython that
- *      `harness build` recorded in resources/fmi2_python.cfg with RTLD_GLOBAL, so that numpy's
- *      extension modules (which do not link libpython) find its symbols in any host;
- *   2. loads fmi2_python.so from its own folder (the bridge into the slave class) and forwards
- *      every FMI call to it.
- * A missing or unusable runtime is an fmi2Instantiate that returns NULL with a logged message
- * naming the file, never a crash. The first load is serialised within the FMU (a mutex) and across
- * all FMUs of this build (a lock on the recorded libpython), so hosts may instantiate from threads. Neither library registers an exit handler or a destructor, and
- * the bridge is marked RTLD_NODELETE (the interpreter may hold pointers into it), so nothing of
- * ours runs when the host unloads the FMU or exits.
+ *   1. uses the Python runtime already in the process (a Python host such as fmpy or libcosimpy,
+ *      or one another FMU started) if its version is supported; otherwise chooses an interpreter
+ *      in the order of fmi2_runtime.h ($STEWART_FMU_PYTHON, the build's interpreter, python3 /
+ *      python3.X on PATH) and loads its libpython with RTLD_GLOBAL, so that numpy's extension
+ *      modules (which do not link libpython) find its symbols in any host;
+ *   2. loads the bridge of that version, fmi2_python3<minor>.so from its own folder (one per
+ *      supported CPython, `harness build` compiles them), and forwards every FMI call to it;
+ *      with fmi2OK and category logPythonRuntime (while logging is on) it says which interpreter
+ *      runs and why.
+ * A missing or unusable runtime, or an unsupported version, is an fmi2Instantiate that returns
+ * NULL with a logged one-line message, never a crash. The first load is serialised within the FMU
+ * (a mutex) and across the FMUs that chose the same interpreter (a lock on its libpython), so hosts
+ * may instantiate from threads. Every later call first checks that the interpreter is still alive
+ * (Py_IsInitialized, and not Py_IsFinalizing / _Py_IsFinalizing): a host that calls in after its
+ * Python has finalised gets fmi2Error (fmi2FreeInstance: nothing), and Python is not touched.
+ * Neither library registers an exit handler or a destructor, and the bridge is marked
+ * RTLD_NODELETE (the interpreter may hold pointers into it), so nothing of ours runs when the host
+ * unloads the FMU or exits.
  */
 #define _GNU_SOURCE
+#if defined(__GNUC__) && !defined(__clang__) /* messages are cut at their buffer's size, by design */
+#pragma GCC diagnostic ignored "-Wformat-truncation"
+#endif
 #include <dlfcn.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -28,10 +38,9 @@
 #include <unistd.h>
 
 #include "fmi2Functions.h"
+#include "fmi2_runtime.h"
 
 #define EXPORT __attribute__((visibility("default")))
-#define BRIDGE_NAME "fmi2_python.so"
-#define CONFIG_NAME "fmi2_python.cfg"
 
 /* Every forwarded function: X(name) for fmi2<name> / fmi2py_<name> with type fmi2<name>TYPE. */
 #define BRIDGE_FUNCTIONS(X)                                                                             \
@@ -42,7 +51,9 @@
     X(SetRealInputDerivatives) X(GetRealOutputDerivatives) X(DoStep) X(CancelStep) X(GetStatus)        \
     X(GetRealStatus) X(GetIntegerStatus) X(GetBooleanStatus) X(GetStringStatus)
 
-typedef int bridge_init_t(const char *resources, char *err, size_t errlen);
+/* fmi2py_init(resources, runtime, ...): `runtime` is the chosen interpreter's probe answer, or NULL
+ * when the process runs Python already. */
+typedef int bridge_init_t(const char *resources, const char *runtime, char *err, size_t errlen);
 
 static struct {
     bridge_init_t *init;
@@ -51,6 +62,13 @@ static struct {
 #undef DECLARE
 } bridge;
 static int bridge_ready;
+static fmi2_runtime runtime;            /* the interpreter chosen for a host without Python */
+static const char *runtime_text;        /* runtime.text, or NULL: the process runs Python already */
+static char runtime_note[PATH_MAX * 3]; /* which interpreter runs, and why (logPythonRuntime) */
+static int start_lock = -1;             /* held on the chosen libpython while the interpreter starts */
+static int (*py_is_initialized)(void), (*py_is_finalizing)(void);
+static int open_bridge(const char *dir, int minor, const char *resources, char *path, size_t pathlen, char *err,
+                       size_t errlen);
 static pthread_mutex_t load_lock = PTHREAD_MUTEX_INITIALIZER;
 
 static void host_log(const fmi2CallbackFunctions *f, fmi2String name, const char *fmt, ...) {
@@ -93,85 +111,113 @@ static int resource_path(const char *uri, char *out, size_t len) {
     return n ? 0 : -1;
 }
 
-/* The value of `key=` in resources/fmi2_python.cfg, or "" when absent. */
-static int config_value(const char *resources, const char *key, char *out, size_t len) {
-    char path[PATH_MAX];
-    snprintf(path, sizeof path, "%s/%s", resources, CONFIG_NAME);
-    FILE *f = fopen(path, "r");
-    if (!f) return -1;
-    char line[8192];
-    size_t klen = strlen(key);
-    out[0] = '\0';
-    while (fgets(line, sizeof line, f)) {
-        line[strcspn(line, "\r\n")] = '\0';
-        if (strncmp(line, key, klen) == 0 && line[klen] == '=') {
-            snprintf(out, len, "%s", line + klen + 1);
-            break;
-        }
-    }
-    fclose(f);
+/* The folder of this binary (binaries/linux64 of the FMU), or -1. */
+static int binary_dir(char *out, size_t len) {
+    Dl_info self;
+    if (!dladdr((void *)&binary_dir, &self) || !self.dli_fname) return -1;
+    snprintf(out, len, "%s", self.dli_fname);
+    char *slash = strrchr(out, '/');
+    if (slash) *slash = '\0';
+    else snprintf(out, len, ".");
     return 0;
 }
 
-/* Make a Python runtime of the recorded version visible in the global scope. */
-static int ensure_python(const char *resources, char *err, size_t errlen) {
-    char version[64], libpython[PATH_MAX];
-    if (config_value(resources, "version", version, sizeof version) != 0 || !version[0]) {
-        snprintf(err, errlen, "cannot read %s/%s (written by harness build)", resources, CONFIG_NAME);
-        return -1;
-    }
+/* The Python already in the process: 1 and its minor version if one is initialised (a Python host,
+ * or another FMU started one), 0 if none, -1 if its libpython is loaded but not initialised. */
+static int python_in_process(int *minor) {
     const char *(*get_version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
-    if (get_version) { /* the host runs Python already: it must be the same minor version */
-        const char *running = get_version();
-        size_t n = strlen(version);
-        if (strncmp(running, version, n) != 0 || running[n] != '.') {
-            snprintf(err, errlen, "this FMU embeds Python %s, but the host process runs Python %.20s", version,
-                     running);
+    int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    if (!get_version || !is_initialized) return 0;
+    int major = 0;
+    if (sscanf(get_version(), "%d.%d", &major, minor) != 2 || major != 3) *minor = -1;
+    return is_initialized() ? 1 : -1;
+}
+
+/* The interpreter this FMU runs on: the host's if it runs one (any supported version), else the
+ * one runtime_choose finds (fmi2_runtime.h), whose libpython is loaded RTLD_GLOBAL so that numpy's
+ * extension modules (which do not link libpython) find its symbols in any host. The lock on that
+ * libpython serialises the start across every FMU in the process that chose it. */
+static int ensure_python(const char *dir, const char *resources, int *minor, char *err, size_t errlen) {
+    char supported[256];
+    runtime_supported_list(dir, supported, sizeof supported);
+    int present = python_in_process(minor);
+    if (present == 1) {
+        const char *(*get_version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
+        char release[32];
+        snprintf(release, sizeof release, "%s", get_version());
+        release[strcspn(release, " ")] = '\0';
+        if (*minor < 0 || !runtime_supported(dir, *minor)) {
+            snprintf(err, errlen, "the host process runs Python %s: this FMU supports CPython %s", release,
+                     supported);
+            return -1;
+        }
+        Dl_info where;
+        void *symbol = dlsym(RTLD_DEFAULT, "Py_GetVersion");
+        snprintf(runtime_note, sizeof runtime_note, "Python %s of the host process (%s)", release,
+                 dladdr(symbol, &where) && where.dli_fname ? where.dli_fname : "linked in");
+        runtime_text = NULL;
+        return 0;
+    }
+    int host_minor = *minor;
+    if (runtime_choose(dir, resources, &runtime, err, errlen) != 0) return -1;
+    *minor = runtime.minor;
+    snprintf(runtime_note, sizeof runtime_note, "Python %s at %s (libpython %s): %s", runtime.release,
+             runtime.executable, runtime.libpython, runtime.why);
+    runtime_text = runtime.text;
+    if (present == -1) { /* a libpython is loaded but not started: it must be of the chosen version */
+        if (host_minor != runtime.minor) {
+            snprintf(err, errlen, "the process has the runtime of Python 3.%d loaded (not started), but %s",
+                     host_minor, runtime_note);
             return -1;
         }
         return 0;
     }
-    config_value(resources, "libpython", libpython, sizeof libpython);
-    if (!libpython[0]) {
-        snprintf(err, errlen, "the FMU was built with a Python that has no shared libpython (see %s/%s): "
-                 "it runs only in a Python %s host", resources, CONFIG_NAME, version);
-        return -1;
+    int lock = open(runtime.libpython, O_RDONLY | O_CLOEXEC);
+    if (lock >= 0)
+        while (flock(lock, LOCK_EX) != 0 && errno == EINTR) {
+        }
+    int rc = 0;
+    if (python_in_process(&host_minor) == 1) { /* another FMU started one meanwhile */
+        if (lock >= 0) close(lock);
+        return ensure_python(dir, resources, minor, err, errlen);
     }
-    if (!dlopen(libpython, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE)) {
-        snprintf(err, errlen, "cannot load the Python runtime recorded at build time (%s): the FMU was "
-                 "built on another machine or that Python was moved; rebuild the FMUs there", dlerror());
-        return -1;
+    if (!dlopen(runtime.libpython, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE)) {
+        snprintf(err, errlen, "cannot load the Python runtime of %s: %s", runtime.executable, dlerror());
+        rc = -1;
     }
-    return 0;
+    start_lock = lock;
+    return rc;
 }
 
-/* Each FMU carries its own copy of this library, so load_lock serialises the instances of one
- * FMU only. The interpreter start is serialised across every FMU built with this Python by a lock
- * on the recorded libpython (one file for all of them); closing the descriptor releases it.
- * -1: nothing to lock (no libpython recorded: a Python host, whose interpreter already runs). */
-static int start_lock(const char *resources) {
-    char libpython[PATH_MAX];
-    if (config_value(resources, "libpython", libpython, sizeof libpython) != 0 || !libpython[0]) return -1;
-    int fd = open(libpython, O_RDONLY | O_CLOEXEC);
-    if (fd >= 0)
-        while (flock(fd, LOCK_EX) != 0 && errno == EINTR) {
-        }
-    return fd;
+/* The interpreter is usable: initialised and not finalising. Before the bridge is loaded: yes. */
+static int python_alive(void) {
+    if (!py_is_initialized) return 1;
+    return py_is_initialized() && !(py_is_finalizing && py_is_finalizing());
 }
 
 static int load_bridge(const char *resources, char *err, size_t errlen) {
     if (bridge_ready) return 0;
-    if (ensure_python(resources, err, errlen) != 0) return -1;
-    Dl_info self;
-    if (!dladdr((void *)&load_bridge, &self) || !self.dli_fname) {
+    char dir[PATH_MAX], path[PATH_MAX + 32];
+    if (binary_dir(dir, sizeof dir) != 0) {
         snprintf(err, errlen, "cannot locate the FMU binary itself (dladdr)");
         return -1;
     }
-    char path[PATH_MAX];
-    snprintf(path, sizeof path, "%s", self.dli_fname);
-    char *slash = strrchr(path, '/');
-    if (slash) snprintf(slash + 1, sizeof path - (size_t)(slash + 1 - path), "%s", BRIDGE_NAME);
-    else snprintf(path, sizeof path, "%s", BRIDGE_NAME);
+    int minor = -1;
+    int rc = ensure_python(dir, resources, &minor, err, errlen);
+    if (rc == 0) rc = open_bridge(dir, minor, resources, path, sizeof path, err, errlen);
+    if (start_lock >= 0) close(start_lock);
+    start_lock = -1;
+    if (rc != 0) return -1;
+    py_is_initialized = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    py_is_finalizing = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsFinalizing"); /* 3.13 */
+    if (!py_is_finalizing) py_is_finalizing = (int (*)(void))dlsym(RTLD_DEFAULT, "_Py_IsFinalizing");
+    bridge_ready = 1;
+    return 0;
+}
+
+static int open_bridge(const char *dir, int minor, const char *resources, char *path, size_t pathlen, char *err,
+                       size_t errlen) {
+    snprintf(path, pathlen, "%s/fmi2_python3%d.so", dir, minor);
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
     if (!handle) {
         snprintf(err, errlen, "cannot load %s: %s", path, dlerror());
@@ -190,9 +236,36 @@ static int load_bridge(const char *resources, char *err, size_t errlen) {
     }
     BRIDGE_FUNCTIONS(RESOLVE)
 #undef RESOLVE
-    if (bridge.init(resources, err, errlen) != 0) return -1;
-    bridge_ready = 1;
-    return 0;
+    return bridge.init(resources, runtime_text, err, errlen);
+}
+
+/* A call after the interpreter is gone (a host's cleanup at exit, after Python finalised): refused
+ * without touching Python, nor the host's logger (which may be Python too); one line on stderr. */
+static void refuse_dead(const char *function) {
+    static int said;
+    if (said) return;
+    said = 1;
+    fprintf(stderr, "%s: refused: the Python interpreter of this process has been finalised "
+            "(calls from now on return fmi2Error)\n", function);
+}
+
+/* Exported for `harness doctor`: the interpreter THE ORDER (fmi2_runtime.h) chooses for a host
+ * without Python, as `key=value` lines (`why=`, `error=`, the probe's answer), never starting it. */
+EXPORT int fmi2py_runtime_choice(const char *resources, char *out, size_t len) {
+    char dir[PATH_MAX], err[4096];
+    static fmi2_runtime choice;
+    if (binary_dir(dir, sizeof dir) != 0) {
+        snprintf(out, len, "error=cannot locate the FMU binary itself (dladdr)\n");
+        return -1;
+    }
+    pthread_mutex_lock(&load_lock);
+    int rc = runtime_choose(dir, resources, &choice, err, sizeof err);
+    char supported[256];
+    runtime_supported_list(dir, supported, sizeof supported);
+    if (rc == 0) snprintf(out, len, "supported=%s\nwhy=%s\n%s", supported, choice.why, choice.text);
+    else snprintf(out, len, "supported=%s\nerror=%s\n", supported, err);
+    pthread_mutex_unlock(&load_lock);
+    return rc;
 }
 
 /* ------------------------------------------------------------------------------- FMI 2.0 API */
@@ -209,22 +282,38 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         return NULL;
     }
     pthread_mutex_lock(&load_lock);
-    int lock = bridge_ready ? -1 : start_lock(resources);
     int rc = load_bridge(resources, err, sizeof err);
-    if (lock >= 0) close(lock);
     pthread_mutex_unlock(&load_lock);
     if (rc != 0) {
         host_log(functions, instanceName, "fmi2Instantiate: %s", err);
         return NULL;
     }
+    if (!python_alive()) {
+        refuse_dead("fmi2Instantiate");
+        return NULL;
+    }
+    if (loggingOn && functions && functions->logger)
+        functions->logger(functions->componentEnvironment, instanceName, fmi2OK, "logPythonRuntime", "%s",
+                          runtime_note);
     return bridge.Instantiate(instanceName, fmuType, fmuGUID, resources, functions, visible, loggingOn);
 }
 
-/* Calls made before a successful fmi2Instantiate have no instance: fmi2Error. */
-#define READY_OR(value) if (!bridge_ready || !c) return value
+/* Calls made before a successful fmi2Instantiate have no instance, calls after the interpreter is
+ * gone must not touch it: fmi2Error. */
+#define READY_OR(value)                  \
+    if (!bridge_ready || !c) return value; \
+    if (!python_alive()) {               \
+        refuse_dead(__func__);           \
+        return value;                    \
+    }
 
 EXPORT void fmi2FreeInstance(fmi2Component c) {
-    if (bridge_ready && c) bridge.FreeInstance(c);
+    if (!bridge_ready || !c) return;
+    if (!python_alive()) {
+        refuse_dead(__func__);
+        return;
+    }
+    bridge.FreeInstance(c);
 }
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {

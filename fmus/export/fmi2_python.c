@@ -2,8 +2,8 @@
  *
  * Loaded by fmi2_loader.c (the FMU binary `<modelIdentifier>.so`) once the Python runtime is in the
  * process's global symbol scope. It starts an interpreter if the host has none (isolated, from the
- * paths `harness build` recorded in resources/fmi2_python.cfg, no signal handlers, never
- * finalised), then drives the slave class of the FMU (a pythonfmu-style `Fmi2Slave` subclass, found
+ * executable and module search path of the interpreter fmi2_runtime.c chose, no signal handlers,
+ * never finalised), then drives the slave class of the FMU (a pythonfmu-style `Fmi2Slave` subclass, found
  * by resources/fmi2_boot.py) with the same method protocol pythonfmu uses.
  *
  * Status codes, as FMI 2.0 defines them:
@@ -175,21 +175,25 @@ static fmi2Status finish(const Instance *c, PyObject *result, fmi2Status status,
 }
 
 /* ---------------------------------------------------------------------------------- interpreter */
-static int read_config(const char *cfg_path, PyConfig *config, char *err, size_t errlen) {
-    FILE *f = fopen(cfg_path, "r");
-    if (!f) {
-        snprintf(err, errlen, "cannot read %s (written by harness build)", cfg_path);
-        return -1;
-    }
-    char line[8192];
+/* The embedded interpreter's configuration from the chosen interpreter's answer to
+ * resources/fmi2_probe.py (`executable=`, `path=` lines; fmi2_runtime.c ran it). */
+static int read_runtime(const char *runtime, PyConfig *config, char *err, size_t errlen) {
     int ok = 0;
-    while (fgets(line, sizeof line, f)) {
-        line[strcspn(line, "\r\n")] = '\0';
-        if (line[0] == '#' || line[0] == '\0') continue;
-        char *eq = strchr(line, '=');
+    for (const char *line = runtime; line && *line;) {
+        const char *end = strchr(line, '\n');
+        size_t n = end ? (size_t)(end - line) : strlen(line);
+        char entry[8192];
+        if (n >= sizeof entry) {
+            snprintf(err, errlen, "the chosen Python's answer has a line of %zu bytes", n);
+            return -1;
+        }
+        memcpy(entry, line, n);
+        entry[n] = '\0';
+        line = end ? end + 1 : NULL;
+        char *eq = strchr(entry, '=');
         if (!eq) continue;
         *eq = '\0';
-        const char *key = line, *value = eq + 1;
+        const char *key = entry, *value = eq + 1;
         PyStatus status = PyStatus_Ok();
         if (strcmp(key, "executable") == 0) {
             status = PyConfig_SetBytesString(config, &config->program_name, value);
@@ -198,8 +202,7 @@ static int read_config(const char *cfg_path, PyConfig *config, char *err, size_t
         } else if (strcmp(key, "path") == 0) {
             wchar_t *wide = Py_DecodeLocale(value, NULL);
             if (!wide) {
-                snprintf(err, errlen, "%s: undecodable path %s", cfg_path, value);
-                fclose(f);
+                snprintf(err, errlen, "undecodable path %s", value);
                 return -1;
             }
             status = PyWideStringList_Append(&config->module_search_paths, wide);
@@ -208,20 +211,18 @@ static int read_config(const char *cfg_path, PyConfig *config, char *err, size_t
             ok = 1;
         }
         if (PyStatus_Exception(status)) {
-            snprintf(err, errlen, "%s: %s: %s", cfg_path, key, status.err_msg ? status.err_msg : "error");
-            fclose(f);
+            snprintf(err, errlen, "%s: %s", key, status.err_msg ? status.err_msg : "error");
             return -1;
         }
     }
-    fclose(f);
     if (!ok) {
-        snprintf(err, errlen, "%s names no Python path", cfg_path);
+        snprintf(err, errlen, "the chosen Python names no module search path");
         return -1;
     }
     return 0;
 }
 
-/* 1 if one of the recorded paths holds the standard library (os.py and encodings/): a failed
+/* 1 if one of the chosen paths holds the standard library (os.py and encodings/): a failed
  * Py_InitializeFromConfig would leave the runtime unusable for every later FMU in the process. */
 static int has_stdlib(const PyConfig *config) {
     for (Py_ssize_t i = 0; i < config->module_search_paths.length; ++i) {
@@ -237,34 +238,38 @@ static int has_stdlib(const PyConfig *config) {
     return 0;
 }
 
-/* Start an interpreter unless the host runs one; then load resources/fmi2_boot.py (once per FMU
- * binary). Returns 0, or -1 with a message in `err`. Called with the GIL NOT held. */
-EXPORT int fmi2py_init(const char *resources, char *err, size_t errlen) {
+/* Start an interpreter unless the process runs one, from `runtime` (the chosen interpreter's
+ * answer to fmi2_probe.py; NULL when the process runs Python already); then load
+ * resources/fmi2_boot.py (once per FMU binary). Returns 0, or -1 with a message in `err`. Called
+ * with the GIL NOT held. */
+EXPORT int fmi2py_init(const char *resources, const char *runtime, char *err, size_t errlen) {
     if (!Py_IsInitialized()) {
-        char cfg_path[PATH_MAX];
-        snprintf(cfg_path, sizeof cfg_path, "%s/fmi2_python.cfg", resources);
+        if (!runtime) {
+            snprintf(err, errlen, "no Python runtime was chosen for this process");
+            return -1;
+        }
         PyConfig config;
         PyConfig_InitIsolatedConfig(&config); /* ignores PYTHON* variables and the user site */
         config.install_signal_handlers = 0;   /* the host owns SIGINT */
-        config.site_import = 0;               /* the recorded paths are the whole search path */
+        config.site_import = 0;               /* the chosen paths are the whole search path */
         config.write_bytecode = 0;            /* never write into the FMU's folder */
         config.use_frozen_modules = 0;        /* stdlib from source: os.__file__ etc. as in python3 */
-        if (read_config(cfg_path, &config, err, errlen) != 0) {
+        if (read_runtime(runtime, &config, err, errlen) != 0) {
             PyConfig_Clear(&config);
             return -1;
         }
         if (!has_stdlib(&config)) {
-            snprintf(err, errlen, "the embedded Python did not start: the standard library recorded at build "
-                     "time is gone (no os.py and encodings/ in the paths of %s)", cfg_path);
+            snprintf(err, errlen, "the embedded Python did not start: no standard library (os.py and "
+                     "encodings/) in the module search path of the chosen Python");
             PyConfig_Clear(&config);
             return -1;
         }
         PyStatus status = Py_InitializeFromConfig(&config);
         PyConfig_Clear(&config);
         if (PyStatus_Exception(status)) {
-            snprintf(err, errlen, "the embedded Python did not start: %s%s%s (paths from %s)",
+            snprintf(err, errlen, "the embedded Python did not start: %s%s%s",
                      status.func ? status.func : "", status.func ? ": " : "",
-                     status.err_msg ? status.err_msg : "error", cfg_path);
+                     status.err_msg ? status.err_msg : "error");
             return -1;
         }
         PyEval_SaveThread(); /* release the GIL: every call below takes it with PyGILState_Ensure */

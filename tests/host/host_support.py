@@ -117,3 +117,18 @@ def real_fmu(name: str, tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
     fmu = build_fmu(source, root)
     _real_cache[name] = unzip(fmu, root / "unzipped", name)
     return _real_cache[name]
+
+
+def cpython(minor: int) -> str | None:
+    """A CPython 3.<minor> that runs on this machine (this one first), or None."""
+    from buildtools.fmi_export import candidate_interpreters
+
+    for exe in candidate_interpreters(minor):
+        try:
+            ran = subprocess.run([exe, "-I", "-c", "import sys; print(sys.version_info[1])"],
+                                 capture_output=True, text=True, timeout=60)
+        except (OSError, subprocess.TimeoutExpired):
+            continue
+        if ran.returncode == 0 and ran.stdout.strip() == str(minor):
+            return exe
+    return None

@@ -114,8 +114,7 @@ def needed_libraries(binary: Path) -> list[str]:
 
 
 def broken_copy(fmu: BuiltFmu, tmp_path: Path, **cfg: str) -> BuiltFmu:
-    """An unzipped copy of `fmu` with keys of resources/fmi2_python.cfg replaced (all `path=`
-    lines by one when `path` is given)."""
+    """An unzipped copy of `fmu` with keys of resources/fmi2_python.cfg replaced."""
     folder = tmp_path / "broken"
     shutil.copytree(fmu.unzipped, folder)
     cfg_file = folder / "resources" / "fmi2_python.cfg"
@@ -170,6 +169,8 @@ def test_toy_matches_fmpy_an_analytic_answer_and_the_recorded_python(host_exe: P
 
     assert f"libpython={libpython_path()}" in result.stderr
     assert f"prefix={sys.base_prefix}" in result.stderr  # no site: the venv is a path, not a prefix
+    assert (f"[fmi2OK] host logPythonRuntime: Python {sys.version.split()[0]} at {sys.executable} "
+            f"(libpython {libpython_path()}): the interpreter the FMU was built with") in result.stderr
 
 
 @pytest.mark.parametrize("name", REAL_FMUS)
@@ -245,31 +246,6 @@ def test_bad_slave_module_is_an_instantiate_error(host_exe: Path, toy_fmu: Built
         slavemodule.write_text(content)
     result = run_host(host_exe, fmu, n_steps=2)
     assert_clean_failure(result, 5, "slavemodule.txt", "fmi2_host: fmi2Instantiate returned NULL")
-
-
-def test_moved_venv_is_an_instantiate_error_naming_it(host_exe: Path, toy_fmu: BuiltFmu,
-                                                       tmp_path: Path) -> None:
-    cfg = (toy_fmu.unzipped / "resources" / "fmi2_python.cfg").read_text().splitlines()
-    stdlib = [ln.partition("=")[2] for ln in cfg if ln.startswith("path=") and "site-packages" not in ln]
-    gone = str(tmp_path / "moved-venv" / "site-packages")
-    fmu = broken_copy(toy_fmu, tmp_path, path=";".join([*stdlib, gone]))
-    result = run_host(host_exe, fmu, n_steps=2)
-    assert_clean_failure(result, 5, "No module named", "recorded at build time are gone", gone)
-
-
-def test_missing_libpython_is_an_instantiate_error(host_exe: Path, toy_fmu: BuiltFmu,
-                                                   tmp_path: Path) -> None:
-    fmu = broken_copy(toy_fmu, tmp_path, libpython=str(tmp_path / "libpython3.11.so.1.0"))
-    result = run_host(host_exe, fmu, n_steps=2)
-    assert_clean_failure(result, 5, "cannot load the Python runtime recorded at build time",
-                         "rebuild the FMUs", "fmi2_host: fmi2Instantiate returned NULL")
-
-
-def test_missing_stdlib_is_an_instantiate_error(host_exe: Path, toy_fmu: BuiltFmu, tmp_path: Path) -> None:
-    fmu = broken_copy(toy_fmu, tmp_path, path=str(tmp_path / "no-stdlib"))
-    result = run_host(host_exe, fmu, n_steps=2)
-    assert_clean_failure(result, 5, "the embedded Python did not start",
-                         "fmi2_host: fmi2Instantiate returned NULL")
 
 
 def test_bad_parameter_is_fmi2error_from_exit_initialization(

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import sys
 import zipfile
 
 import pytest
 from host_support import BuiltFmu
 
-from buildtools.fmi_export import rewrite_imports
+from buildtools.fmi_export import bridge_includes, bridge_name, rewrite_imports
 from harness.errors import HarnessError
 
 NAMES = {"fmus": "fmus_abc", "pythonfmu": "pythonfmu_abc"}
@@ -55,12 +56,15 @@ def test_the_archive_holds_our_binaries_and_renamed_code(toy_fmu: BuiltFmu) -> N
         names = zf.namelist()
         cfg = zf.read("resources/fmi2_python.cfg").decode()
         slave = zf.read("resources/slavemodule.txt").decode()
-    assert sorted(n for n in names if n.startswith("binaries/")) == [
-        "binaries/linux64/ToyHost.so", "binaries/linux64/fmi2_python.so"]  # no other platform
+    bridges = [f"binaries/linux64/{bridge_name(m)}" for m in sorted(bridge_includes())]
+    assert f"binaries/linux64/{bridge_name(sys.version_info[1])}" in bridges  # this Python's, always
+    assert sorted(n for n in names if n.startswith("binaries/")) == sorted(
+        ["binaries/linux64/ToyHost.so", *bridges])  # one bridge per CPython found, no other platform
     tops = {n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") > 1}
     assert "fmus" not in tops and "pythonfmu" not in tops
     digest = slave.rpartition("_")[2]
     assert tops == {f"fmus_{digest}", f"pythonfmu_{digest}"}
     assert f"resources/{slave}.py" in names and "resources/fmi2_boot.py" in names
     assert f"guid={read_model_description(str(toy_fmu.fmu)).guid}" in cfg.splitlines()
-    assert any(line.startswith("path=") and line.endswith("site-packages") for line in cfg.splitlines())
+    assert f"executable={sys.executable}" in cfg.splitlines()  # the second choice of a host without Python
+    assert "resources/fmi2_probe.py" in names
