@@ -239,16 +239,6 @@ static int open_bridge(const char *dir, int minor, const char *resources, char *
     return bridge.init(resources, runtime_text, err, errlen);
 }
 
-/* A call after the interpreter is gone (a host's cleanup at exit, after Python finalised): refused
- * without touching Python, nor the host's logger (which may be Python too); one line on stderr. */
-static void refuse_dead(const char *function) {
-    static int said;
-    if (said) return;
-    said = 1;
-    fprintf(stderr, "%s: refused: the Python interpreter of this process has been finalised "
-            "(calls from now on return fmi2Error)\n", function);
-}
-
 /* Exported for `harness doctor`: the interpreter THE ORDER (fmi2_runtime.h) chooses for a host
  * without Python, as `key=value` lines (`why=`, `error=`, the probe's answer), never starting it. */
 EXPORT int fmi2py_runtime_choice(const char *resources, char *out, size_t len) {
@@ -288,32 +278,21 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         host_log(functions, instanceName, "fmi2Instantiate: %s", err);
         return NULL;
     }
-    if (!python_alive()) {
-        refuse_dead("fmi2Instantiate");
-        return NULL;
-    }
+    if (!python_alive()) return NULL; /* the host's Python has finalised (its logger may be Python) */
     if (loggingOn && functions && functions->logger)
         functions->logger(functions->componentEnvironment, instanceName, fmi2OK, "logPythonRuntime", "%s",
                           runtime_note);
     return bridge.Instantiate(instanceName, fmuType, fmuGUID, resources, functions, visible, loggingOn);
 }
 
-/* Calls made before a successful fmi2Instantiate have no instance, calls after the interpreter is
- * gone must not touch it: fmi2Error. */
-#define READY_OR(value)                  \
-    if (!bridge_ready || !c) return value; \
-    if (!python_alive()) {               \
-        refuse_dead(__func__);           \
-        return value;                    \
-    }
+/* Calls made before a successful fmi2Instantiate have no instance: fmi2Error. Calls after the
+ * interpreter is gone (a host's cleanup at its exit, after its Python finalised): fmi2Error without
+ * touching Python, and without a message: the host's logger may be Python code of that interpreter.
+ * The instance's memory goes with the process. */
+#define READY_OR(value) if (!bridge_ready || !c || !python_alive()) return value
 
 EXPORT void fmi2FreeInstance(fmi2Component c) {
-    if (!bridge_ready || !c) return;
-    if (!python_alive()) {
-        refuse_dead(__func__);
-        return;
-    }
-    bridge.FreeInstance(c);
+    if (bridge_ready && c && python_alive()) bridge.FreeInstance(c);
 }
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
