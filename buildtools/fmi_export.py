@@ -12,6 +12,8 @@
   (the second choice of a host without Python; the order is in fmus/export/fmi2_runtime.h).
 * `resources/fmi2_probe.py`: run by the loader with each candidate interpreter (what to start).
 * `resources/fmi2_boot.py`: the slave-class loader, run by the bridge.
+* `resources/requirements.txt`: the packages the bundled code imports at run time
+  (buildtools/requirements.py), checked at fmi2Instantiate, installed by `harness deploy`.
 * The bundled Python code gets FMU-unique names: `fmus` -> `fmus_<digest>`, `pythonfmu` ->
   `pythonfmu_<digest>` and the slave module `<name>` -> `<name>_<digest>` (imports rewritten), the
   digest being that of all the FMU's bundled sources. In one process every FMU (and every build
@@ -352,6 +354,8 @@ def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None
 def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE) -> None:
     """Rewrite the pythonfmu-built archive `fmu_path` in place for our export library."""
     from buildtools.fmu_postprocess import model_identifier, replace_archive
+    from buildtools.requirements import NAME as REQUIREMENTS_NAME
+    from buildtools.requirements import requirements, requirements_text
 
     fmu_path = Path(fmu_path)
     identifier = model_identifier(fmu_path)
@@ -363,7 +367,9 @@ def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE) -> None:
     slave_module = resources.pop("slavemodule.txt", b"").decode().strip()
     if f"{slave_module}.py" not in resources:
         raise HarnessError(f"resources/slavemodule.txt names {slave_module!r}, not bundled", str(fmu_path))
+    needs = requirements(resources, slave_module, str(fmu_path))
     renamed, _ = _renamed_resources(resources, slave_module)
+    renamed[REQUIREMENTS_NAME] = requirements_text(needs).encode()
     guid = ElementTree.fromstring(contents["modelDescription.xml"]).get("guid", "")
     renamed[CONFIG_NAME] = runtime_config(guid).encode()
     renamed[BOOT_NAME] = BOOT_SOURCE.read_bytes()

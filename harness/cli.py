@@ -208,6 +208,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     p.add_argument("archive", type=Path)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel")
     p.set_defaults(func=_cmd_validate)
+    from harness.deploy import add_deploy_parsers
+
+    add_deploy_parsers(sub)
     if command is None or command not in sub.choices:  # `sweep`, or a misspelt command: its choices
         from harness.sweep.cli import add_sweep_parser
 

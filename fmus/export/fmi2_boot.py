@@ -8,17 +8,112 @@ once per FMU binary (it is never imported, so two builds' copies cannot shadow e
   (`harness build` renames them, see buildtools/fmi_export.py), so every FMU, and every build of it,
   imports its own code in a process that loads several.
 * `describe_exception(exc)`: one bounded line for the host's log: type, message, where.
+
+Before the slave module is imported, `check_requirements` checks every package of
+resources/requirements.txt (written by harness build): installed, recent enough, importable; else
+the instance is refused with one line naming the package and the command that installs it.
+`python -I fmi2_boot.py --check RESOURCES` runs the same check in any interpreter (`harness doctor`).
 """
 
 from __future__ import annotations
 
 import importlib
+import re
 import sys
 import traceback
+from importlib import metadata
 from pathlib import Path
 from xml.etree import ElementTree
 
 MAX_MESSAGE = 2000
+REQUIREMENTS = "requirements.txt"
+#: `numpy>=1.26  # tested 2.4.6; imported as numpy` (buildtools/requirements.py writes it)
+REQUIREMENT_LINE = re.compile(r"^\s*([A-Za-z0-9][A-Za-z0-9._-]*)\s*>=\s*([0-9][0-9A-Za-z.]*)\s*"
+                              r"(?:#\s*tested\s+(\S+);\s*imported as\s+([A-Za-z_]\w*))?\s*$")
+
+
+class MissingRequirementError(ImportError):
+    """A package of requirements.txt is missing, too old or does not import."""
+
+
+def read_requirements(text: str) -> list[tuple[str, str, str, str]]:
+    """(distribution, minimum, tested, module) per requirement line of a requirements.txt."""
+    found = []
+    for line in text.splitlines():
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        match = REQUIREMENT_LINE.match(line)
+        if not match:
+            raise ValueError(f"{REQUIREMENTS}: unreadable line {line!r}")
+        dist, minimum, tested, module = match.groups()
+        found.append((dist, minimum, tested or minimum, module or dist.replace("-", "_").lower()))
+    return found
+
+
+def _version(text: str) -> tuple[int, ...]:
+    """The leading numeric release of a version string: "2.0.1rc1" -> (2, 0, 1)."""
+    parts = []
+    for part in text.split("."):
+        digits = re.match(r"\d+", part)
+        if not digits:
+            break
+        parts.append(int(digits.group()))
+        if digits.group() != part:
+            break
+    return tuple(parts)
+
+
+def _at_least(installed: str, minimum: str) -> bool:
+    have, need = _version(installed), _version(minimum)
+    width = max(len(have), len(need))
+    return have + (0,) * (width - len(have)) >= need + (0,) * (width - len(need))
+
+
+def _pip() -> str:
+    """The command that runs pip of this interpreter (a host binary embedding Python is no python)."""
+    exe = sys.executable or ""
+    return f"{exe} -m pip" if Path(exe).name.startswith("python") else "python3 -m pip"
+
+
+def requirement_problems(resources: Path) -> tuple[list[str], list[str]]:
+    """(satisfied, problems): one line per requirement of resources/requirements.txt in this
+    interpreter. Each problem names the package and the command that installs it."""
+    try:
+        text = (resources / REQUIREMENTS).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return [], []
+    here = f"Python {sys.version.split()[0]} ({sys.executable or 'embedded'})"
+    satisfied, problems = [], []
+    for dist, minimum, tested, module in read_requirements(text):
+        spec = f"{dist}>={minimum}"
+        need = f"this FMU needs {spec} (tested {tested})"
+        try:
+            installed = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            installed = None
+        if installed is None:
+            problems.append(f"{dist} is missing in {here}: {need}; install it: {_pip()} install '{spec}'")
+            continue
+        if not _at_least(installed, minimum):
+            problems.append(f"{dist} {installed} in {here} is too old: {need}; "
+                            f"upgrade it: {_pip()} install --upgrade '{spec}'")
+            continue
+        try:
+            importlib.import_module(module)
+        except Exception as err:  # noqa: BLE001 - any failure to import is the package's problem
+            first = " ".join(str(err).split())[:300]
+            problems.append(f"{dist} {installed} in {here} does not import ({type(err).__name__}: {first}); "
+                            f"reinstall it: {_pip()} install --force-reinstall '{spec}'")
+            continue
+        satisfied.append(f"{dist} {installed} ({spec}, tested {tested})")
+    return satisfied, problems
+
+
+def check_requirements(resources: Path) -> None:
+    """Raise MissingRequirementError naming every package of requirements.txt this interpreter lacks."""
+    problems = requirement_problems(resources)[1]
+    if problems:
+        raise MissingRequirementError("; ".join(problems) + " (or `harness deploy` the FMU into this Python)")
 
 
 def _recorded(resources: Path, key: str) -> list[str]:
@@ -40,11 +135,6 @@ def _built_guid(resources: Path) -> str | None:
         return ElementTree.parse(resources.parent / "modelDescription.xml").getroot().get("guid")
     except (OSError, ElementTree.ParseError):
         return None
-
-
-def _missing_recorded_paths(resources: Path) -> list[str]:
-    """The interpreter paths recorded at build time that no longer exist (a moved venv)."""
-    return [p for p in _recorded(resources, "path") if not Path(p).exists()]
 
 
 def _is_slave_class(obj: object) -> bool:
@@ -77,6 +167,7 @@ def load_slave_class(resources: str, guid: str) -> type:
         raise FileNotFoundError(f"{folder}/slavemodule.txt: {err.strerror}") from None
     if not module_name.isidentifier() or not (folder / f"{module_name}.py").is_file():
         raise FileNotFoundError(f"{folder}/slavemodule.txt names {module_name!r}: no such module there")
+    check_requirements(folder)
     if resources not in sys.path:
         sys.path.insert(0, resources)
     if module_name in sys.modules:  # the same code from another extraction of this FMU
@@ -84,9 +175,7 @@ def load_slave_class(resources: str, guid: str) -> type:
     try:
         module = importlib.import_module(module_name)
     except ImportError as err:
-        missing = _missing_recorded_paths(folder)
-        hint = f"; the Python paths recorded at build time are gone: {', '.join(missing)}" if missing else ""
-        raise ImportError(f"{module_name}: {err}{hint}") from err
+        raise ImportError(f"{module_name}: {err}") from err
     classes = [obj for obj in vars(module).values() if _is_slave_class(obj) and obj.__module__ == module_name]
     if not classes:
         raise TypeError(f"{module_name} defines no Fmi2Slave subclass")
@@ -98,8 +187,25 @@ def describe_exception(exc: BaseException) -> str:
     text = " ".join(str(exc).split()) or "(no message)"
     where = ""
     frames = traceback.extract_tb(exc.__traceback__) if exc.__traceback__ else []
-    if frames and type(exc).__name__ != "ModelError":  # a model error names its cause already
+    if frames and type(exc).__name__ not in ("ModelError", "MissingRequirementError"):  # they name the cause
         last = frames[-1]
         where = f" (at {Path(last.filename).name}:{last.lineno} in {last.name})"
     line = f"{type(exc).__name__}: {text}{where}"
     return line if len(line) <= MAX_MESSAGE else line[: MAX_MESSAGE - 3] + "..."
+
+
+def main(argv: list[str]) -> int:
+    """`python -I fmi2_boot.py --check RESOURCES`: the requirement check of fmi2Instantiate, printed."""
+    if len(argv) != 2 or argv[0] != "--check":
+        print("usage: python -I fmi2_boot.py --check RESOURCES", file=sys.stderr)
+        return 2
+    satisfied, problems = requirement_problems(Path(argv[1]))
+    for line in satisfied:
+        print(f"ok {line}")
+    for line in problems:
+        print(f"missing {line}")
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
