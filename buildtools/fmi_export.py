@@ -23,6 +23,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import os
 import re
@@ -104,9 +105,10 @@ def candidate_interpreters(minor: int) -> list[str]:
     return found
 
 
+@functools.cache
 def bridge_includes() -> dict[int, Path]:
     """{minor: the folder of Python.h} for every supported CPython found here (this interpreter's
-    own headers for its version, which must exist)."""
+    own headers for its version, which must exist); looked up once per process."""
     includes = {sys.version_info[1]: _python_include()}
     for minor in SUPPORTED_MINORS:
         for exe in candidate_interpreters(minor):
