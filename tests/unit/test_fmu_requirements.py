@@ -83,3 +83,40 @@ def test_the_stdlib_is_never_a_requirement() -> None:
     names = sorted(n for n in sys.stdlib_module_names if n.isidentifier() and not n.startswith("_"))[:200]
     resources = _sources(slave="".join(f"import {n}\n" for n in names))
     assert runtime_imports(resources, "slave") == {}
+
+
+def _fmu_folder(root, name: str, *lines: str):
+    folder = root / name
+    (folder / "resources").mkdir(parents=True)
+    (folder / "resources" / "requirements.txt").write_text("# header\n" + "".join(f"{ln}\n" for ln in lines))
+    return folder
+
+
+def test_deploy_merges_the_fmus_requirements(tmp_path) -> None:
+    from harness.deploy import merged_specs
+
+    a = _fmu_folder(tmp_path, "A", "numpy>=1.26  # tested 2.4.6; imported as numpy")
+    b = _fmu_folder(tmp_path, "B", "numpy>=2.0  # tested 2.4.6; imported as numpy",
+                    "scipy>=1.11  # tested 1.17.1; imported as scipy")
+    assert merged_specs([a, b], tested=False) == ["numpy>=2.0", "scipy>=1.11"]
+    assert merged_specs([a, b], tested=True) == ["numpy==2.4.6", "scipy==1.17.1"]
+
+
+def test_deploy_refuses_two_tested_versions_of_one_package(tmp_path) -> None:
+    from harness.deploy import merged_specs
+    from harness.errors import HarnessError
+
+    a = _fmu_folder(tmp_path, "A", "numpy>=1.26  # tested 2.4.6; imported as numpy")
+    b = _fmu_folder(tmp_path, "B", "numpy>=1.26  # tested 2.5.0; imported as numpy")
+    with pytest.raises(HarnessError, match="numpy was tested at 2.5.0 here and at 2.4.6"):
+        merged_specs([a, b], tested=True)
+    assert merged_specs([a, b], tested=False) == ["numpy>=1.26"]
+
+
+def test_an_unreadable_requirements_line_is_an_error_naming_the_file(tmp_path) -> None:
+    from harness.deploy import merged_specs
+    from harness.errors import HarnessError
+
+    bad = _fmu_folder(tmp_path, "A", "numpy<3")
+    with pytest.raises(HarnessError, match="unreadable line 'numpy<3'"):
+        merged_specs([bad], tested=False)
