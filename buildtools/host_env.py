@@ -1,10 +1,10 @@
 """`harness env`: the environment for a host that embeds a Python interpreter of its own.
 
-Our FMUs need no environment in a host without Python: they start the interpreter `harness build`
-recorded (fmus/export/, docs/HOSTS.md). A host that runs a Python of its own (a modelling tool
-with an embedded Python 3.11, a Python program with another venv) lends that interpreter to the
-FMUs, which then import numpy, scipy and numba from wherever that interpreter finds them. For
-such a host these variables point it at this installation:
+Our FMUs need no environment in a host without Python: they find an interpreter themselves
+(fmus/export/fmi2_runtime.h, docs/HOSTS.md). A host that runs a Python of its own (a modelling tool
+with an embedded CPython 3.11-3.13, a Python program with another venv) lends that interpreter to
+the FMUs, which then import their packages (resources/requirements.txt) from wherever that
+interpreter finds them. For such a host these variables point it at this installation:
 
 * `PYTHONHOME` = this interpreter's prefix (an embedding host started without a home derives it
   from the first `python3` on PATH);
