@@ -353,6 +353,20 @@ def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None
     return path
 
 
+#: The log category of the loader's message saying which interpreter runs the FMU (fmi2_loader.c).
+RUNTIME_CATEGORY = "logPythonRuntime"
+
+
+def with_runtime_category(model_description: bytes) -> bytes:
+    """The modelDescription with `RUNTIME_CATEGORY` declared among its LogCategories."""
+    text = model_description.decode("utf-8")
+    if f'name="{RUNTIME_CATEGORY}"' in text or "</LogCategories>" not in text:
+        return model_description
+    category = (f'\t<Category name="{RUNTIME_CATEGORY}" description="Which Python interpreter runs the FMU, '
+                'and why (fmi2Instantiate)."/>\n\t')
+    return text.replace("</LogCategories>", category + "</LogCategories>", 1).encode("utf-8")
+
+
 def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE) -> None:
     """Rewrite the pythonfmu-built archive `fmu_path` in place for our export library."""
     from buildtools.fmu_postprocess import model_identifier, replace_archive
@@ -377,6 +391,7 @@ def export_fmu(fmu_path: Path, cache_dir: Path = DEFAULT_CACHE) -> None:
     renamed[BOOT_NAME] = BOOT_SOURCE.read_bytes()
     renamed[PROBE_NAME] = PROBE_SOURCE.read_bytes()
     others = {n: d for n, d in contents.items() if not n.startswith(("resources/", "binaries/"))}
+    others["modelDescription.xml"] = with_runtime_category(others["modelDescription.xml"])
     members = {
         **others,
         f"{BINARY_DIR}/{identifier}.so": loader.read_bytes(),

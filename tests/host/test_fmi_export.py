@@ -68,3 +68,5 @@ def test_the_archive_holds_our_binaries_and_renamed_code(toy_fmu: BuiltFmu) -> N
     assert f"guid={read_model_description(str(toy_fmu.fmu)).guid}" in cfg.splitlines()
     assert f"executable={sys.executable}" in cfg.splitlines()  # the second choice of a host without Python
     assert "resources/fmi2_probe.py" in names
+    md = read_model_description(str(toy_fmu.fmu))
+    assert "logPythonRuntime" in [c.name for c in md.logCategories]
