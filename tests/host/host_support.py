@@ -158,3 +158,16 @@ def genuine_valgrind_reports(reports: str) -> str:
     loader = re.compile(r"at 0x[0-9A-Fa-f]+: str\w+ \(")
     return "".join(b for b in blocks if "address_in_range" not in b
                    and not ("dl-load.c" in b and loader.search(b)))
+def cpython(minor: int) -> str | None:
+    """A CPython 3.<minor> that runs on this machine (this one first), or None."""
+    from buildtools.fmi_export import candidate_interpreters
+
+    for exe in candidate_interpreters(minor):
+        try:
+            ran = subprocess.run([exe, "-I", "-c", "import sys; print(sys.version_info[1])"],
+                                 capture_output=True, text=True, timeout=60)
+        except (OSError, subprocess.TimeoutExpired):
+            continue
+        if ran.returncode == 0 and ran.stdout.strip() == str(minor):
+            return exe
+    return None
