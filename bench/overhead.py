@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.schemes import Scheme
 from fmus.common.vocabulary import (
     ACTUATOR_OUTPUTS,
     ACTUATORS,
@@ -28,7 +29,6 @@ from fmus.common.vocabulary import (
     SETPOINT,
     STATE,
     limb,
-    scheme_connections,
 )
 from harness.guards import PlausibilityGuard, StrokeRule
 from harness.master import ALGORITHMS, Connection, Execution, VarInfo
@@ -84,9 +84,9 @@ class NullSlave:
 
 
 def platform_like() -> tuple[list[NullSlave], list[Connection]]:
-    """The rate-control scheme's shape (vocabulary.scheme_connections): 9 components, each with the
+    """The rate-control scheme's shape (Scheme.RATE.connections): 9 components, each with the
     inputs and outputs its connections name (the actuators and the platform with all their outputs)."""
-    wiring = scheme_connections("rate", with_equilibrium_start=False)
+    wiring = Scheme.RATE.connections(with_equilibrium_start=False)
     conns = [Connection(*c) for c in wiring]
     outputs: dict[str, list[str]] = {SETPOINT: [], CONTROLLER: [], PLATFORM: [*STATE]}
     outputs.update({a: list(ACTUATOR_OUTPUTS) for a in ACTUATORS})

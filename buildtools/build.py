@@ -7,6 +7,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from buildtools import scenarios
 from fmus.common import vocabulary as vocab
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -60,9 +61,8 @@ def build_fmu(source: FmuSource, build_dir: Path = BUILD_DIR) -> Path:
 
 
 SSP_SOURCES = REPO_ROOT / "ssp"
-SCENARIOS = ("step_rate", "step_force", "step_force_ff", "paper_step_rate", "paper_step_force",
-             "paper_step_force_ff", "contact_force", "contact_rate", "reduced_gravity",
-             "reduced_gravity_rate")
+#: the name of every scenario (its record: buildtools.scenarios)
+SCENARIOS = scenarios.NAMES
 
 
 def scenario_path(name: str, build_dir: Path = BUILD_DIR) -> Path:

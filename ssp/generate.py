@@ -3,10 +3,11 @@
     .venv/bin/python ssp/generate.py          # rewrite the files
     .venv/bin/python ssp/generate.py --check  # exit 1 if a committed file differs (used by the tests)
 
-Every value comes from one place: the reference parameter set (fmus/common/parameters.py) through
-the FMUs' variable tables. The actuators start in equilibrium with the load each carries: their
-input F_init is connected to the platform's holding forces F_hold[k] (init_mode 2), so a payload or
-pose change needs no new parameter file.
+The scenarios are the records of buildtools/scenarios.py; this file writes their systems and the
+parameter files they name. Every value comes from one place: the reference parameter set
+(fmus/common/parameters.py) through the FMUs' variable tables. The actuators start in equilibrium
+with the load each carries: their input F_init is connected to the platform's holding forces
+F_hold[k] (init_mode 2), so a payload or pose change needs no new parameter file.
 
 libcosim applies only the first ParameterBinding of a component, so every component has exactly one
 .ssv; files are shared where the values are the same (one `actuator_*.ssv` for all six actuators,
@@ -25,6 +26,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from buildtools.scenarios import SCENARIOS, Scenario, scenario_named
 from buildtools.ssp_write import PARAMETER_SET_NAME, SystemWriter, write_ssv
 from fmus.common import vocabulary as vocab
 from fmus.common.variables import Variable
@@ -39,26 +41,6 @@ from fmus.hydraulics.valves import PROPORTIONAL, SERVO
 from fmus.platform_dynamics.table import VARIABLES as PLATFORM_VARIABLES
 
 SSP_DIR = Path(__file__).resolve().parent
-
-#: Scenario defaults: the paper's move (z 1.400 -> 1.402 m at t = 0.1 s).
-STOP_TIME = {"step_rate": 2.5, "step_force": 0.4, "step_force_ff": 0.4}
-#: The calibrated scenarios (studies/paper_set.py CALIBRATED, gains of the paper's rule): each is the
-#: reference scenario it names with the paper_* parameter files; the same steps, and stop times that
-#: show the settled response (the rate scheme settles in ~0.12 s here).
-PAPER = {"paper_step_rate": "step_rate", "paper_step_force": "step_force",
-         "paper_step_force_ff": "step_force_ff"}
-STOP_TIME.update({"paper_step_rate": 0.6, "paper_step_force": 0.4, "paper_step_force_ff": 0.4})
-#: s: the largest steps (of 1e-4, 2e-4, 5e-4, 1e-3, 2e-3 s) that keep the co-simulated z within 1 % of
-#: the move (20 um) of the monolithic reference at all times for both master algorithms with the
-#: default coupling (harness.coupling: the midpoint, feed-through resolved; `python -m
-#: studies.accuracy`, README Accuracy), max |dz| Gauss-Seidel / Jacobi: the rate scheme 1e-3 s
-#: (4.75 / 11.0 um; Jacobi diverges at 2e-3 s), the force schemes 5e-4 s (8.2 / 11.0 um; 1e-3 s:
-#: 220 um); the calibrated sets, with their higher gains: rate 5e-4 s (8.4 / 9.2 um), force 2e-4 s
-#: (3.4 / 3.2 um; Jacobi 37 um at 3e-4 s).
-BASE_STEP = {"step_rate": 1e-3, "step_force": 5e-4, "step_force_ff": 5e-4}
-BASE_STEP.update({"paper_step_rate": 5e-4, "paper_step_force": 2e-4, "paper_step_force_ff": 2e-4})
-
-
 
 @dataclass(frozen=True)
 class Model:
@@ -142,67 +124,25 @@ def paper_parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
     }
 
 
-@dataclass(frozen=True)
-class Variant:
-    """A scenario built on the system of another one."""
-
-    name: str
-    stop: float
-    step: float
-    setpoint_ssv: str
-    controller_ssv: str | None  # None: the base scenario's
-
-
-
-def scenario(name: str, variant: Variant | None = None) -> SystemWriter:
-    """The system structure of one scenario (`variant`: another name, stop, step and parameter files
-    on the same system, for the force-control scenarios)."""
-    paper, name = name, PAPER.get(name, name)  # a paper_* scenario: its reference one, paper_* files
-    scheme = "rate" if name == "step_rate" else "force"
-    controller = RATE if scheme == "rate" else FORCE
-    controller_ssv = {
-        "step_rate": "rate_controller.ssv",
-        "step_force": "force_controller.ssv",
-        "step_force_ff": "force_controller_ff.ssv",
-    }[name]
-    actuator_ssv = "actuator_servovalve.ssv" if scheme == "rate" else "actuator_proportional.ssv"
-    platform_ssv = "platform.ssv"
-    if paper in PAPER:
-        controller_ssv, actuator_ssv, platform_ssv = (f"paper_{f}" for f in (controller_ssv, actuator_ssv,
-                                                                            platform_ssv))
-    name = paper
-    setpoint_ssv = "setpoint_paper_move.ssv"
-    title, stop, step = name, STOP_TIME.get(name), BASE_STEP.get(name)
-    if variant is not None:
-        title, stop, step = variant.name, variant.stop, variant.step
-        setpoint_ssv, controller_ssv = variant.setpoint_ssv, variant.controller_ssv or controller_ssv
-    system = SystemWriter(title, start=0.0, stop=stop, step=step)
-    system.component(vocab.SETPOINT, SETPOINT.source, SETPOINT.connectors(), parameters=setpoint_ssv)
-    system.component(vocab.CONTROLLER, controller.source, controller.connectors(), parameters=controller_ssv)
-    for k in vocab.LIMBS:
-        system.component(vocab.actuator(k), ACTUATOR.source, ACTUATOR.connectors(), parameters=actuator_ssv)
-    system.component(vocab.PLATFORM, PLATFORM.source, PLATFORM.connectors(), parameters=platform_ssv)
-
-    for connection in vocab.scheme_connections(scheme):
+def scenario(name: str) -> SystemWriter:
+    """The system structure of scenario `name` (its record in buildtools.scenarios): the paper's
+    system under the record's scheme, plus its extra components."""
+    record = scenario_named(name)
+    system = SystemWriter(record.name, start=0.0, stop=record.stop, step=record.step)
+    for component in record.components:
+        model = component_model(record, component)
+        system.component(component, model.source, model.connectors(), parameters=record.file_of(component))
+    for connection in record.scheme.connections():
         system.connect(*connection)
+    for extra in record.extras:
+        for connection in EXTRA_CONNECTIONS[extra]():
+            system.connect(*connection)
     return system
 
 
-SCENARIOS = ("step_rate", "step_force", "step_force_ff", *PAPER)
-
-
-# --------------------------------------------------------------------------- force control (issue 15)
+# --------------------------------------------------------------------------- force control
 ENVIRONMENT = Model(vocab.ENVIRONMENT_MODEL.name, ENVIRONMENT_VARIABLES)
 WRENCH_SETPOINT = Model(vocab.WRENCH_SETPOINT.name, WRENCH_SETPOINT_VARIABLES)
-FORCE_SCENARIOS = ("contact_force", "contact_rate", "reduced_gravity", "reduced_gravity_rate")
-FORCE_STOP_TIME = {"contact_force": 0.7, "contact_rate": 1.5, "reduced_gravity": 0.5,
-                   "reduced_gravity_rate": 0.5}
-#: the largest steps within 20 um for both algorithms, as BASE_STEP (max |dz| against the monolithic
-#: reference, default coupling, Gauss-Seidel / Jacobi): contact_force 1e-4 s (7.8 / 1.0 um; Gauss-Seidel
-#: 29 um at 2e-4 s), contact_rate 1e-3 s (0.58 / 0.07 um), reduced_gravity_rate 1e-3 s (0.09 /
-#: 0.24 um); reduced_gravity (free floating, not comparable: README) stays at contact_force's step
-FORCE_BASE_STEP = {"contact_force": 1e-4, "contact_rate": 1e-3, "reduced_gravity": 1e-4,
-                   "reduced_gravity_rate": 1e-3}
 #: the contact: a ceiling 1 mm above the tool point (0.1 m above the CoM) at the nominal pose
 CONTACT_GAP = 1e-3
 CONTACT_STIFFNESS = 1e7  # N/m
@@ -241,25 +181,21 @@ def force_parameter_files() -> dict[str, tuple[Model, dict[str, object]]]:
     }
 
 
-def force_scenario(name: str) -> SystemWriter:
-    """A force-control scenario: the paper's system plus an `environment` (and a `force_command`)."""
-    base = "step_rate" if name.endswith("_rate") else "step_force"
-    contact = name.startswith("contact")
-    setpoint_ssv = "setpoint_contact_rate.ssv" if name == "contact_rate" else "setpoint_hold.ssv"
-    controller_ssv = None if base == "step_rate" else (
-        "force_controller_contact.ssv" if contact else "force_controller_free.ssv")
-    system = scenario(base, Variant(name, FORCE_STOP_TIME[name], FORCE_BASE_STEP[name], setpoint_ssv,
-                                    controller_ssv))
-    system.component(vocab.ENVIRONMENT, ENVIRONMENT.source, ENVIRONMENT.connectors(),
-                     parameters="environment_contact.ssv" if contact else "environment_push.ssv")
-    for connection in vocab.environment_connections():
-        system.connect(*connection)
-    if base == "step_force":
-        system.component(vocab.FORCE_COMMAND, WRENCH_SETPOINT.source, WRENCH_SETPOINT.connectors(),
-                         parameters="force_command_contact.ssv" if contact else "force_command_gravity.ssv")
-        for connection in vocab.force_command_connections():
-            system.connect(*connection)
-    return system
+#: the model of each component that is the same under every scheme
+COMPONENT_MODELS = {vocab.SETPOINT: SETPOINT, vocab.PLATFORM: PLATFORM, vocab.ENVIRONMENT: ENVIRONMENT,
+                    vocab.FORCE_COMMAND: WRENCH_SETPOINT, **{a: ACTUATOR for a in vocab.ACTUATORS}}
+#: the controller model of each scheme
+CONTROLLERS = {m.name: m for m in (RATE, FORCE)}
+#: how each extra component is wired into the paper's system
+EXTRA_CONNECTIONS = {vocab.ENVIRONMENT: vocab.environment_connections,
+                     vocab.FORCE_COMMAND: vocab.force_command_connections}
+
+
+def component_model(record: Scenario, component: str) -> Model:
+    """The model of `component` in the scenario `record`."""
+    if component == vocab.CONTROLLER:
+        return CONTROLLERS[record.scheme.controller.name]
+    return COMPONENT_MODELS[component]
 
 
 def write_all(folder: Path) -> list[Path]:
@@ -267,10 +203,8 @@ def write_all(folder: Path) -> list[Path]:
     written = []
     for filename, (model, overrides) in (parameter_files() | force_parameter_files()).items():
         written.append(write_ssv(folder / filename, PARAMETER_SET_NAME, model.parameters(overrides)))
-    for name in SCENARIOS:
-        written.append(scenario(name).write(folder, f"{name}.ssd"))
-    for name in FORCE_SCENARIOS:
-        written.append(force_scenario(name).write(folder, f"{name}.ssd"))
+    for record in SCENARIOS:
+        written.append(scenario(record.name).write(folder, f"{record.name}.ssd"))
     return written
 
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fmus.common import vocabulary as vocab
+from fmus.common.schemes import Scheme
 from harness.errors import ProblemsError
 from harness.run import RunOptions, prepare
 from harness.validate import coerce
@@ -49,7 +50,7 @@ class SystemSpec:
     """
 
     name: str
-    scheme: str  # "rate" or "force"
+    scheme: Scheme
     setpoint: str
     controller: str
     platform: str
@@ -67,16 +68,16 @@ class SystemSpec:
 
 
 def standard_connections(
-    scheme: str, setpoint: str, controller: str, platform: str, actuators: Sequence[str]
+    scheme: Scheme | str, setpoint: str, controller: str, platform: str, actuators: Sequence[str]
 ) -> tuple[set[Conn], set[Conn]]:
     """(required, optional) connections of the standard wiring (ssp/generate.py `scenario`).
 
     Optional: `platform.F_hold[k] -> actuator_k.F_init` (the equilibrium start of init_mode 2).
     """
     actuators = tuple(actuators)
-    required = set(vocab.scheme_connections(scheme, setpoint=setpoint, controller=controller,
-                                            platform=platform, actuators=actuators,
-                                            with_equilibrium_start=False))
+    required = set(Scheme.parse(scheme).connections(setpoint=setpoint, controller=controller,
+                                                    platform=platform, actuators=actuators,
+                                                    with_equilibrium_start=False))
     return required, set(vocab.equilibrium_start(platform, actuators))
 
 
@@ -95,7 +96,7 @@ def _show(conns: set[Conn], limit: int = 6) -> str:
 
 def identify(
     label: str, models: dict[str, str], connections: Sequence[Conn]
-) -> tuple[str, str, str, str, tuple[str, ...]]:
+) -> tuple[Scheme, str, str, str, tuple[str, ...]]:
     """(scheme, setpoint, controller, platform, actuators in limb order) of a system, or WiringError.
 
     `models`: component name -> model name. The scheme follows from the controller present; the
@@ -117,8 +118,8 @@ def identify(
         raise WiringError(
             f"{label}: expected one controller (RateController or ForceController), found {rate + force}"
         )
-    scheme = "rate" if rate else "force"
     controller = (rate + force)[0]
+    scheme = Scheme.of_controller(models[controller])
     setpoint = _one(by_model, SETPOINT_MODEL, label)
     platform = _one(by_model, PLATFORM_MODEL, label)
     acts = by_model.get(ACTUATOR_MODEL, [])

@@ -1,4 +1,4 @@
-"""The system's vocabulary: signal names, models, components and the wiring of each scheme.
+"""The system's vocabulary: signal names, models, components and the shared connections.
 
 This is the one place where a name list or a connection of the Stewart-platform system is spelled.
 The FMUs' variable tables take their signal names from here; the scenario generator
@@ -115,11 +115,6 @@ def actuator(k: int) -> str:
 
 ACTUATORS = tuple(actuator(k) for k in LIMBS)
 
-#: the control schemes and their controller model
-SCHEMES = ("rate", "force")
-CONTROLLER_MODEL = {"rate": RATE_CONTROLLER, "force": FORCE_CONTROLLER}
-
-
 # --------------------------------------------------------------------------- connections
 class Connection(NamedTuple):
     """`src.src_var -> dst.dst_var`."""
@@ -134,49 +129,6 @@ def equilibrium_start(platform: str = PLATFORM, actuators: tuple[str, ...] = ACT
     """`platform.F_hold[k] -> actuator_k.F_init`: each actuator starts holding its share of the load
     (init_mode 2). Optional in an archive; the generator always writes it."""
     return [Connection(platform, limb("F_hold", k), a, "F_init") for k, a in enumerate(actuators, start=1)]
-
-
-def scheme_connections(
-    scheme: str,
-    *,
-    setpoint: str = SETPOINT,
-    controller: str = CONTROLLER,
-    platform: str = PLATFORM,
-    actuators: tuple[str, ...] = ACTUATORS,
-    with_equilibrium_start: bool = True,
-) -> list[Connection]:
-    """Every connection of the paper's system under `scheme` ("rate" or "force"), in the order the
-    generator writes them."""
-    if scheme not in SCHEMES:
-        raise ValueError(f"unknown scheme {scheme!r} (expected one of {SCHEMES})")
-    if len(actuators) != N_LIMBS:
-        raise ValueError(f"expected {N_LIMBS} actuators, got {len(actuators)}")
-    conns = [Connection(setpoint, s, controller, s) for s in DESIRED]
-    hold = {c.dst: c for c in equilibrium_start(platform, actuators)}
-    for k, act in enumerate(actuators, start=1):
-        conns += [
-            Connection(platform, limb("L", k), act, "L"),
-            Connection(platform, limb("Ldot", k), act, "Ldot"),
-            Connection(act, "F", platform, limb("F", k)),
-        ]
-        if with_equilibrium_start:
-            conns.append(hold[act])
-        if scheme == "rate":
-            conns += [
-                Connection(platform, limb("L", k), controller, limb("L", k)),
-                Connection(platform, limb("Ldot", k), controller, limb("Ldot", k)),
-                Connection(controller, limb("i", k), act, "i"),
-            ]
-        else:
-            conns += [
-                Connection(act, "F_meas", controller, limb("F_meas", k)),
-                Connection(platform, limb("L", k), controller, limb("L", k)),
-                Connection(platform, limb("Ldot", k), controller, limb("Ldot", k)),
-                Connection(controller, limb("xs", k), act, "xs_cmd"),
-            ]
-    if scheme == "force":
-        conns += [Connection(platform, s, controller, s) for s in STATE]
-    return conns
 
 
 def environment_connections(platform: str = PLATFORM, environment: str = ENVIRONMENT) -> list[Connection]:

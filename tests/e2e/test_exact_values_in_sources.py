@@ -11,6 +11,7 @@ import pytest
 from lxml import etree
 
 from buildtools.build import SSP_SOURCES
+from buildtools.scenarios import SCENARIOS, Scenario
 from buildtools.ssp_write import PARAMETER_SET_NAME
 from harness.ssp import NS
 
@@ -42,10 +43,10 @@ def test_ssv_values_are_exact(filename):
         assert value == intended[name] and type(value) is type(intended[name]), (name, value, intended[name])
 
 
-@pytest.mark.parametrize("scenario", GEN.SCENARIOS)
-def test_ssd_times_are_exact(scenario):
-    root = etree.parse(str(SSP_SOURCES / f"{scenario}.ssd")).getroot()
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda s: s.name)
+def test_ssd_times_are_exact(scenario: Scenario):
+    root = etree.parse(str(SSP_SOURCES / f"{scenario.name}.ssd")).getroot()
     exp = root.find("ssd:DefaultExperiment", NS)
-    assert float(exp.get("startTime")) == 0.0 and float(exp.get("stopTime")) == GEN.STOP_TIME[scenario]
+    assert float(exp.get("startTime")) == 0.0 and float(exp.get("stopTime")) == scenario.stop
     (step,) = root.iterfind(".//osp:FixedStepAlgorithm", NS)
-    assert float(step.get("baseStepSize")) == GEN.BASE_STEP[scenario]
+    assert float(step.get("baseStepSize")) == scenario.step

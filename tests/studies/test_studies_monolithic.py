@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from buildtools.scenarios import scenario_named
 from fmus.common.variables import Variable
 from fmus.common.vocabulary import DESIRED, POSE, TWIST
 from fmus.controllers.force_controller.force_controller_fmu import ForceController
@@ -254,7 +255,7 @@ def test_standard_wiring_is_the_generators(name: str):
         (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
         for c in tree.getroot().iter(etree.QName(ns["ssd"], "Connection").text)
     }
-    scheme = "rate" if name == "step_rate" else "force"
+    scheme = scenario_named(name).scheme
     required, optional = standard_connections(
         scheme, "setpoint", "controller", "platform", [f"actuator{k}" for k in range(1, 7)]
     )

@@ -25,3 +25,12 @@ def test_with_table_replaces_only_its_own_section():
     assert "old" not in new and "keep" in new and new.startswith("intro\n") and "middle" in new
     with pytest.raises(ValueError, match="markers for C"):
         table_section(text, "C")
+
+
+def test_readme_scenario_table_is_the_records_rendering():
+    from buildtools.readme_tables import README, scenario_section
+    from buildtools.scenarios import SCENARIOS, markdown_table
+
+    section = scenario_section(README.read_text())
+    assert section.strip() == markdown_table().strip()
+    assert all(f"| `{s.name}` |" in section for s in SCENARIOS)
