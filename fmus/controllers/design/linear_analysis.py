@@ -46,6 +46,7 @@ from fmus.common.errors import ModelError
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_from_limbs
 from fmus.common.parameters import REFERENCE, PlatformParameters
+from fmus.common.schemes import Scheme
 from fmus.common.vocabulary import ACTUATORS, PLATFORM
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
@@ -394,20 +395,45 @@ def restricted_poles(A: np.ndarray, conserved: np.ndarray) -> np.ndarray:
     return _sorted(eigvals(N.T @ A @ N))
 
 
-def full_state_matrix(model: LinearModel, scheme: str, gains: RateGains | ForceGains,
+def _rate_law(model: LinearModel, gains: RateGains | ForceGains, force_mode: np.ndarray | None,
+              contact: ContactLinearisation | None) -> np.ndarray | None:
+    if isinstance(gains, RateGains) and force_mode is None and contact is None:
+        return rate_scheme_state_matrix(model, gains)
+    return None
+
+
+def _force_law(model: LinearModel, gains: RateGains | ForceGains, force_mode: np.ndarray | None,
+               contact: ContactLinearisation | None) -> np.ndarray | None:
+    if isinstance(gains, ForceGains):
+        return force_scheme_state_matrix(model, gains, force_mode, contact)
+    return None
+
+
+#: each scheme's linear law: its state matrix, or None for gains (or options) of another scheme
+STATE_MATRIX_OF = {Scheme.RATE: _rate_law, Scheme.FORCE: _force_law}
+
+
+def full_state_matrix(model: LinearModel, scheme: Scheme | str, gains: RateGains | ForceGains,
                       force_mode: np.ndarray | None = None,
                       contact: ContactLinearisation | None = None) -> np.ndarray:
     """The unrestricted state matrix of scheme 'rate' or 'force' (force mode and contact: force only)."""
-    if scheme == "rate" and isinstance(gains, RateGains) and force_mode is None and contact is None:
-        return rate_scheme_state_matrix(model, gains)
-    if scheme == "force" and isinstance(gains, ForceGains):
-        return force_scheme_state_matrix(model, gains, force_mode, contact)
-    raise ModelError(
-        f"linear analysis: scheme must be 'rate' (RateGains) or 'force' (ForceGains), got {scheme!r}"
-    )
+    law = STATE_MATRIX_OF.get(scheme)
+    A = law(model, gains, force_mode, contact) if law is not None else None
+    if A is None:
+        raise ModelError(
+            f"linear analysis: scheme must be 'rate' (RateGains) or 'force' (ForceGains), got {str(scheme)!r}"
+        )
+    return A
 
 
-def closed_loop_poles(model: LinearModel, scheme: str, gains: RateGains | ForceGains,
+def _spool_rows(scheme: Scheme | str, derivative: int) -> list[int]:
+    """The state index of each limb's spool position (`derivative` 0) or of its highest derivative
+    (`derivative` -1: where the valve's command enters)."""
+    order = Scheme.parse(scheme).valve_order
+    return [_X + order * k + (derivative % order) for k in range(6)]
+
+
+def closed_loop_poles(model: LinearModel, scheme: Scheme | str, gains: RateGains | ForceGains,
                       force_mode: np.ndarray | None = None,
                       contact: ContactLinearisation | None = None) -> np.ndarray:
     """Closed-loop poles (rad/s) of the full linear model of a scheme (rigid body, cylinders, valves),
@@ -416,14 +442,15 @@ def closed_loop_poles(model: LinearModel, scheme: str, gains: RateGains | ForceG
     return restricted_poles(A, conserved_pressure_levels(model, A.shape[0]))
 
 
-def setpoint_input_matrix(model: LinearModel, scheme: str, gains: RateGains | ForceGains) -> np.ndarray:
+def setpoint_input_matrix(model: LinearModel, scheme: Scheme | str,
+                          gains: RateGains | ForceGains) -> np.ndarray:
     """B (n x 6) with x' = A x + B q_d for a pose command q_d (the error fed back is q - q_d).
 
     The command enters where q does in the position feedback (rate: the servovalve current,
     force: F_des), so B is minus the q columns of that feedback."""
     A = full_state_matrix(model, scheme, gains)
     B = np.zeros((A.shape[0], 6))
-    rows = [_X + 2 * k + 1 for k in range(6)] if scheme == "rate" else [_X + k for k in range(6)]
+    rows = _spool_rows(scheme, -1)
     B[rows, :] = -A[rows, _Q]  # the measured force (C_F) has no q columns: these are the feedback's
     return B
 
@@ -438,7 +465,7 @@ class StepResponse:
 
 
 def step_response(
-    model: LinearModel, scheme: str, gains: RateGains | ForceGains, step: np.ndarray, t: np.ndarray
+    model: LinearModel, scheme: Scheme | str, gains: RateGains | ForceGains, step: np.ndarray, t: np.ndarray
 ) -> StepResponse:
     """The linear closed loop's response to the command step `step` (6,) at times `t` (s >= 0).
 
@@ -453,7 +480,7 @@ def step_response(
         raise ModelError(f"linear analysis ({scheme} scheme): a closed-loop pole at the origin")
     c = np.linalg.solve(V, N.T @ B @ np.asarray(step, dtype=float)) / lam
     t = np.asarray(t, dtype=float)
-    spool_cols = [_X + (2 * k if scheme == "rate" else k) for k in range(6)]
+    spool_cols = _spool_rows(scheme, 0)
     out = (V.T * c[:, None]) @ N.T[:, [*range(6), *spool_cols]]  # modes -> q, spool
     x = np.real((np.exp(np.outer(t, lam)) - 1.0) @ out)
     return StepResponse(t, x[:, :6], x[:, 6:])
@@ -487,7 +514,7 @@ class GainProposal:
     min_damping: float  # 1: smallest damping ratio over all poles
 
 
-def _proposal(model: LinearModel, scheme: str, gains: RateGains | ForceGains) -> GainProposal:
+def _proposal(model: LinearModel, scheme: Scheme | str, gains: RateGains | ForceGains) -> GainProposal:
     poles = closed_loop_poles(model, scheme, gains)
     slow = slowest_pole(poles)
     return GainProposal(
@@ -499,7 +526,7 @@ def _proposal(model: LinearModel, scheme: str, gains: RateGains | ForceGains) ->
     )
 
 
-def _best(candidates: list[GainProposal], zeta: float, zeta_min: float, scheme: str) -> GainProposal:
+def _best(candidates: list[GainProposal], zeta: float, zeta_min: float, scheme: Scheme | str) -> GainProposal:
     feasible = [
         c for c in candidates if c.decay_rate > 0 and c.slowest_damping >= zeta and c.min_damping >= zeta_min
     ]
@@ -547,8 +574,8 @@ def propose_force_gains(
     for w in omega_grid:
         Kp, Kv = place_rigid_body_poles(model.M6, float(w), zeta)
         for kf in kf_grid:
-            candidates.append(_proposal(model, "force", ForceGains(Kp, Kv, float(kf), xs_max)))
-    return _best(candidates, zeta, zeta_min, "force")
+            candidates.append(_proposal(model, Scheme.FORCE, ForceGains(Kp, Kv, float(kf), xs_max)))
+    return _best(candidates, zeta, zeta_min, Scheme.FORCE)
 
 
 def propose_rate_gains(
@@ -571,11 +598,11 @@ def propose_rate_gains(
     if kv_ratio_grid is None:
         kv_ratio_grid = np.concatenate([[0.0], np.geomspace(1e-4, 1e-1, 19)])
     candidates = [
-        _proposal(model, "rate", RateGains(float(kp), float(kp * r), rated_current))
+        _proposal(model, Scheme.RATE, RateGains(float(kp), float(kp * r), rated_current))
         for kp in kp_grid
         for r in kv_ratio_grid
     ]
-    return _best(candidates, zeta, zeta_min, "rate")
+    return _best(candidates, zeta, zeta_min, Scheme.RATE)
 
 
 def scaled_gains(gains: RateGains | ForceGains, factor: float) -> RateGains | ForceGains:
@@ -588,7 +615,7 @@ def scaled_gains(gains: RateGains | ForceGains, factor: float) -> RateGains | Fo
 
 
 def gain_pencil(
-    model: LinearModel, scheme: str, gains: RateGains | ForceGains
+    model: LinearModel, scheme: Scheme | str, gains: RateGains | ForceGains
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(R0, R1, R2) with the restricted state matrix at gains x f equal to R0 + f R1 + f^2 R2, exactly:
     the rate law is linear in kp, kv; the force law has kf x (F_des - F) with F_des linear in Kp, Kv
@@ -602,7 +629,7 @@ def gain_pencil(
 
 def gain_margin(
     model: LinearModel,
-    scheme: str,
+    scheme: Scheme | str,
     gains: RateGains | ForceGains,
     factor_max: float = 1e3,
     rel_tol: float = 1e-3,
@@ -644,7 +671,7 @@ def rate_gain_margin(model: LinearModel | None = None) -> float:
     """Gain margin of the default rate-scheme gains at the nominal pose (full linear model)."""
     from fmus.controllers.design.gains import DEFAULT_RATE_GAINS
 
-    return gain_margin(model or linear_model(), "rate", DEFAULT_RATE_GAINS)
+    return gain_margin(model or linear_model(), Scheme.RATE, DEFAULT_RATE_GAINS)
 
 
 def flow_feedforward_gain(model: LinearModel | None = None, params: PlatformParameters = REFERENCE,
