@@ -51,6 +51,7 @@ from scipy.integrate import solve_ivp
 
 from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import jacobian_H
+from fmus.common.schemes import Scheme
 from fmus.common.vocabulary import (
     ACTUATOR_OUTPUTS,
     COMMANDED_WRENCH,
@@ -122,6 +123,105 @@ class Piece:
     ff_active: bool  # add w_ff = integral / window length
 
 
+#: (valve current, spool command) of the six limbs
+Commands = tuple[np.ndarray, np.ndarray]
+
+
+class RateReference:
+    """The RateController's law (the FMU's `RateControlLaw`) as the monolithic model runs it."""
+
+    gravity_ff = False
+    takes_wrench_command = False
+
+    def __init__(self, model: MonolithicModel, cv: dict[str, object]) -> None:
+        self.gains = rate_gains(cv)
+        self.law = RateControlLaw(model.controller_geometry, self.gains)
+
+    def command(self, t: float, y: np.ndarray, piece: Piece | None, pose: np.ndarray, twist: np.ndarray,
+                L: np.ndarray, Ldot: np.ndarray, F_meas: np.ndarray, pose_d: np.ndarray,
+                twist_d: np.ndarray, ydot: np.ndarray, out: dict[str, np.ndarray]) -> Commands:
+        """(valve current, spool command) per limb; the controller's outputs into `out`."""
+        current, L_d, Ldot_d = self.law.evaluate(pose_d, twist_d, L, Ldot)
+        out.update(i=current, L_d=L_d, Ldot_d=Ldot_d)
+        return current, np.zeros(N_LIMBS)
+
+    @staticmethod
+    def columns(controller: str, s: dict[str, np.ndarray], cols: dict[str, np.ndarray]) -> None:
+        """The controller's output columns into `cols`."""
+        for var in RATE_CONTROLLER_OUTPUTS:
+            for k in range(N_LIMBS):
+                cols[column(controller, limb(var, k + 1))] = s[var][:, k]
+
+
+class ForceReference:
+    """The ForceController's law (the FMU's `ForceControlLaw`) as the monolithic model runs it: the
+    weight estimate is taken in continuous time (the state's integral), so the law runs without its
+    sampled estimator and is handed w_ff each time."""
+
+    takes_wrench_command = True
+
+    def __init__(self, model: MonolithicModel, cv: dict[str, object]) -> None:
+        self.model = model
+        self.gains, self.limits, self.options = force_settings(cv)
+        self.gravity_ff = self.options.gravity_ff
+        self.wrench_d = np.array([float(cv[n]) for n in COMMANDED_WRENCH])
+        self.law = ForceControlLaw(
+            model.controller_geometry,
+            self.gains,
+            self.limits,
+            replace(self.options, gravity_ff=False),
+            model.pose0,
+        )
+        point = self.options.t_ff_end == self.options.t_ff_start == model.spec.start_time
+        if self.gravity_ff and not (self.options.t_ff_end > self.options.t_ff_start or point):
+            raise ValueError(
+                "monolithic model: the feed-forward window must have a positive length or be the "
+                f"start time alone (t_ff_start {self.options.t_ff_start}, "
+                f"t_ff_end {self.options.t_ff_end})"
+            )
+
+    def command(self, t: float, y: np.ndarray, piece: Piece | None, pose: np.ndarray, twist: np.ndarray,
+                L: np.ndarray, Ldot: np.ndarray, F_meas: np.ndarray, pose_d: np.ndarray,
+                twist_d: np.ndarray, ydot: np.ndarray, out: dict[str, np.ndarray]) -> Commands:
+        """(valve current, spool command) per limb; the controller's outputs into `out` and the weight
+        integral's rate into `ydot`."""
+        m = self.model
+        # continuous time has no previous sample: the exact pose seeds forward kinematics
+        self.law.seed_pose = pose
+        w_ff = np.zeros(6)
+        if self.gravity_ff:
+            if piece is None or piece.ff_window or piece.ff_active:
+                pose_m, _ = self.law.measured_pose_twist(pose, twist, L, Ldot, move_seed=False)
+                H = jacobian_H(m.controller_geometry, pose_m)
+            if piece is not None and piece.ff_window:
+                ydot[m.i_int :] = H @ F_meas
+            if piece is not None and piece.ff_active:
+                length = self.options.t_ff_end - self.options.t_ff_start
+                w_ff = y[m.i_int :] / length if length > 0 else m.w_ff_point
+        wrench_d = self.wrench_d
+        if m.command is not None:
+            wrench_d = commanded_wrench(*m.command, m._inside(t, piece))
+        self.law.w_ff = w_ff
+        law = self.law.evaluate(t, pose_d, twist_d, pose, twist, F_meas, L, Ldot, wrench_d, sample=False)
+        out.update(xs_cmd=law.xs, F_des=law.F_des, cond_H=np.array(law.cond_H), w_ff=w_ff)
+        return np.zeros(N_LIMBS), law.xs
+
+    @staticmethod
+    def columns(controller: str, s: dict[str, np.ndarray], cols: dict[str, np.ndarray]) -> None:
+        """The controller's output columns into `cols`."""
+        for var, key in ((SPOOL_COMMAND, "xs_cmd"), (DESIRED_LIMB_FORCE, "F_des")):
+            for k in range(N_LIMBS):
+                cols[column(controller, limb(var, k + 1))] = s[key][:, k]
+        cols[column(controller, COND_H)] = s["cond_H"]
+        for j, name in enumerate(FEEDFORWARD):
+            cols[column(controller, name)] = s["w_ff"][:, j]
+
+
+#: the reference law of each scheme
+REFERENCE_LAWS: dict[Scheme, type[RateReference] | type[ForceReference]] = {
+    Scheme.RATE: RateReference, Scheme.FORCE: ForceReference}
+
+
 class MonolithicModel:
     """The whole system of one scenario as an ODE `rhs(t, y, piece)`."""
 
@@ -137,37 +237,15 @@ class MonolithicModel:
         self.setpoint_params = setpoint_parameters(spec.values[spec.setpoint])
         cv = spec.values[spec.controller]
         self.controller_geometry = geometry_from_values(cv)
-        if self.scheme == "rate":
-            self.rate_gains = rate_gains(cv)
-            self.rate_law = RateControlLaw(self.controller_geometry, self.rate_gains)  # the FMU's law
-            self.gravity_ff = False
-        else:
-            self.force_gains, self.limits, self.options = force_settings(cv)
-            self.gravity_ff = self.options.gravity_ff
-            self.wrench_d = np.array([float(cv[n]) for n in COMMANDED_WRENCH])
-            # the FMU's law object; the weight estimate is taken here in continuous time (the state's
-            # integral), so the law runs without its sampled estimator and is handed w_ff each time
-            self.law = ForceControlLaw(
-                self.controller_geometry,
-                self.force_gains,
-                self.limits,
-                replace(self.options, gravity_ff=False),
-                self.pose0,
-            )
-            point = self.options.t_ff_end == self.options.t_ff_start == spec.start_time
-            if self.gravity_ff and not (self.options.t_ff_end > self.options.t_ff_start or point):
-                raise ValueError(
-                    "monolithic model: the feed-forward window must have a positive length or be the "
-                    f"start time alone (t_ff_start {self.options.t_ff_start}, "
-                    f"t_ff_end {self.options.t_ff_end})"
-                )
+        self.reference = REFERENCE_LAWS[self.scheme](self, cv)  # the controller's law, by scheme
+        self.gravity_ff = self.reference.gravity_ff
         # environment (contact + push) and force command of the force-control scenarios (issue 15)
         self.contact = self.push = self.command = None
         if spec.environment is not None:
             ev = spec.values[spec.environment]
             self.contact, self.push = plane_contact(ev), push_schedule(ev)
         if spec.force_command is not None:
-            if self.scheme != "force":
+            if not self.reference.takes_wrench_command:
                 raise ValueError("monolithic model: a WrenchSetpoint needs the ForceController")
             self.command = command_profile(spec.values[spec.force_command])
         #: the weight estimate of a window that is the start time alone: one sample of the initial state
@@ -216,7 +294,7 @@ class MonolithicModel:
         elif sp.profile == SMOOTH:
             out += [sp.t_start, sp.t_start + sp.duration]
         if self.gravity_ff:
-            out += [self.options.t_ff_start, self.options.t_ff_end]
+            out += [self.reference.options.t_ff_start, self.reference.options.t_ff_end]
         for start, duration, rise in self._pulses():
             out += [start, start + rise, start + duration - rise, start + duration]
         return sorted(set(out))
@@ -238,8 +316,9 @@ class MonolithicModel:
             mid = 0.5 * (a + b)
             win = act = False
             if self.gravity_ff:
-                win = self.options.t_ff_start <= mid <= self.options.t_ff_end
-                act = mid > self.options.t_ff_end
+                options = self.reference.options
+                win = options.t_ff_start <= mid <= options.t_ff_end
+                act = mid > options.t_ff_end
             out.append(Piece(a, b, win, act))
         return out
 
@@ -266,30 +345,8 @@ class MonolithicModel:
                            for k, (s, p) in enumerate(zip(states, self.actuators, strict=True))])
         out: dict[str, np.ndarray] = {"pose_d": pose_d, "twist_d": twist_d, "L": L, "Ldot": Ldot}
         ydot = np.zeros(self.n_states)
-        if self.scheme == "rate":
-            current, L_d, Ldot_d = self.rate_law.evaluate(pose_d, twist_d, L, Ldot)
-            cmd_i, cmd_x = current, np.zeros(N_LIMBS)
-            out.update(i=current, L_d=L_d, Ldot_d=Ldot_d)
-        else:
-            # continuous time has no previous sample: the exact pose seeds forward kinematics
-            self.law.seed_pose = pose
-            w_ff = np.zeros(6)
-            if self.gravity_ff:
-                if piece is None or piece.ff_window or piece.ff_active:
-                    pose_m, _ = self.law.measured_pose_twist(pose, twist, L, Ldot, move_seed=False)
-                    H = jacobian_H(self.controller_geometry, pose_m)
-                if piece is not None and piece.ff_window:
-                    ydot[self.i_int :] = H @ F_meas
-                if piece is not None and piece.ff_active:
-                    length = self.options.t_ff_end - self.options.t_ff_start
-                    w_ff = y[self.i_int :] / length if length > 0 else self.w_ff_point
-            wrench_d = self.wrench_d
-            if self.command is not None:
-                wrench_d = commanded_wrench(*self.command, self._inside(t, piece))
-            self.law.w_ff = w_ff
-            law = self.law.evaluate(t, pose_d, twist_d, pose, twist, F_meas, L, Ldot, wrench_d, sample=False)
-            cmd_i, cmd_x = np.zeros(N_LIMBS), law.xs
-            out.update(xs_cmd=law.xs, F_des=law.F_des, cond_H=np.array(law.cond_H), w_ff=w_ff)
+        cmd_i, cmd_x = self.reference.command(t, y, piece, pose, twist, L, Ldot, F_meas, pose_d, twist_d,
+                                              ydot, out)
         F = np.empty(N_LIMBS)
         Ll, Ldl, il, xl = L.tolist(), Ldot.tolist(), cmd_i.tolist(), cmd_x.tolist()
         for k, (s, p) in enumerate(zip(states, self.actuators, strict=True)):
@@ -326,7 +383,7 @@ class MonolithicModel:
         if t1 is None or not t1 > t0:
             raise ValueError(f"monolithic model: need a stop time after the start time {t0}, got {t1}")
         y = self.initial_state()
-        if self.gravity_ff and self.options.t_ff_end == self.options.t_ff_start:
+        if self.gravity_ff and self.reference.options.t_ff_end == self.reference.options.t_ff_start:
             sample = self.evaluate(t0, y)  # the one sample: the measured wrench of the initial state
             self.w_ff_point = jacobian_H(self.controller_geometry, y[:6]) @ sample["F_meas"]
         atol = self.atol(rtol)
@@ -447,17 +504,7 @@ class MonolithicResult:
         for j, name in enumerate(DESIRED):
             cols[column(spec.setpoint, name)] = desired[:, j]
         c = spec.controller
-        if spec.scheme == "rate":
-            for var in RATE_CONTROLLER_OUTPUTS:
-                for k in range(N_LIMBS):
-                    cols[column(c, limb(var, k + 1))] = s[var][:, k]
-        else:
-            for var, key in ((SPOOL_COMMAND, "xs_cmd"), (DESIRED_LIMB_FORCE, "F_des")):
-                for k in range(N_LIMBS):
-                    cols[column(c, limb(var, k + 1))] = s[key][:, k]
-            cols[column(c, COND_H)] = s["cond_H"]
-            for j, name in enumerate(FEEDFORWARD):
-                cols[column(c, name)] = s["w_ff"][:, j]
+        self.model.reference.columns(c, s, cols)
         for k, a in enumerate(spec.actuators):
             for var in ACTUATOR_OUTPUTS:
                 cols[column(a, var)] = s[var][:, k]

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from buildtools.scenarios import scenario_named
 from fmus.common.kinematics import Geometry
 from fmus.common.parameters import REFERENCE
 from fmus.common.vocabulary import PLATFORM, POSE, column
@@ -25,7 +26,8 @@ from harness.metrics import POSE_AXES
 from studies.workspace.linear import SCHEMES, holding_forces, linear_response
 from studies.workspace.reach import POSE_NAMES, reach
 
-SCENARIOS = {"step_rate": "rate", "step_force": "force", "step_force_ff": "force"}
+#: the co-simulated scenarios and their schemes (the scenario records')
+SCENARIOS = {name: scenario_named(name).scheme for name in ("step_rate", "step_force", "step_force_ff")}
 MOVES = {"z": (2, 2e-3), "x": (0, 1e-3), "y": (1, 1e-3), "alpha": (3, 2e-3)}
 WORST = (("rate", "gain_margin", 1), ("rate", "min_damping", 1), ("rate", "settling_time", -1),
          ("force", "gain_margin", 1), ("force", "min_damping", 1), ("force", "settling_time", -1),

@@ -316,5 +316,5 @@ def test_values_come_from_the_archive_and_the_overrides(step_force_ff: Path):
     assert spec.values["controller"]["kf"] == 1e-7
     assert spec.values["actuator1"]["valve_type"] == 2  # bound by the SSV (FMU start value: 1)
     model = MonolithicModel(spec)
-    assert model.actuators[1].beta == 8e8 and model.force_gains.kf == 1e-7
+    assert model.actuators[1].beta == 8e8 and model.reference.gains.kf == 1e-7
     assert model.n_states == 42 and model.breakpoints() == sorted({0.03, 0.08, 0.1})
