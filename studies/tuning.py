@@ -39,6 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from buildtools.build import scenario_path
+from fmus.common.schemes import SCHEMES, Scheme
 from fmus.common.vocabulary import PLATFORM, TWIST, column
 from fmus.common.vocabulary import POSE as AXES
 from fmus.controllers.design.gains import (
@@ -55,7 +56,7 @@ from harness.run import RunOptions, run_scenario
 SCALES = (0.5, 0.5 * math.sqrt(2), 1.0, math.sqrt(2), 2.0)
 MARGIN = 2.0  # the gains must tolerate another factor 2 (6 dB) before the linear loop is unstable
 MAX_OVERSHOOT = 0.10
-SCENARIO = {"rate": "step_rate", "force": "step_force_ff"}
+SCENARIO = {Scheme.RATE: "step_rate", Scheme.FORCE: "step_force_ff"}
 LADDER = math.sqrt(2.0)  # one ladder for both procedures
 #: recorded for the stability check of the paper's rule: the platform twist
 TWIST_COLUMNS = tuple(column(PLATFORM, v) for v in TWIST)
@@ -78,13 +79,17 @@ class Trial:
         return self.ran and self.overshoot <= MAX_OVERSHOOT and math.isfinite(self.settling_time)
 
 
-def proposal(scheme: str) -> RateGains | ForceGains:
+#: the shipped gains of each scheme and the tuning scale they carry
+SHIPPED = {Scheme.RATE: (DEFAULT_RATE_GAINS, RATE_TUNING_SCALE),
+           Scheme.FORCE: (DEFAULT_FORCE_GAINS, FORCE_TUNING_SCALE)}
+
+
+def proposal(scheme: Scheme | str) -> RateGains | ForceGains:
     """The linearised analysis' proposal: the shipped defaults divided by the tuning scale they carry
     (a test checks that the defaults are the rounded proposals times that scale)."""
-    if scheme == "rate":
-        g, s = DEFAULT_RATE_GAINS, RATE_TUNING_SCALE
+    g, s = SHIPPED[Scheme.parse(scheme)]
+    if isinstance(g, RateGains):
         return RateGains(g.kp / s, g.kv / s, g.rated_current)
-    g, s = DEFAULT_FORCE_GAINS, FORCE_TUNING_SCALE
     return ForceGains(tuple(k / s for k in g.Kp), tuple(k / s for k in g.Kv), g.kf / s, g.xs_max)
 
 
@@ -172,7 +177,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = []
     print("| scheme | scale | gain margin left | settling (2%) s | overshoot % | chosen |")
     print("|---|---|---|---|---|---|")
-    for scheme in ("rate", "force"):
+    for scheme in SCHEMES:
         trials = tune(scheme, args.out_dir)
         best = choose(trials)
         for t in trials:
