@@ -39,7 +39,9 @@ import numpy as np
 
 from buildtools.build import scenario_path
 from fmus.common.parameters import PlatformParameters
+from fmus.common.schemes import Scheme
 from fmus.controllers.design.linear_analysis import (
+    LinearModel,
     gain_margin,
     linear_model,
     propose_force_gains,
@@ -81,13 +83,22 @@ class LinearRule:
         return scaled_gains(self.proposal, LADDER**self.rung)
 
 
-def linear_rule(p: PlatformParameters, scheme: str, t_end: float = 1.5) -> LinearRule:
+def _rate_proposal(model: LinearModel) -> RateGains:
+    return propose_rate_gains(model, kv_ratio_grid=RATE_KV_RATIOS).gains
+
+
+def _force_proposal(model: LinearModel) -> ForceGains:
+    return propose_force_gains(model, zeta=FORCE_ZETA, zeta_min=FORCE_ZETA_MIN).gains
+
+
+#: each scheme's gain proposal (the paper's rule) with the settings above
+PROPOSAL_OF = {Scheme.RATE: _rate_proposal, Scheme.FORCE: _force_proposal}
+
+
+def linear_rule(p: PlatformParameters, scheme: Scheme | str, t_end: float = 1.5) -> LinearRule:
     """Proposal, gain margin, last stable rung and the linear z step response there."""
     model = linear_model(params=p)
-    if scheme == "rate":
-        prop = propose_rate_gains(model, kv_ratio_grid=RATE_KV_RATIOS).gains
-    else:
-        prop = propose_force_gains(model, zeta=FORCE_ZETA, zeta_min=FORCE_ZETA_MIN).gains
+    prop = PROPOSAL_OF[Scheme.parse(scheme)](model)
     margin = gain_margin(model, scheme, prop)
     rung = edge_rung(margin)
     response = step_response(model, scheme, scaled_gains(prop, LADDER**rung), np.array([0, 0, STEP, 0, 0, 0]),

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.schemes import SCHEMES
 from studies.workspace import reach as ws
 from studies.workspace.study import SLICE_HEIGHTS
 
@@ -74,7 +75,7 @@ def linear_slices(path: Path, table: dict, payload: float = 250.0) -> Path | Non
               ("xy_z1.40", "x", "y", "peak_dev_x", "peak x deviation (m), z = 1.40 m"),
               ("tilt_centre", "alpha", "beta", "gain_margin", "gain margin, tilt at the centre"))
     shared = {"gain_margin", "peak_dev_x"}  # one colour scale for both schemes: compare at a glance
-    for row, scheme in enumerate(("rate", "force")):
+    for row, scheme in enumerate(SCHEMES):
         for ax, (s, a, b, col, title) in zip(axes[row], panels, strict=True):
             mask = (sets == s) & (table["scheme"] == scheme) & (table["payload"] == payload)
             xa, xb, Z = _grid(table, mask, a, b, col)
@@ -94,7 +95,7 @@ def degradation(path: Path, table: dict) -> Path:
     """Gain margin and linear settling against cond(H), every pose, per scheme and payload."""
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), constrained_layout=True)
-    for col, scheme in enumerate(("rate", "force")):
+    for col, scheme in enumerate(SCHEMES):
         for payload in np.unique(table["payload"]):
             mask = (table["scheme"] == scheme) & (table["payload"] == payload)
             for ax, metric in zip(axes[:, col], ("gain_margin", "settling_time"), strict=True):

@@ -18,6 +18,7 @@ import numpy as np
 
 from fmus.common.kinematics import Geometry
 from fmus.common.parameters import REFERENCE
+from fmus.common.schemes import Scheme
 from fmus.controllers.design.gains import DEFAULT_FORCE_GAINS, DEFAULT_RATE_GAINS
 from fmus.controllers.design.linear_analysis import (
     LinearModel,
@@ -31,7 +32,8 @@ from fmus.platform_dynamics.rigid_body import RigidBodyModel
 from harness.metrics import POSE_AXES, step_metrics
 from studies.workspace.reach import POSE_NAMES, reach
 
-SCHEMES = {"rate": DEFAULT_RATE_GAINS, "force": DEFAULT_FORCE_GAINS}
+#: the gains each scheme is analysed with
+SCHEMES = {Scheme.RATE: DEFAULT_RATE_GAINS, Scheme.FORCE: DEFAULT_FORCE_GAINS}
 PAYLOADS = (150.0, 250.0, 400.0)  # kg: top member with its payload (reference 250), as poses_payloads.toml
 PAPER_MOVE = np.array([0.0, 0.0, 2e-3, 0.0, 0.0, 0.0])  # the paper's 140.0 -> 140.2 cm
 BAND = 0.02

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.schemes import SCHEMES
 from studies.workspace.reach import POSE_NAMES
 from studies.workspace.study import _table, read_csv_rows
 
@@ -42,7 +43,7 @@ def linear_tables(t: dict) -> list[str]:
             ("min_damping", "least damping", -1, 1.0), ("peak_dev_x", "peak x, 2 mm z move (um)", 1, 1e6),
             ("peak_dev_y", "peak y, 2 mm z move (um)", 1, 1e6), ("sag_z", "sag z (um)", -1, 1e6),
             ("hold_ratio", "holding force / capacity", 1, 1.0))
-    for scheme in ("rate", "force"):
+    for scheme in SCHEMES:
         for m in np.unique(t["payload"]):
             sel = (t["scheme"] == scheme) & (t["payload"] == m)
             for col, name, sign, scale in figs:
@@ -63,7 +64,7 @@ def linear_tables(t: dict) -> list[str]:
 def stability(t: dict) -> list[str]:
     out = ["| scheme | payload kg | poses | linearly unstable | gain margin < 2 (6 dB lost) | "
            "spool saturates on the paper's move |", "|---|---|---|---|---|---|"]
-    for scheme in ("rate", "force"):
+    for scheme in SCHEMES:
         for m in np.unique(t["payload"]):
             sel = (t["scheme"] == scheme) & (t["payload"] == m)
             n = int(sel.sum())
