@@ -4,6 +4,7 @@ This is the one place where a name list or a connection of the Stewart-platform 
 The FMUs' variable tables take their signal names from here; the scenario generator
 (ssp/generate.py), the archive checks (studies/scenario_values.py), `harness build`, the monolithic
 reference (studies/monolithic.py) and the metrics read the lists and the connections from here.
+The schemes' own wiring (what each controller reads and commands) is in fmus/common/schemes.py.
 
 Frames: the pose is the top member's centre of mass in the base frame (x, y, z in m) and its Z-Y-X
 Euler angles (alpha, beta, gamma in rad); the twist is the centre-of-mass velocity and the angular
