@@ -45,6 +45,34 @@ def test_reference_moves_more_than_its_tolerance(model):
 @pytest.mark.slow
 @pytest.mark.parametrize("model", MODELS)
 def test_committed_csvs_are_current(model):
-    """The committed CSVs are what the generator writes today (python -m fmus.reference.results)."""
+    """The committed CSVs are what the generator computes today (python -m fmus.reference.results),
+    within round-off: a fraction of each output's stated tolerance (not byte for byte: the last bits
+    of BLAS, LAPACK and numpy's SIMD loops depend on the CPU)."""
     for path, text in results.csv_texts(model).items():
-        assert path.read_text() == text, f"{path} is not current: python -m fmus.reference.results"
+        stale = results.stale_columns(model, path, text)
+        assert not stale, f"{path} is not current ({stale[:3]}): python -m fmus.reference.results"
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_a_changed_reference_is_not_current(model, tmp_path):
+    """The round-off allowance does not hide a changed reference: an output moved by its stated
+    tolerance, a dropped row, a renamed column or a time moved by one ulp is stale."""
+    (path, text), *_ = results.csv_texts(model).items()  # the <Model>_ref.csv
+    assert path.name == f"{model}_ref.csv"
+    fresh = results.read_csv(path)
+    tol = results.case(model).tolerance
+    name = max(tol, key=lambda n: np.ptp(fresh[n]))
+    moved = dict(fresh, **{name: fresh[name] + max(tol[name], 1e-300)})
+    assert results.stale_columns(model, path, _text(moved)) != []
+    assert results.stale_columns(model, path, _text({k: v[:-1] for k, v in fresh.items()})) != []
+    renamed = {("x" + k if k == name else k): v for k, v in fresh.items()}
+    assert results.stale_columns(model, path, _text(renamed)) != []
+    shifted = dict(fresh, time=np.nextafter(fresh["time"], np.inf))
+    assert results.stale_columns(model, path, _text(shifted)) != []
+    assert results.stale_columns(model, tmp_path / "none.csv", text) != []
+
+
+def _text(columns: dict[str, np.ndarray]) -> str:
+    names = list(columns)
+    rows = zip(*(columns[n] for n in names), strict=True)
+    return ",".join(names) + "\n" + "".join(",".join(repr(float(v)) for v in r) + "\n" for r in rows)
