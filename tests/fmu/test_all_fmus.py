@@ -8,6 +8,7 @@ import shutil
 import zipfile
 from xml.etree import ElementTree
 
+import moving_inputs
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
@@ -50,38 +51,58 @@ def test_runs_alone_under_simulate_fmu(fmu):
 
 
 def _instance(path, name):
+    """An initialised instance with its reference case's parameters and first inputs, a setter of
+    inputs by name, and the value references of its Real outputs."""
     md = read_model_description(str(path))
+    by_name = {v.name: v for v in md.modelVariables}
     unzipdir = extract(str(path))
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=name)
+    setters = {"Real": slave.setReal, "Integer": slave.setInteger, "Boolean": slave.setBoolean}
+
+    def set_values(values):
+        for key, value in values.items():
+            setters[by_name[key].type]([by_name[key].valueReference], [value])
+
     slave.instantiate()
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
+    set_values(moving_inputs.case(md.modelName).parameters)
+    set_values(moving_inputs.inputs_at_step(md.modelName, 0))
     slave.exitInitializationMode()
     outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-    return slave, unzipdir, outputs
+    return slave, unzipdir, outputs, set_values
 
 
-def _steps(slave, outputs, t0, n):
+def _steps(slave, outputs, set_values, model, k0, n):
+    """Steps k0 .. k0 + n - 1 with the reference case's inputs of each step; the outputs after each."""
     rows = []
-    for k in range(n):
-        slave.doStep(t0 + k * H, H)
+    for k in range(k0, k0 + n):
+        set_values(moving_inputs.inputs_at_step(model, k))
+        slave.doStep(k * H, H)
         rows.append(slave.getReal(outputs))
     return np.array(rows)
 
 
 def test_saved_state_restores_bit_identically(fmu):
+    """Saved after 5 steps of the FMU's reference case, the state restored (in memory, and from its
+    serialized bytes) replays the rest of the case bit for bit. The outputs move over the replay, so
+    for an FMU with state (the plant, the actuator, the force controller's weight estimate) a
+    restore that did nothing would not match, and constant outputs cannot hide a broken state."""
     name, path = fmu
-    slave, unzipdir, outputs = _instance(path, f"{name}_state")
+    assert moving_inputs.case(name).h == H
+    n = moving_inputs.case(name).n_steps - 5
+    slave, unzipdir, outputs, set_values = _instance(path, f"{name}_state")
     try:
-        _steps(slave, outputs, 0.0, 5)  # leave the initial state (setpoint steps need time, etc.)
+        _steps(slave, outputs, set_values, name, 0, 5)  # leave the initial state
         state = slave.getFMUstate()
         serialized = slave.serializeFMUstate(state)
-        first = _steps(slave, outputs, 5 * H, 10)
+        first = _steps(slave, outputs, set_values, name, 5, n)
+        assert moving_inputs.moving_columns(first) >= first.shape[1] // 2, "the outputs move"
         slave.setFMUstate(state)
-        again = _steps(slave, outputs, 5 * H, 10)
+        again = _steps(slave, outputs, set_values, name, 5, n)
         slave.setFMUstate(slave.deSerializeFMUstate(serialized))
-        from_bytes = _steps(slave, outputs, 5 * H, 10)
+        from_bytes = _steps(slave, outputs, set_values, name, 5, n)
         assert np.array_equal(first, again) and np.array_equal(first, from_bytes)
         slave.freeFMUstate(state)
     finally:

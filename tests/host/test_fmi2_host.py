@@ -13,6 +13,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import moving_inputs
 import pytest
 from host_support import REAL_FMUS, BuiltFmu, real_fmu
 
@@ -23,10 +24,12 @@ END_MODES = ("dlclose", "free", "terminate", "none")
 
 
 # ------------------------------------------------------------------ what the host runs
-def host_plan(fmu: BuiltFmu) -> tuple[float, list[tuple[int, float, float]], list[int]]:
+def host_plan(fmu: BuiltFmu, ramps: dict[str, tuple[float, float]] | None = None
+              ) -> tuple[float, list[tuple[int, float, float]], list[int]]:
     """Step size, Real inputs (vr, a, b: u_k = a + b k) and Real outputs of an FMU.
 
-    Inputs are held at their start values, except the toy's, which ramps.
+    Inputs follow `ramps` (name: (a, b)) where given; the others are held at their start values,
+    except the toy's, which ramps.
     """
     from fmpy import read_model_description
 
@@ -40,16 +43,26 @@ def host_plan(fmu: BuiltFmu) -> tuple[float, list[tuple[int, float, float]], lis
             continue
         if v.causality == "input":
             a = float(v.start or 0.0)
-            inputs.append((v.valueReference, a, 0.25 if fmu.name == "ToyHost" else 0.0))
+            a, b = (ramps or {}).get(v.name, (a, 0.25 if fmu.name == "ToyHost" else 0.0))
+            inputs.append((v.valueReference, a, b))
         elif v.causality == "output":
             outputs.append(v.valueReference)
     return step, inputs, outputs
 
 
+def value_references(fmu: BuiltFmu, values: dict[str, float]) -> dict[int, float]:
+    """`values` by name, keyed by the FMU's value references."""
+    from fmpy import read_model_description
+
+    vr = {v.name: v.valueReference for v in read_model_description(str(fmu.fmu)).modelVariables}
+    return {vr[name]: value for name, value in values.items()}
+
+
 def run_host(host_exe: Path, fmu: BuiltFmu, *extra: str, env: dict[str, str] | None = None,
              sets: dict[int, float] | None = None, n_steps: int = N_STEPS, guid: str | None = None,
-             wrapper: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
-    step, inputs, outputs = host_plan(fmu)
+             wrapper: tuple[str, ...] = (), ramps: dict[str, tuple[float, float]] | None = None
+             ) -> subprocess.CompletedProcess:
+    step, inputs, outputs = host_plan(fmu, ramps)
     cmd = [*wrapper, str(host_exe), str(fmu.unzipped), fmu.identifier, guid or fmu.guid, repr(step),
            str(n_steps)]
     for vr, value in (sets or {}).items():
@@ -66,12 +79,13 @@ def parse_rows(stdout: str) -> list[list[float]]:
 
 
 def fmpy_rows(
-    fmu: BuiltFmu, sets: dict[int, float] | None = None, n_steps: int = N_STEPS
+    fmu: BuiltFmu, sets: dict[int, float] | None = None, n_steps: int = N_STEPS,
+    ramps: dict[str, tuple[float, float]] | None = None,
 ) -> list[list[float]]:
     """The same call sequence as fmi2_host, run by fmpy in this Python process."""
     from fmpy.fmi2 import FMU2Slave
 
-    step, inputs, outputs = host_plan(fmu)
+    step, inputs, outputs = host_plan(fmu, ramps)
     slave = FMU2Slave(guid=fmu.guid, unzipDirectory=str(fmu.unzipped), modelIdentifier=fmu.identifier,
                       instanceName="fmpy")
     slave.instantiate()
@@ -175,12 +189,21 @@ def test_toy_matches_fmpy_an_analytic_answer_and_the_recorded_python(host_exe: P
 @pytest.mark.parametrize("name", REAL_FMUS)
 def test_real_fmu_matches_fmpy_bit_for_bit(host_exe: Path, name: str,
                                            tmp_path_factory: pytest.TempPathFactory) -> None:
+    """With the inputs ramped through the FMU's reference case (and its Real parameters set), so
+    that the outputs move and a host that dropped an fmi2SetReal would not match."""
     fmu = real_fmu(name, tmp_path_factory)
-    result = run_host(host_exe, fmu)
+    ramps = moving_inputs.ramps(name, N_STEPS)
+    sets = value_references(fmu, moving_inputs.real_parameters(name))
+    result = run_host(host_exe, fmu, sets=sets, ramps=ramps)
     assert result.returncode == 0, result.stderr
     rows = parse_rows(result.stdout)
     assert len(rows) == N_STEPS + 1
-    assert rows == fmpy_rows(fmu)
+    assert rows == fmpy_rows(fmu, sets=sets, ramps=ramps)
+    outputs = [row[1:] for row in rows]
+    assert moving_inputs.moving_columns(outputs) >= len(outputs[0]) // 4, "the outputs move"
+    if ramps:  # the inputs reach the outputs: held inputs give other rows
+        held = [row[1:] for row in fmpy_rows(fmu, sets=sets)]
+        assert held != outputs
 
 
 @pytest.mark.parametrize("scope", ["--local", "--global"])

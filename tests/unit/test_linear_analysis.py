@@ -44,14 +44,31 @@ def assert_same_poles(actual, expected, rtol):
         remaining.pop(k)
 
 
+def _force_loop_through_the_limbs(M6, H, Kp, Kv):
+    """Poles of the force scheme's rigid body written through the limbs at one pose: the task-space
+    law w = -Kp q - Kv qd, the limb forces F = H^-1 w (eq. 10), the platform M6 qdd = H F."""
+    n = len(M6)
+    F_of_q, F_of_qd = np.linalg.solve(H, -np.diag(Kp)), np.linalg.solve(H, -np.diag(Kv))
+    A = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [np.linalg.solve(M6, H @ F_of_q), np.linalg.solve(M6, H @ F_of_qd)]])
+    return np.linalg.eigvals(A)
+
+
 def test_force_scheme_rigid_body_poles_do_not_depend_on_H_rate_scheme_poles_do():
     M6 = limb_inclusive_mass_matrix(GEOM, REFERENCE, NOMINAL)  # same M, J at both H
     H1, H2 = jacobian_H(GEOM, NOMINAL), jacobian_H(GEOM, OTHER)
     assert not np.allclose(H1, H2, atol=1e-2)
     Kp, Kv = place_rigid_body_poles(M6, 60.0, 0.7)
-    # eq. (8) has no H: the same poles whichever pose H is taken from
-    p1 = rigid_body_poles_force(M6, Kp, Kv)
-    np.testing.assert_allclose(p1, rigid_body_poles_force(M6, Kp, Kv), rtol=0)
+    # eq. (8): the limbs' H cancels, so the loop closed through the limbs at either pose has the
+    # poles of M6 qdd + Kv qd + Kp q = 0
+    eq8 = rigid_body_poles_force(M6, Kp, Kv)
+    for H in (H1, H2):
+        assert_same_poles(_force_loop_through_the_limbs(M6, H, Kp, Kv), eq8, rtol=1e-9)
+    # a law that forgot H^-1 (F = w) would depend on the pose
+    wrong = [np.linalg.eigvals(np.block([[np.zeros((6, 6)), np.eye(6)],
+                                         [-np.linalg.solve(M6, H @ np.diag(Kp)),
+                                          -np.linalg.solve(M6, H @ np.diag(Kv))]])) for H in (H1, H2)]
+    assert np.max(np.abs(np.sort_complex(wrong[0]) - np.sort_complex(wrong[1]))) > 1.0
     # eq. (5): H K H^T changes with the pose, so do the poles
     r1, r2 = rigid_body_poles_rate(M6, H1, 1e6, 1e4), rigid_body_poles_rate(M6, H2, 1e6, 1e4)
     assert np.max(np.abs(np.sort_complex(r1) - np.sort_complex(r2))) > 1.0
