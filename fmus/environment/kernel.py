@@ -3,8 +3,12 @@
 `environment_outputs` computes what `fmus.environment.contact.environment_wrench` computes (the
 readable numpy reference, kept as the specification and compared in tests/unit/test_environment.py)
 plus the adapter's four scalar outputs, on the constants packed once by `pack` when the parameters
-are set. Same operations in the same order as the reference; without numba (STEWART_NO_NUMBA=1) the
-kernel runs as plain Python.
+are set. Same operations as the reference, equal to round-off; without numba (STEWART_NO_NUMBA=1)
+the kernel runs as plain Python.
+
+The products are written out (`_dot3`) rather than np.dot: numba compiles np.dot, `@` and np.linalg
+into calls of scipy's BLAS/LAPACK wrappers, which would make scipy a run-time requirement of the FMU
+(and abort the host process where it is missing).
 """
 
 from __future__ import annotations
@@ -34,6 +38,12 @@ def pack(contact: PlaneContact, push: Push) -> np.ndarray:
 
 
 @stable_cache_jit
+def _dot3(a, i, b, j):  # pragma: no cover - compiled
+    """a[i:i+3] . b[j:j+3], summed left to right."""
+    return a[i] * b[j] + a[i + 1] * b[j + 1] + a[i + 2] * b[j + 2]
+
+
+@stable_cache_jit
 def _outputs(P, t, pose, twist, out):  # pragma: no cover - compiled
     """Wrench [f; m] into out[0:6], penetration, normal force, |friction|, |push| into out[6:10];
     False (out untouched) when pose or twist is not finite."""
@@ -44,13 +54,14 @@ def _outputs(P, t, pose, twist, out):  # pragma: no cover - compiled
     ca, sa = math.cos(a), math.sin(a)
     cb, sb = math.cos(b), math.sin(b)
     cg, sg = math.cos(g), math.sin(g)
-    # R_base_top = Rz(gamma) Ry(beta) Rx(alpha) (kinematics.rotation_matrix), r = R tool. The dot
-    # products go through np.dot (BLAS, as the reference's `@`), so the results are bit-identical.
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = cg * cb, -sg * ca + cg * sb * sa, sg * sa + cg * sb * ca
-    R[1, 0], R[1, 1], R[1, 2] = sg * cb, cg * ca + sg * sb * sa, -cg * sa + sg * sb * ca
-    R[2, 0], R[2, 1], R[2, 2] = -sb, cb * sa, cb * ca
-    r = np.dot(R, P[_TOOL:_TOOL + 3])
+    # R_base_top = Rz(gamma) Ry(beta) Rx(alpha) (kinematics.rotation_matrix), row by row; r = R tool
+    R = np.empty(9)
+    R[0], R[1], R[2] = cg * cb, -sg * ca + cg * sb * sa, sg * sa + cg * sb * ca
+    R[3], R[4], R[5] = sg * cb, cg * ca + sg * sb * sa, -cg * sa + sg * sb * ca
+    R[6], R[7], R[8] = -sb, cb * sa, cb * ca
+    r = np.empty(3)
+    for i in range(3):
+        r[i] = _dot3(R, 3 * i, P, _TOOL)
     r0, r1, r2 = r[0], r[1], r[2]
     w0, w1, w2 = twist[3], twist[4], twist[5]
     # sdot = v + omega x r
@@ -62,8 +73,8 @@ def _outputs(P, t, pose, twist, out):  # pragma: no cover - compiled
     d = np.empty(3)
     for i in range(3):
         d[i] = pose[i] + r[i] - P[_POINT + i]
-    delta = -np.dot(d, n)
-    delta_dot = -np.dot(v, n)
+    delta = -_dot3(d, 0, n, 0)
+    delta_dot = -_dot3(v, 0, n, 0)
     slip = np.empty(3)
     for i in range(3):
         slip[i] = v[i] + delta_dot * n[i]
@@ -71,7 +82,7 @@ def _outputs(P, t, pose, twist, out):  # pragma: no cover - compiled
     k = P[_K]
     if delta > 0.0 and k > 0.0:
         normal = max(0.0, k * delta + P[_C] * delta_dot)
-    den = math.sqrt(np.dot(slip, slip) + P[_VSLIP2])
+    den = math.sqrt(_dot3(slip, 0, slip, 0) + P[_VSLIP2])
     gain = -P[_MU] * normal
     fr = np.empty(3)
     for i in range(3):
@@ -97,8 +108,8 @@ def _outputs(P, t, pose, twist, out):  # pragma: no cover - compiled
     out[5] = r0 * f1 - r1 * f0
     out[6] = delta
     out[7] = normal
-    out[8] = math.sqrt(np.dot(fr, fr))
-    out[9] = math.sqrt(np.dot(p, p))
+    out[8] = math.sqrt(_dot3(fr, 0, fr, 0))
+    out[9] = math.sqrt(_dot3(p, 0, p, 0))
     return True
 
 

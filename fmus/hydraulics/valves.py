@@ -48,14 +48,44 @@ def spool_rates(
     return (target - xs) / tau_v, 0.0
 
 
-def _servo_expm(w: float, z: float, h: float) -> tuple[float, float, float, float]:
-    """expm(A h) of the servovalve's spool, A = [[0, 1], [-w^2, -2 z w]], row-major (scipy imported
-    here, on the servovalve's first step, not with the module)."""
-    import numpy as np
-    from scipy.linalg import expm
+def _sinc(x: float) -> float:
+    """sin(x) / x (1 at 0; the series below 1e-4, where it is exact to double precision)."""
+    return 1.0 - x * x / 6.0 * (1.0 - x * x / 20.0) if abs(x) < 1e-4 else math.sin(x) / x
 
-    m = expm(np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]]) * h)
-    return float(m[0, 0]), float(m[0, 1]), float(m[1, 0]), float(m[1, 1])
+
+def _decay_ratio(x: float) -> float:
+    """(1 - e^(-2x)) / (2x) for x >= 0 (1 at 0; by expm1, so without cancellation near 0)."""
+    return 1.0 - x * (1.0 - x * (2.0 / 3.0 - x / 3.0)) if x < 1e-5 else -math.expm1(-2.0 * x) / (2.0 * x)
+
+
+def _servo_expm(w: float, z: float, h: float) -> tuple[float, float, float, float]:
+    """expm(A h) of the servovalve's spool, A = [[0, 1], [-w^2, -2 z w]], row-major, in closed form.
+
+    With mu = -z w (half the trace) and N = A - mu I = [[z w, 1], [-w^2, -z w]], N^2 = w^2 (z^2 - 1) I
+    (Cayley-Hamilton), so expm(A h) = c I + s N with
+        c = e^(mu h) cosh(d h),  s = e^(mu h) sinh(d h) / d,  d^2 = w^2 (z^2 - 1),
+    i.e. [[c + z w s, s], [-w^2 s, c - z w s]]. Per case, each written without cancellation or overflow:
+    * z <= 1 (complex pair, or the repeated root -w at z = 1): n = w sqrt((1 - z)(1 + z)) >= 0,
+      c = e^(-z w h) cos(n h), s = h e^(-z w h) sinc(n h); at z = 1, c = e^(-w h), s = h e^(-w h).
+    * z > 1 (two real roots l2 = -z w - d < l1 = w^2 / l2 < 0, l1 l2 = w^2 taken for l1 so that it
+      does not cancel at large z): c = e^(l1 h) (1 + e^(-2 d h)) / 2,
+      s = h e^(l1 h) (1 - e^(-2 d h)) / (2 d h), the last factor by expm1 (no cancellation as z -> 1+),
+      and m11 = c - z w s rewritten as e^(l2 h) + l1 s (since d - z w = l1): at large z, c and z w s
+      are nearly equal and their difference would lose digits.
+    Both cases tend to the repeated root's form as z -> 1, continuously: sinc and the decay ratio are
+    evaluated by their series near 0. Every exponent is <= 0, so nothing overflows."""
+    wh = w * h
+    if z <= 1.0:
+        x = wh * math.sqrt((1.0 - z) * (1.0 + z))
+        e = math.exp(-z * wh)
+        c, s = e * math.cos(x), h * e * _sinc(x)
+        zws = z * w * s
+        return c + zws, s, -w * w * s, c - zws
+    root = math.sqrt((z - 1.0) * (z + 1.0))  # d / w
+    l1 = -w / (z + root)
+    e1, q = math.exp(l1 * h), math.exp(-2.0 * wh * root)  # e^(l1 h), e^((l2 - l1) h)
+    s = h * e1 * _decay_ratio(wh * root)
+    return 0.5 * e1 * (1.0 + q) + z * w * s, s, -w * w * s, e1 * q + l1 * s
 
 
 class SpoolTransition:
