@@ -300,8 +300,11 @@ def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None
                      cache_dir: Path = DEFAULT_CACHE) -> Path:
     """The one way this project builds an FMU from a Python slave script: pythonfmu's builder
     (modelDescription, resources, with `fmus/common` and the model code of `script` from `fmus_source`
-    bundled, `bundled_sources`), then `export_fmu`."""
+    bundled, `bundled_sources`), then `export_fmu`, then the model structure of the adapter's table
+    (`fmu_postprocess.write_model_structure`)."""
     from pythonfmu.builder import FmuBuilder  # build-time only dependency
+
+    from buildtools.fmu_postprocess import adapter_variables, write_model_structure
 
     with tempfile.TemporaryDirectory(prefix="fmu_build_") as tmp:
         bundled = [copy_model_sources(Path(tmp), Path(script), fmus_source)] if bundle_fmus else []
@@ -310,6 +313,7 @@ def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None
             options["documentation_folder"] = Path(documentation_folder)
         path = Path(FmuBuilder.build_FMU(Path(script), dest=Path(dest), **options))
     export_fmu(path, cache_dir)
+    write_model_structure(path, adapter_variables(Path(script)))
     return path
 
 

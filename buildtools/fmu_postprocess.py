@@ -2,6 +2,10 @@
 
 * `add_documentation`: `documentation/index.html` generated from the FMU's variable table and
   README (plus the images the README references), as modelling tools show it.
+* `write_model_structure`: modelDescription.xml's `<InitialUnknowns>` with their `dependencies`
+  (each output's declared direct feed-through at initialisation, `Variable.initial_dependencies`,
+  from the same table as the `<Outputs>`' that the master's feed-through resolution reads) and
+  `generationTool` naming our exporter.
 
 Every other archive member is copied unchanged (same name, order, metadata and compression).
 """
@@ -73,6 +77,59 @@ def _rewrite_zip(
                           compress_type=zipfile.ZIP_DEFLATED)
 
     replace_archive(fmu_path, write)
+
+
+# --------------------------------------------------------------------------------- model description
+#: the exporter named in generationTool (buildtools.fmi_export and fmus/export, over pythonfmu's builder)
+EXPORTER = "stewart-cosim fmi_export"
+
+
+def exporter_version() -> str:
+    """The project's version (its installed metadata; pyproject.toml when not installed)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("stewart-cosim")
+    except metadata.PackageNotFoundError:
+        import tomllib
+
+        pyproject = Path(__file__).resolve().parent.parent / "pyproject.toml"
+        return str(tomllib.loads(pyproject.read_text())["project"]["version"])
+
+
+def generation_tool() -> str:
+    return f"{EXPORTER} {exporter_version()}"
+
+
+def model_structure_xml(text: bytes, variables: Sequence[Variable]) -> bytes:
+    """modelDescription.xml with `generationTool` ours and every `<InitialUnknowns>/<Unknown>` (the
+    outputs) carrying `dependencies`: the indices of the inputs its value at initialisation depends
+    on directly, "" for none. Nothing else changes: the other elements and attributes are written
+    back as they were."""
+    root = ElementTree.fromstring(text)
+    names = [sv.get("name") for sv in root.iter("ScalarVariable")]
+    if names != [v.name for v in variables]:
+        raise ValueError("modelDescription.xml does not list the variables of the FMU's table, in order")
+    index = {name: i + 1 for i, name in enumerate(names)}
+    by_index = {index[v.name]: v for v in variables}
+    root.set("generationTool", generation_tool())
+    initial = root.find("ModelStructure/InitialUnknowns")
+    for unknown in [] if initial is None else initial.iter("Unknown"):
+        var = by_index[int(unknown.get("index"))]
+        if var.causality != "output":
+            raise ValueError(f"InitialUnknowns lists {var.name}, which is no output")
+        deps = sorted(index[d] for d in var.initial_dependencies)
+        unknown.set("dependencies", " ".join(str(i) for i in deps))
+    ElementTree.indent(root, space="\t")
+    return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def write_model_structure(fmu_path: Path, variables: Sequence[Variable]) -> None:
+    """Rewrite the archive's modelDescription.xml by `model_structure_xml`."""
+    def rewrite(data: bytes) -> bytes:
+        return model_structure_xml(data, variables)
+
+    _rewrite_zip(fmu_path, replace={"modelDescription.xml": rewrite})
 
 
 # --------------------------------------------------------------------------------- markdown

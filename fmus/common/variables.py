@@ -60,7 +60,10 @@ class Variable:
     `unit` is an SI unit symbol from `UNIT_BASE` ("1" dimensionless); "" for Integer, Boolean and
     String variables. `depends_on` (outputs only) lists the inputs this output depends on directly,
     within the same communication point (feed-through); an output that is a function of the state
-    alone lists none.
+    alone lists none. `initial_depends_on` lists the inputs the output's value at initialisation
+    depends on directly, where those differ (an input read at initialisation only, a term that
+    cannot act then); None: the same as `depends_on`. They are the ModelStructure's <Outputs> and
+    <InitialUnknowns> dependencies.
     """
 
     name: str
@@ -70,14 +73,20 @@ class Variable:
     description: str
     variability: str | None = None
     depends_on: tuple[str, ...] = field(default=())
+    initial_depends_on: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.causality not in CAUSALITIES:
             raise ValueError(f"variable {self.name}: causality {self.causality!r} not in {CAUSALITIES}")
         if self.type == "Real" and self.unit not in UNIT_BASE:
             raise ValueError(f"variable {self.name}: unknown unit {self.unit!r} (add it to UNIT_BASE)")
-        if self.depends_on and self.causality != "output":
+        if (self.depends_on or self.initial_depends_on) and self.causality != "output":
             raise ValueError(f"variable {self.name}: only outputs have direct dependencies")
+
+    @property
+    def initial_dependencies(self) -> tuple[str, ...]:
+        """The inputs the value at initialisation depends on directly."""
+        return self.depends_on if self.initial_depends_on is None else self.initial_depends_on
 
     @property
     def type(self) -> str:
@@ -141,7 +150,7 @@ def check_table(variables: Sequence[Variable]) -> None:
         if v.name in seen:
             raise ValueError(f"duplicate variable {v.name}")
         seen.add(v.name)
-        unknown = set(v.depends_on) - inputs
+        unknown = (set(v.depends_on) | set(v.initial_dependencies)) - inputs
         if unknown:
             raise ValueError(f"output {v.name} depends on unknown inputs {sorted(unknown)}")
 

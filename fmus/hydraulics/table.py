@@ -54,6 +54,10 @@ _PARAMETERS: tuple[tuple[str, str, str], ...] = (
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(name for name, _, _ in _PARAMETERS)
 
+#: at initialisation the force feeds through Ldot (damping) and F_init (init_mode 2 pressures), not L:
+#: the initial length must lie inside the stroke, where no end stop acts
+_AT_INITIALISATION = ("Ldot", "F_init")
+
 VARIABLES: tuple[Variable, ...] = (
     *(Variable(name, "parameter", getattr(_P, name), unit, desc) for name, unit, desc in _PARAMETERS),
     Variable("init_mode", "parameter", INIT_EQUILIBRIUM, "",
@@ -71,12 +75,14 @@ VARIABLES: tuple[Variable, ...] = (
              "force to hold at rest, read at initialisation only (init_mode 2): the platform's F_hold"),
     Variable("F", "output", 0.0, "N",
              "actuator force along the limb, positive extends: p2 A2 - p1 A1 - c Ldot + end stops",
-             depends_on=("L", "Ldot")),
+             depends_on=("L", "Ldot"), initial_depends_on=_AT_INITIALISATION),
     Variable("F_meas", "output", 0.0, "N",
              "measured force: F (load cell, force_sensor 1) or p2 A2 - p1 A1 (pressure transducers, 2)",
-             depends_on=("L", "Ldot")),
-    Variable("p1", "output", 0.0, "Pa", "pressure of chamber 1 (rod side, absolute)"),
-    Variable("p2", "output", 0.0, "Pa", "pressure of chamber 2 (cap side, absolute)"),
+             depends_on=("L", "Ldot"), initial_depends_on=_AT_INITIALISATION),
+    Variable("p1", "output", 0.0, "Pa", "pressure of chamber 1 (rod side, absolute)",
+             initial_depends_on=("F_init",)),
+    Variable("p2", "output", 0.0, "Pa", "pressure of chamber 2 (cap side, absolute)",
+             initial_depends_on=("F_init",)),
     Variable("xs", "output", 0.0, "m", "spool position (positive connects supply to chamber 2)"),
     Variable("Q2", "output", 0.0, "m3/s", "net flow from the valve into chamber 2"),
     Variable("Q1", "output", 0.0, "m3/s", "net flow out of chamber 1 into the valve"),
