@@ -313,7 +313,7 @@ def build_python_fmu(script: Path, dest: Path, documentation_folder: Path | None
             options["documentation_folder"] = Path(documentation_folder)
         path = Path(FmuBuilder.build_FMU(Path(script), dest=Path(dest), **options))
     export_fmu(path, cache_dir)
-    write_model_structure(path, adapter_variables(Path(script)))
+    write_model_structure(path, adapter_variables(Path(script), required=False))
     return path
 
 

@@ -101,18 +101,20 @@ def generation_tool() -> str:
     return f"{EXPORTER} {exporter_version()}"
 
 
-def model_structure_xml(text: bytes, variables: Sequence[Variable]) -> bytes:
+def model_structure_xml(text: bytes, variables: Sequence[Variable] | None) -> bytes:
     """modelDescription.xml with `generationTool` ours and every `<InitialUnknowns>/<Unknown>` (the
     outputs) carrying `dependencies`: the indices of the inputs its value at initialisation depends
-    on directly, "" for none. Nothing else changes: the other elements and attributes are written
-    back as they were."""
+    on directly, "" for none (`variables` None: a slave without a table, generationTool only).
+    Nothing else changes: the other elements and attributes are written back as they were."""
     root = ElementTree.fromstring(text)
+    root.set("generationTool", generation_tool())
+    if variables is None:
+        return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
     names = [sv.get("name") for sv in root.iter("ScalarVariable")]
     if names != [v.name for v in variables]:
         raise ValueError("modelDescription.xml does not list the variables of the FMU's table, in order")
     index = {name: i + 1 for i, name in enumerate(names)}
     by_index = {index[v.name]: v for v in variables}
-    root.set("generationTool", generation_tool())
     initial = root.find("ModelStructure/InitialUnknowns")
     for unknown in [] if initial is None else initial.iter("Unknown"):
         var = by_index[int(unknown.get("index"))]
@@ -124,7 +126,7 @@ def model_structure_xml(text: bytes, variables: Sequence[Variable]) -> bytes:
     return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def write_model_structure(fmu_path: Path, variables: Sequence[Variable]) -> None:
+def write_model_structure(fmu_path: Path, variables: Sequence[Variable] | None) -> None:
     """Rewrite the archive's modelDescription.xml by `model_structure_xml`."""
     def rewrite(data: bytes) -> bytes:
         return model_structure_xml(data, variables)
@@ -377,8 +379,9 @@ def add_documentation(fmu_path: Path, readme_path: Path, variables: Sequence[Var
     _rewrite_zip(fmu_path, add=add)
 
 
-def adapter_variables(script: Path) -> Sequence[Variable]:
-    """The `VARIABLES` table of the FMU class defined in an adapter script.
+def adapter_variables(script: Path, required: bool = True) -> Sequence[Variable] | None:
+    """The `VARIABLES` table of the FMU class defined in an adapter script (None, when not
+    `required`, for a script whose slave is no TableSlave, e.g. a bare pythonfmu benchmark slave).
 
     A script inside the `fmus` package is imported by its dotted name (as the FMU imports it);
     any other script (e.g. a test FMU) by file location under its stem name.
@@ -404,6 +407,8 @@ def adapter_variables(script: Path) -> Sequence[Variable]:
         c for _, c in inspect.getmembers(module, inspect.isclass)
         if issubclass(c, TableSlave) and c is not TableSlave and c.__module__ == module.__name__
     ]
+    if not classes and not required:
+        return None
     if len(classes) != 1:
         raise ValueError(f"{script}: expected one TableSlave subclass, found {[c.__name__ for c in classes]}")
     return tuple(classes[0].VARIABLES)
