@@ -32,6 +32,12 @@ EXPECTED = (
                  "valgrind is a system package (apt-get install valgrind); pip cannot install it"),
     ExpectedSkip(r"CPython 3\.1[1-3]\S* (is )?(not installed|absent|not found)",
                  "the other CPython versions (pyenv, python3.X) are the machine's, not the project's"),
+    ExpectedSkip(r"no other CPython 3\.1[1-3] with a shared libpython on this machine",
+                 "the other CPython versions (pyenv, python3.X) are the machine's, not the project's"),
+    ExpectedSkip(r"no CPython older than 3\.\d+ on this machine",
+                 "an unsupported (older) CPython is the machine's, not the project's"),
+    ExpectedSkip(r"no libcosimpy wheel for CPython",
+                 "libcosimpy publishes wheels for some CPython versions only"),
     ExpectedSkip(r"Ecos needs pip", "Ecos (ecospy, tbb) has wheels for Linux only",
                  lambda: not sys.platform.startswith("linux")),
 )

@@ -12,7 +12,9 @@ from harness.plugins import REGISTERED, plugins_for
 
 ROOT = Path(__file__).resolve().parents[2]
 #: the modules that may reach up into the build tooling and the studies: the CLI layer
-CLI_LAYER = {"harness.cli"}
+#: the CLI and the modules of subcommands that work on our own build's FMUs (`harness deploy`/`doctor`
+#: read requirements.txt with the build's parser, the one fmi2Instantiate runs)
+CLI_LAYER = {"harness.cli", "harness.deploy"}
 
 
 def test_the_stewart_registration_names_the_vocabularys_models():
@@ -41,13 +43,14 @@ def test_the_cli_is_the_top_floor():
 
 def test_the_generic_host_imports_model_code_only_through_plugins():
     """`harness run` imports harness.cli, harness.run and what they import: none of it may import
-    `fmus` except the plug-ins (the other subcommands' modules -- the sweep, the build tooling, the
-    studies -- and the figures are imported only by those subcommands)."""
+    `fmus` except the plug-ins (the other subcommands' modules -- the sweep, deploy/doctor, the build
+    tooling, the studies -- and the figures are imported only by those subcommands)."""
     graph = import_graph(ROOT)
     seen, todo = set(), ["harness.run", "harness.cli"]
     while todo:
         m = todo.pop()
-        if (m in seen or m.startswith(("harness.plugins.", "harness.sweep", "buildtools", "studies"))
+        if (m in seen
+                or m.startswith(("harness.plugins.", "harness.sweep", "harness.deploy", "buildtools", "studies"))
                 or m in ("harness.plot", "harness.metrics")):
             continue
         seen.add(m)
