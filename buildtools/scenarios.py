@@ -70,7 +70,8 @@ def _paper(base: Scenario, stop: float, step: float) -> Scenario:
     files = {role: f if role == vocab.SETPOINT else f"paper_{f}" for role, f in base.files.items()}
     return replace(base, name=f"paper_{base.name}", files=files, stop=stop, step=step,
                    controller=f"{base.controller}, with the parameter set calibrated on both of the "
-                              "paper's figures (the joint set) and the gains of the paper's rule (see Results)")
+                              "paper's figures (the joint set) and the gains of the paper's rule "
+                              "(see Results)")
 
 
 def _files(controller: str, actuator: str, setpoint: str = "setpoint_paper_move.ssv",

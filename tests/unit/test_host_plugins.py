@@ -50,7 +50,8 @@ def test_the_generic_host_imports_model_code_only_through_plugins():
     while todo:
         m = todo.pop()
         if (m in seen
-                or m.startswith(("harness.plugins.", "harness.sweep", "harness.deploy", "buildtools", "studies"))
+                or m.startswith(("harness.plugins.", "harness.sweep", "harness.deploy", "buildtools",
+                                 "studies"))
                 or m in ("harness.plot", "harness.metrics")):
             continue
         seen.add(m)
