@@ -1,35 +1,58 @@
-"""Optional numba and its persistent, content-keyed compilation cache (shared by every kernel module).
+"""Optional numba: one source per equation, compiled where numba is present, plain Python elsewhere.
 
-numba is optional: `AVAILABLE` is False when it cannot be imported or when the environment variable
-``STEWART_NO_NUMBA=1`` is set; `stable_cache_jit` then returns the plain (slow) Python function and
-the callers use their numpy reference instead.
+Two decorators, both no-ops without numba (`AVAILABLE` False: numba not importable, or the
+environment variable ``STEWART_NO_NUMBA=1``):
 
-Compilation cache: FMUs run from a fresh temporary extraction folder every time, and numba's default
-cache directory name contains a hash of the source file's folder, so the default cache would miss
-on every run. Kernels therefore use `stable_cache_jit`, a cache locator keyed on the source CONTENT
-(sha256) and the module name only: ``$NUMBA_CACHE_DIR/<module>-<sha256[:16]>/`` (this module sets
-``NUMBA_CACHE_DIR`` to ``$XDG_CACHE_HOME/stewart-cosim/numba``, default ``~/.cache/...``, if it is
-unset, before importing numba). numba inlines a called kernel into its caller's cache entry without
-tracking the callee's source, so the digest also covers `SHARED_SOURCES`, the kernel modules of
-`fmus.common` that other kernels call (a changed limb kernel re-keys the platform's and the laws' caches).
+* `jitable`: an equation (a scalar function of floats and arrays) that compiled kernels call and that
+  Python code calls directly (numba's ``register_jitable``: the decorated function stays the Python
+  function; inside a compiled caller numba compiles it into the caller).
+* `stable_cache_jit`: a compiled entry point (``numba.njit``) with a persistent, content-keyed cache.
+
+Only numba's import failing (ImportError) selects plain Python; any other error while importing it
+(a broken llvmlite, say) propagates, so a broken installation is not mistaken for a missing one.
+
+Compilation cache: FMUs run from a fresh extraction folder every time, and numba's default cache
+folder name contains a hash of the source file's folder, so the default cache would miss on every
+run. `stable_cache_jit` keys the cache folder on the source CONTENT instead:
+``<root>/<module>-<sha256[:16]>/``. numba compiles every callee (a `jitable` function, or another
+compiled entry point) into its caller's cache entry without tracking the callee's file, so the
+digest covers the caller's file and the files of every callee it reaches (`callee_files`, followed
+through the globals the code names): editing a callee re-keys its callers' caches.
+
+The root is the first writable folder of `cache_roots`: ``$NUMBA_CACHE_DIR`` when set, then
+``$XDG_CACHE_HOME/stewart-cosim/numba`` (default ``~/.cache/...``), then a per-user folder in the
+temporary directory. Nothing is written beside the source, so an FMU extracted into a read-only
+folder still runs and caches.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
+import inspect
 import os
-from collections.abc import Callable
+import tempfile
+import types
+from collections.abc import Callable, Iterator
 from pathlib import Path
-
-#: kernel modules beside this file that kernels elsewhere call (hashed into every cache key)
-SHARED_SOURCES = ("limb_kernel.py",)
 
 
 def default_cache_dir() -> Path:
     """``$XDG_CACHE_HOME/stewart-cosim/numba`` (``~/.cache`` when XDG_CACHE_HOME is unset)."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "stewart-cosim" / "numba"
+
+
+def fallback_cache_dir() -> Path:
+    """The per-user folder in the temporary directory, used when no other root is writable."""
+    user = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "user")
+    return Path(tempfile.gettempdir()) / f"stewart-cosim-{user}" / "numba"
+
+
+def cache_roots() -> list[Path]:
+    """The candidate cache roots, in order of preference."""
+    roots = [Path(os.environ["NUMBA_CACHE_DIR"])] if os.environ.get("NUMBA_CACHE_DIR") else []
+    return [*roots, default_cache_dir(), fallback_cache_dir()]
 
 
 def numba_disabled() -> bool:
@@ -39,44 +62,119 @@ def numba_disabled() -> bool:
 
 AVAILABLE = False
 if not numba_disabled():
-    os.environ.setdefault("NUMBA_CACHE_DIR", str(default_cache_dir()))
     try:
         import numba
         from numba.core import caching as _caching
-
+        from numba.extending import register_jitable as _register_jitable
+    except ImportError:
+        pass
+    else:
         AVAILABLE = True
-    except Exception:  # ImportError, or a broken llvmlite: fall back to numpy
-        AVAILABLE = False
 
 
-def _cache_root() -> str:
-    return os.environ.get("NUMBA_CACHE_DIR") or str(default_cache_dir())
+def jitable(func: Callable) -> Callable:
+    """Mark `func` as an equation compiled kernels may call (numba's ``register_jitable``); the
+    function itself is returned unchanged, so Python callers run it as plain Python."""
+    if AVAILABLE:
+        _register_jitable(func)
+    func.__stewart_jitable__ = True  # type: ignore[attr-defined]
+    return func
 
 
-def _shared_digest() -> bytes:
-    here = Path(__file__).resolve().parent
-    return b"".join((here / name).read_bytes() for name in SHARED_SOURCES if (here / name).is_file())
+def python_function(func: Callable) -> Callable:
+    """The plain Python function of a compiled entry point (the function itself without numba)."""
+    return getattr(func, "py_func", func)
+
+
+def _names(code: types.CodeType) -> Iterator[str]:
+    yield from code.co_names
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            yield from _names(const)
+
+
+def _python_function(obj: object) -> types.FunctionType | None:
+    """The Python function behind a `jitable` function or a compiled entry point, else None."""
+    if isinstance(obj, types.FunctionType) and getattr(obj, "__stewart_jitable__", False):
+        return obj
+    py_func = getattr(obj, "py_func", None)
+    if isinstance(py_func, types.FunctionType) and getattr(py_func, "__stewart_compiled__", False):
+        return py_func
+    return None
+
+
+def _callees(func: types.FunctionType) -> Iterator[types.FunctionType]:
+    """The `jitable` functions and compiled entry points `func` names: globals, and attributes of
+    global modules (``module.name``)."""
+    names = set(_names(func.__code__))
+    for name in names:
+        obj = func.__globals__.get(name)
+        if isinstance(obj, types.ModuleType):
+            for attr in names:
+                callee = _python_function(getattr(obj, attr, None))
+                if callee is not None:
+                    yield callee
+            continue
+        callee = _python_function(obj)
+        if callee is not None:
+            yield callee
+
+
+def callee_files(func: types.FunctionType) -> list[str]:
+    """The source files of `func` and of every callee it reaches, transitively (sorted)."""
+    seen: set[types.FunctionType] = set()
+    todo = [func]
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        todo.extend(_callees(f))
+    return sorted({inspect.getfile(f) for f in seen})
+
+
+def source_digest(func: types.FunctionType, py_file: str | None = None) -> str:
+    """sha256 (16 hex digits) over the contents of `callee_files(func)`, in order (`py_file` in
+    place of `func`'s own file when given)."""
+    own = inspect.getfile(func)
+    h = hashlib.sha256()
+    for path in callee_files(func):
+        h.update(Path(py_file if (py_file and path == own) else path).read_bytes())
+    return h.hexdigest()[:16]
 
 
 if AVAILABLE:
 
     class ContentCacheLocator(_caching._SourceFileBackedLocatorMixin, _caching._CacheLocator):
-        """Cache locator independent of the source file's folder: the cache directory is
-        ``<root>/<module>-<sha256(source + shared sources)[:16]>``, so every extraction of the same
-        FMU (a new temp path each run) and the installed package share one cache, and different
-        versions of the source never overwrite each other's entries. numba additionally stamps the
-        index with the source hash and keys each entry on the bytecode, signature, CPU and numba
-        version."""
+        """Cache locator independent of the source file's folder: ``<root>/<module>-<digest>`` with
+        the digest of `source_digest` and the first writable root of `cache_roots`, so every
+        extraction of the same FMU (a new temp path each run) and the installed package share one
+        cache, and different versions of the source (or of a callee) never share entries. numba
+        additionally stamps the index with the source hash and keys each entry on the bytecode,
+        signature, CPU and numba version."""
 
-        def __init__(self, py_func: Callable, py_file: str) -> None:
+        def __init__(self, py_func: types.FunctionType, py_file: str, root: Path | None = None) -> None:
             self._py_file = py_file
             self._lineno = py_func.__code__.co_firstlineno
-            with open(py_file, "rb") as f:
-                digest = hashlib.sha256(f.read() + _shared_digest()).hexdigest()[:16]
-            self._cache_path = os.path.join(_cache_root(), f"{py_func.__module__}-{digest}")
+            folder = f"{py_func.__module__}-{source_digest(py_func, py_file)}"
+            self._cache_path = str((root or cache_roots()[0]) / folder)
 
         def get_cache_path(self) -> str:
             return self._cache_path
+
+        @classmethod
+        def from_function(cls, py_func: types.FunctionType, py_file: str) -> ContentCacheLocator | None:
+            """The locator on the first writable root, None when there is none (no cache)."""
+            if not os.path.exists(py_file):
+                return None
+            for root in cache_roots():
+                locator = cls(py_func, py_file, root)
+                try:
+                    locator.ensure_cache_path()
+                except OSError:
+                    continue
+                return locator
+            return None
 
     class _ContentCacheImpl(_caching.CompileResultCacheImpl):
         _locator_classes = [ContentCacheLocator]
@@ -86,16 +184,14 @@ if AVAILABLE:
 
 
 def stable_cache_jit(func: Callable) -> Callable:
-    """``numba.njit(cache=True)`` with the content-keyed cache locator (falls back to numba's own
-    cache if its internals differ); the plain function when numba is unavailable."""
+    """``numba.njit`` with the content-keyed cache (no cache when no root is writable: compiles on
+    every run, still correct); the plain function when numba is unavailable."""
+    func.__stewart_compiled__ = True  # type: ignore[attr-defined]
     if not AVAILABLE:
         return func
     # error_model "numpy": a division by zero gives inf/nan (caught by the status checks) instead of
     # raising ZeroDivisionError, so the kernels never raise
     dispatcher = numba.njit(error_model="numpy")(func)
-    try:
+    with contextlib.suppress(RuntimeError):  # numba: "cannot cache function ...: no locator available"
         dispatcher._cache = _ContentFunctionCache(dispatcher.py_func)
-    except Exception:  # numba internals changed, or the cache folder is not writable
-        with contextlib.suppress(Exception):  # else no cache at all: compiles every run, still correct
-            dispatcher.enable_caching()
     return dispatcher

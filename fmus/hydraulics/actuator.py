@@ -8,8 +8,8 @@ Public interface (a contract with the monolithic ODE and the FMU adapter):
 * `force(state, L, Ldot, params)`: actuator force along the limb (b10) plus the end stops.
 * `measured_force(state, params)`: what the chamber pressure transducers report.
 * `initial_state(params, L, ...)`: given pressures or equilibrium holding a force.
-* `ActuatorStepper(params).advance(state, inputs, h)`: the FMU's internal integrator (compiled
-  with numba, `fmus.hydraulics.kernel`; `advance_reference` is the readable Python loop it mirrors).
+* `ActuatorStepper(params).advance(state, inputs, h)`: the FMU's internal integrator (the sub-step
+  loop of `fmus.hydraulics.kernel`, compiled with numba where it is present, plain Python otherwise).
 
 Integrator: the spool is advanced with its exact zero-order-hold transition; the two stiff pressure
 states with the 2-stage L-stable Rosenbrock method ROS2 (Verwer, Spee, Blom, Hundsdorfer 1999,
@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, field, fields
 
 from fmus.common.errors import ModelError
+from fmus.common.jit import python_function
 from fmus.common.parameters import REFERENCE
 from fmus.common.substeps import substeps
 from fmus.hydraulics.cylinder import (
@@ -322,16 +323,20 @@ def initial_state(
 class ActuatorStepper:
     """The FMU's internal integrator: advances an `ActuatorState` over a communication step."""
 
-    def __init__(self, params: ActuatorParams) -> None:
+    def __init__(self, params: ActuatorParams, compiled: bool | None = None) -> None:
+        """`compiled`: run the compiled sub-step loop (default: whenever numba is available); False
+        runs the same source as plain Python (the path without numba)."""
         self.params = params
         self.spool = SpoolTransition(params.valve_type, params.omega_v, params.zeta_v, params.tau_v)
         self._n_sub: dict[float, int] = {}
         #: per step size h: (n, hs, spool transition over hs) for the compiled kernel
         self._plan: dict[float, tuple[int, float, tuple[float, float, float, float]]] = {}
-        self._constants = pack_constants(params.k)
+        self.compiled = KERNEL_AVAILABLE if compiled is None else bool(compiled) and KERNEL_AVAILABLE
+        self._loop = advance_kernel if self.compiled else python_function(advance_kernel)
+        #: the constants as the sub-step loop reads them: packed for numba, the record in plain Python
+        self._constants = pack_constants(params.k) if self.compiled else params.k
         self._servo = params.valve_type == SERVO
         self._valve = (params.valve_type, params.x_max, params.i_rated)  # the spool target's constants
-        self.compiled = KERNEL_AVAILABLE
 
     def substeps(self, h: float) -> int:
         """Number of equal sub-steps used for a step h: ceil(h / h_sub)."""
@@ -353,12 +358,8 @@ class ActuatorStepper:
         return plan
 
     def advance(self, state: ActuatorState, inputs: ActuatorInputs, h: float) -> ActuatorState:
-        """State after `h` seconds with the inputs held (L extrapolated with Ldot).
-
-        Runs the compiled `fmus.hydraulics.kernel.advance_kernel` when numba is available, else
-        `advance_reference` (the same arithmetic in plain Python)."""
-        if not self.compiled:
-            return self.advance_reference(state, inputs, h)
+        """State after `h` seconds with the inputs held (L extrapolated with Ldot), by the sub-step
+        loop `fmus.hydraulics.kernel.advance_kernel` (compiled when numba is available)."""
         return ActuatorState(*self.advance_values(
             state.p1, state.p2, state.xs, state.vs, inputs.i, inputs.xs_cmd, inputs.L, inputs.Ldot, h
         ))
@@ -369,9 +370,6 @@ class ActuatorStepper:
     ) -> tuple[float, float, float, float]:
         """`advance` on plain numbers, without the state and input records (the FMU's hot path):
         (p1, p2, xs, vs) after h from the state (p1, p2, xs, vs) with the inputs (i, xs_cmd, L, Ldot)."""
-        if not self.compiled:
-            s = self.advance_reference(ActuatorState(p1, p2, xs, vs), ActuatorInputs(i, xs_cmd, L, Ldot), h)
-            return s.p1, s.p2, s.xs, s.vs
         if not math.isfinite(i + xs_cmd + L + Ldot):  # see check_input_values
             check_input_values(i, xs_cmd, L, Ldot)
         plan = self._plan.get(h)
@@ -382,7 +380,7 @@ class ActuatorStepper:
         n, hs, (a, b, c, d) = plan
         valve_type, x_max, i_rated = self._valve
         target = _spool_target(valve_type, i, xs_cmd, x_max, i_rated)
-        status, p1, p2, xs, vs = advance_kernel(
+        status, p1, p2, xs, vs = self._loop(
             float(p1), float(p2), float(xs), float(vs), float(target),
             float(L), float(Ldot), n, hs, _GAMMA, float(x_max), self._servo,
             a, b, c, d, self._constants,
@@ -390,52 +388,6 @@ class ActuatorStepper:
         if status != STATUS_OK:
             raise ModelError(f"pressure integration failed (p1={p1}, p2={p2}); check the parameters")
         return p1, p2, xs, vs
-
-    def advance_reference(self, state: ActuatorState, inputs: ActuatorInputs, h: float) -> ActuatorState:
-        """`advance` in readable Python (the reference of the kernel and the no-numba fallback)."""
-        check_inputs(inputs)
-        if not (h > 0.0 and math.isfinite(h)):
-            raise ModelError(f"step size h must be > 0 (got {h!r})")
-        P = self.params
-        k = P.k
-        x_max = P.x_max
-        p_cav = P.p_cav
-        target = _spool_target(P.valve_type, inputs.i, inputs.xs_cmd, x_max, P.i_rated)
-        L, Ldot = inputs.L, inputs.Ldot
-        n = self.substeps(h)
-        hs = h / n
-        gh = _GAMMA * hs
-        p1, p2, xs, vs = state.p1, state.p2, state.xs, state.vs
-        spool = self.spool.advance
-        for j in range(n):
-            L0 = L + Ldot * (j * hs)
-            L1 = L0 + Ldot * hs
-            x0 = -x_max if xs < -x_max else (x_max if xs > x_max else xs)
-            xs, vs = spool(xs, vs, target, hs)
-            x1 = -x_max if xs < -x_max else (x_max if xs > x_max else xs)
-            f1, f2, j11, j12, j21, j22 = pressure_rates(p1, p2, x0, L0, Ldot, k, True)
-            # W = I - gamma hs J, solved by Cramer's rule
-            w11 = 1.0 - gh * j11
-            w12 = -gh * j12
-            w21 = -gh * j21
-            w22 = 1.0 - gh * j22
-            det = w11 * w22 - w12 * w21
-            a1 = (w22 * f1 - w12 * f2) / det
-            a2 = (w11 * f2 - w21 * f1) / det
-            g1, g2 = pressure_rates(p1 + hs * a1, p2 + hs * a2, x1, L1, Ldot, k)
-            g1 -= 2.0 * a1
-            g2 -= 2.0 * a2
-            b1 = (w22 * g1 - w12 * g2) / det
-            b2 = (w11 * g2 - w21 * g1) / det
-            p1 += hs * (1.5 * a1 + 0.5 * b1)
-            p2 += hs * (1.5 * a2 + 0.5 * b2)
-            if p1 < p_cav:
-                p1 = p_cav
-            if p2 < p_cav:
-                p2 = p_cav
-        if not (math.isfinite(p1) and math.isfinite(p2)):
-            raise ModelError(f"pressure integration failed (p1={p1}, p2={p2}); check the parameters")
-        return ActuatorState(p1, p2, xs, vs)
 
 
 __all__ = [

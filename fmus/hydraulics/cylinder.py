@@ -4,17 +4,22 @@ Pure scalar functions on plain floats (no numpy in the hot path: the co-simulati
 tens of microseconds). Chamber 2 is the cap side, chamber 1 the rod side; the limb length `L` spans
 `b2` (cap chamber empty) .. `b1 + b2` (rod chamber empty). Pressures are absolute (Pa).
 
-The pressure physics lives in ONE function, `pressure_rates`, used both by the FMU's internal
-integrator and by `fmus.hydraulics.actuator.derivatives` (the monolithic-ODE interface).
+The pressure physics lives in ONE function, `pressure_rates_and_jacobian` (`fmus.common.jit.jitable`:
+compiled into the FMU's integrator `fmus.hydraulics.kernel` where numba is present, plain Python
+otherwise), used by the integrator and, through the wrapper `pressure_rates`, by
+`fmus.hydraulics.actuator.derivatives` (the monolithic-ODE interface) and the linear analysis.
 
 The constants travel as one `PressureConstants` (built once by `ActuatorParams` as `params.k`): a
 NamedTuple, read by name (`k.ps`) where speed does not matter and unpacked in one statement in the
-hot path (`pressure_rates`), so no code reads a constant by its position.
+hot path (`pressure_rates_and_jacobian`, which also unpacks the same sixteen floats packed as an
+array for the compiled integrator), so no code reads a constant by its position.
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
+
+from fmus.common.jit import jitable
 
 
 class PressureConstants(NamedTuple):
@@ -47,14 +52,15 @@ def signed_sqrt(x: float, dp_reg: float) -> float:
     return x * (x * x + dp_reg * dp_reg) ** -0.25
 
 
-def chamber_volumes(L: float, k: PressureConstants) -> tuple[float, float]:
-    """(V1, V2) (m^3): rod-side and cap-side volumes including dead volumes; the one place they are
-    computed (the integrator, `ActuatorParams.volumes`, the linear analysis).
+@jitable
+def piston_volumes(
+    L: float, A1: float, A2: float, b1: float, b2: float, V01: float, V02: float
+) -> tuple[float, float]:
+    """(V1, V2) (m^3): rod-side and cap-side volumes including dead volumes at limb length L.
 
     The piston position is clipped to the stroke: beyond an end the piston rests on the stop (the
     stop deforms, see `end_stop_force`), so a chamber never shrinks below its dead volume.
     """
-    A1, A2, b1, b2, V01, V02 = k.A1, k.A2, k.b1, k.b2, k.V01, k.V02
     x = L - b2
     if x < 0.0:
         x = 0.0
@@ -63,46 +69,39 @@ def chamber_volumes(L: float, k: PressureConstants) -> tuple[float, float]:
     return A1 * (b1 - x) + V01, A2 * x + V02
 
 
+def chamber_volumes(L: float, k: PressureConstants) -> tuple[float, float]:
+    """`piston_volumes` on the constants `k`: the one place the volumes are computed (the
+    integrator, `ActuatorParams.volumes`, the linear analysis)."""
+    return piston_volumes(L, k.A1, k.A2, k.b1, k.b2, k.V01, k.V02)
+
+
+@jitable
+def land_drops(p1: float, p2: float, x_open: float, ps: float, pr: float) -> tuple[float, float]:
+    """(da, db) (Pa): pressure drops over the metering lands feeding chamber 2 and draining chamber 1
+    for the opening `x_open` (positive: supply -> 2 and 1 -> return; negative: 2 -> return, supply -> 1)."""
+    if x_open >= 0.0:
+        return ps - p2, p1 - pr
+    return p2 - pr, ps - p1
+
+
 def valve_flows(p1: float, p2: float, x_open: float, k: PressureConstants) -> tuple[float, float]:
     """(Q1, Q2) (m^3/s): Q2 net flow from the valve into chamber 2, Q1 net flow out of chamber 1
     into the valve, for the opening `x_open` (m, positive: supply -> 2 and 1 -> return), (b2)-(b9)."""
-    ps, pr, Ks, d2 = k.ps, k.pr, k.Ks, k.dp_reg2
-    if x_open >= 0.0:
-        da, db = ps - p2, p1 - pr
-    else:
-        da, db = p2 - pr, ps - p1
+    Ks, d2 = k.Ks, k.dp_reg2
+    da, db = land_drops(p1, p2, x_open, k.ps, k.pr)
     return Ks * x_open * db * (db * db + d2) ** -0.25, Ks * x_open * da * (da * da + d2) ** -0.25
 
 
-def pressure_rates(
-    p1: float, p2: float, x_open: float, L: float, Ldot: float, k: PressureConstants, jacobian: bool = False
-) -> tuple[float, ...]:
-    """Chamber pressure rates from the volume balances (b6)-(b9), with cavitation.
-
-    Returns (dp1/dt, dp2/dt) in Pa/s, and with `jacobian=True` also the analytic partial
-    derivatives (d dp1/dp1, d dp1/dp2, d dp2/dp1, d dp2/dp2) in 1/s.
-
-        V2/beta2 dp2/dt =  Q2 + K1 (p1 - p2) - A2 v - Qrelief(p2)
-        V1/beta1 dp1/dt = -Q1 - K1 (p1 - p2) + A1 v - Qrelief(p1)   (v: piston rate on the chambers)
-
-    Above supply: a chamber squeezed by the load above ps drives reverse flow back into the supply
-    line through a valve land open to it (the regularised root is odd); above p_relief each chamber's
-    port relief valve (anti-shock valve) dumps Qrelief = K_relief (p - p_relief) to return, so a
-    trapped chamber cannot reach unphysical pressures.
-
-    Cavitation: while a chamber is drained (right-hand side < 0), its effective bulk modulus falls
-    linearly from beta at p_cav + dp_cav to 0 at p_cav (air release, then vapour), so the pressure
-    approaches p_cav and never goes below it. The void volume is not tracked: inflow restores the
-    full bulk modulus at once.
-    """
+@jitable
+def pressure_rates_and_jacobian(p1, p2, x_open, L, Ldot, k, jacobian):  # noqa: ANN001, ANN201
+    """`pressure_rates` with a uniform result for compiled callers: always six values
+    (dp1, dp2, j11, j12, j21, j22), the Jacobian entries 0 when `jacobian` is False. `k` is a
+    `PressureConstants` or the same sixteen floats as an array (the compiled integrator's)."""
     A1, A2, b1, b2, V01, V02, beta, ps, pr, K1, Ks, d2, p_cav, dp_cav, p_rel, K_rel = k
-    V1, V2 = chamber_volumes(L, k)
+    V1, V2 = piston_volumes(L, A1, A2, b1, b2, V01, V02)
     x = L - b2
     v = Ldot if 0.0 < x < b1 else 0.0  # the piston rate the chambers see: 0 on a stop
-    if x_open >= 0.0:
-        da, db = ps - p2, p1 - pr
-    else:
-        da, db = p2 - pr, ps - p1
+    da, db = land_drops(p1, p2, x_open, ps, pr)
     ra = (da * da + d2) ** -0.25
     rb = (db * db + d2) ** -0.25
     Q2 = Ks * x_open * da * ra
@@ -125,7 +124,7 @@ def pressure_rates(
     dp2 = c2 * s2 * n2
     dp1 = c1 * s1 * n1
     if not jacobian:
-        return dp1, dp2
+        return dp1, dp2, 0.0, 0.0, 0.0, 0.0
     # d g(d)/d d of the regularised root g = d (d^2 + r^2)^-1/4
     ax = Ks * abs(x_open)
     ga = ra * (1.0 - 0.5 * da * da / (da * da + d2))
@@ -139,6 +138,34 @@ def pressure_rates(
     if cav1 and p1 > p_cav:
         j11 += c1 * n1 / dp_cav
     return dp1, dp2, j11, j12, j21, j22
+
+
+def pressure_rates(
+    p1: float, p2: float, x_open: float, L: float, Ldot: float, k: PressureConstants, jacobian: bool = False
+) -> tuple[float, ...]:
+    """Chamber pressure rates from the volume balances (b6)-(b9), with cavitation.
+
+    Returns (dp1/dt, dp2/dt) in Pa/s, and with `jacobian=True` also the analytic partial
+    derivatives (d dp1/dp1, d dp1/dp2, d dp2/dp1, d dp2/dp2) in 1/s.
+
+        V2/beta2 dp2/dt =  Q2 + K1 (p1 - p2) - A2 v - Qrelief(p2)
+        V1/beta1 dp1/dt = -Q1 - K1 (p1 - p2) + A1 v - Qrelief(p1)   (v: piston rate on the chambers)
+
+    Above supply: a chamber squeezed by the load above ps drives reverse flow back into the supply
+    line through a valve land open to it (the regularised root is odd); above p_relief each chamber's
+    port relief valve (anti-shock valve) dumps Qrelief = K_relief (p - p_relief) to return, so a
+    trapped chamber cannot reach unphysical pressures.
+
+    Cavitation: while a chamber is drained (right-hand side < 0), its effective bulk modulus falls
+    linearly from beta at p_cav + dp_cav to 0 at p_cav (air release, then vapour), so the pressure
+    approaches p_cav and never goes below it. The void volume is not tracked: inflow restores the
+    full bulk modulus at once.
+
+    The equations are `pressure_rates_and_jacobian` (the one source, also compiled into the
+    integrator).
+    """
+    rates = pressure_rates_and_jacobian(p1, p2, x_open, L, Ldot, k, jacobian)
+    return rates if jacobian else rates[:2]
 
 
 def hydraulic_force(p1: float, p2: float, A1: float, A2: float) -> float:

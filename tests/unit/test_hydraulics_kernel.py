@@ -1,12 +1,20 @@
-"""The compiled actuator step (`fmus.hydraulics.kernel.advance_kernel`) against the readable Python
-loop `ActuatorStepper.advance_reference` (which uses `cylinder.pressure_rates` and
-`valves.SpoolTransition`) over random states and inputs covering both valves, sub-stepping, the end
-stops, cavitation and the relief valves, to rounding; and the same ModelError on failure."""
+"""The actuator's sub-step loop (`fmus.hydraulics.kernel.advance_kernel`, the one integrator of
+`ActuatorStepper.advance`): compiled where numba is present, and the same source run as plain
+Python (the path without numba) to rounding, over random states and inputs covering both valves,
+sub-stepping, the end stops, cavitation and the relief valves; the same ModelError on failure.
+
+The physics of the loop and of `cylinder.pressure_rates_and_jacobian` (its one source of the pressure
+equations) is checked against analytic cases and finite differences in test_hydraulics_model.py."""
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +33,8 @@ from fmus.hydraulics.cylinder import PressureConstants
 
 P = ActuatorParams()
 REL = 1e-12
+REPO = Path(__file__).resolve().parents[2]
+needs_numba = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")
 
 
 def random_case(rng: np.random.Generator) -> tuple[ActuatorState, ActuatorInputs]:
@@ -42,6 +52,12 @@ def random_case(rng: np.random.Generator) -> tuple[ActuatorState, ActuatorInputs
     )
 
 
+def python_step(stepper: ActuatorStepper, state: ActuatorState, inputs: ActuatorInputs,
+                h: float) -> ActuatorState:
+    """`stepper.advance` with the sub-step loop run as plain Python (the path without numba)."""
+    return ActuatorStepper(stepper.params, compiled=False).advance(state, inputs, h)
+
+
 def test_kernel_is_compiled_when_numba_is_available() -> None:
     stepper = ActuatorStepper(P)
     assert stepper.compiled == kernel.AVAILABLE
@@ -57,53 +73,74 @@ def test_packed_constants_follow_the_named_fields() -> None:
         assert packed[index] == getattr(P.k, name)
 
 
+@needs_numba
 @pytest.mark.parametrize("valve_type", [SERVO, PROPORTIONAL])
 @pytest.mark.parametrize("h", [1e-4, 1e-3, 2.5e-3])
-def test_compiled_step_equals_reference_step(valve_type: int, h: float) -> None:
+def test_compiled_step_equals_the_plain_python_step(valve_type: int, h: float) -> None:
     rng = np.random.default_rng(1000 * valve_type + round(h * 1e5))
     stepper = ActuatorStepper(replace(P, valve_type=valve_type))
-    worst = 0.0
+    moved = 0.0
     for _ in range(300):
         state, inputs = random_case(rng)
         a = stepper.advance(state, inputs, h)
-        b = stepper.advance_reference(state, inputs, h)
+        b = python_step(stepper, state, inputs, h)
         assert abs(a.p1 - b.p1) <= REL * max(abs(b.p1), 1.0)
         assert abs(a.p2 - b.p2) <= REL * max(abs(b.p2), 1.0)
         assert abs(a.xs - b.xs) <= 1e-15 * P.x_max
         assert abs(a.vs - b.vs) <= REL * max(abs(b.vs), 1e-3)
-        worst = max(worst, abs(a.p1 - b.p1), abs(a.p2 - b.p2))
-    # the cases did move the pressures (a kernel returning its input would fail above)
-    assert worst < 1.0
+        moved = max(moved, abs(a.p1 - state.p1), abs(a.p2 - state.p2))
+    assert moved > 1e5  # the cases did move the pressures
 
 
-@pytest.mark.parametrize("valve_type", [SERVO, PROPORTIONAL])
-def test_trajectories_agree_over_many_steps(valve_type: int) -> None:
-    """500 chained steps with a moving limb: the compiled and Python paths stay together."""
-    params = replace(P, valve_type=valve_type)
-    stepper = ActuatorStepper(params)
-    a = b = ActuatorState(12.7e6, 8.6e6)
-    h = 1e-3
-    for k in range(500):
-        t = k * h
-        inputs = ActuatorInputs(
-            i=0.01 * math.sin(30 * t), xs_cmd=3e-4 * math.sin(30 * t),
-            L=1.4 + 0.3 * math.sin(4 * t), Ldot=1.2 * math.cos(4 * t),
-        )
-        a = stepper.advance(a, inputs, h)
-        b = stepper.advance_reference(b, inputs, h)
-    assert a.p1 != 12.7e6 and a.p2 != 8.6e6
-    assert abs(a.p1 - b.p1) <= 1e-9 * abs(b.p1)
-    assert abs(a.p2 - b.p2) <= 1e-9 * abs(b.p2)
-    assert abs(a.xs - b.xs) <= 1e-12 * P.x_max
+_NO_NUMBA_RUN = """
+import json, math
+from fmus.hydraulics import kernel
+from fmus.hydraulics.actuator import ActuatorInputs, ActuatorParams, ActuatorState, ActuatorStepper
+stepper = ActuatorStepper(ActuatorParams())
+s = ActuatorState(12.7e6, 8.6e6)
+for k in range(200):
+    t = k * 1e-3
+    s = stepper.advance(s, ActuatorInputs(i=0.01 * math.sin(30 * t), L=1.4 + 0.3 * math.sin(4 * t),
+                                          Ldot=1.2 * math.cos(4 * t)), 1e-3)
+print(json.dumps({"compiled": stepper.compiled, "numba": kernel.AVAILABLE,
+                  "dispatcher": hasattr(kernel.advance_kernel, "signatures"),
+                  "state": [s.p1, s.p2, s.xs, s.vs]}))
+"""
 
 
-@pytest.mark.parametrize("method", ["advance", "advance_reference"])
-def test_non_finite_pressure_raises_the_same_model_error(method: str) -> None:
+def _run_trajectory(env: dict[str, str]) -> dict:
+    done = subprocess.run([sys.executable, "-c", _NO_NUMBA_RUN], cwd=REPO, env=env, capture_output=True,
+                          text=True, timeout=300, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_without_numba_the_same_source_runs_as_plain_python() -> None:
+    """STEWART_NO_NUMBA=1 in a fresh interpreter: no dispatcher, and 200 chained steps of a moving
+    limb end where the compiled path (or the plain one in this process) ends, to rounding."""
+    env = {**os.environ, "STEWART_NO_NUMBA": "1"}
+    plain = _run_trajectory(env)
+    assert plain["compiled"] is False and plain["numba"] is False and plain["dispatcher"] is False
+    here = _run_trajectory({k: v for k, v in os.environ.items() if k != "STEWART_NO_NUMBA"})
+    assert here["compiled"] == kernel.AVAILABLE
+    p1, p2, xs, _ = plain["state"]
+    assert p1 != 12.7e6 and p2 != 8.6e6
+    for a, b, scale in zip(here["state"], plain["state"], (p1, p2, P.x_max, 1.0), strict=True):
+        assert abs(a - b) <= 1e-9 * abs(scale)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_non_finite_pressure_raises_the_model_error(compiled: bool) -> None:
+    if compiled and not kernel.AVAILABLE:
+        pytest.skip("numba is not installed")
     stepper = ActuatorStepper(P)
+
+    def step(state: ActuatorState, inputs: ActuatorInputs, h: float) -> ActuatorState:
+        return stepper.advance(state, inputs, h) if compiled else python_step(stepper, state, inputs, h)
+
     failed = r"^pressure integration failed \(p1=nan, p2=.*check the parameters$"
     with pytest.raises(ModelError, match=failed):
-        getattr(stepper, method)(ActuatorState(math.nan, 1e7), ActuatorInputs(), 1e-3)
+        step(ActuatorState(math.nan, 1e7), ActuatorInputs(), 1e-3)
     with pytest.raises(ModelError, match=r"^input Ldot is not finite"):
-        getattr(stepper, method)(ActuatorState(1e7, 1e7), ActuatorInputs(Ldot=math.inf), 1e-3)
+        step(ActuatorState(1e7, 1e7), ActuatorInputs(Ldot=math.inf), 1e-3)
     with pytest.raises(ModelError, match=r"^step size h must be > 0"):
-        getattr(stepper, method)(ActuatorState(1e7, 1e7), ActuatorInputs(), 0.0)
+        step(ActuatorState(1e7, 1e7), ActuatorInputs(), 0.0)
