@@ -14,29 +14,26 @@ from functools import cached_property
 
 import numpy as np
 
+from fmus.common import limb_kernel
 from fmus.common.errors import ModelError
+from fmus.common.limb_kernel import KinematicsError
 from fmus.common.parameters import REFERENCE, JointLayout
+
+__all__ = [
+    "EULER_SINGULARITY_COS", "Geometry", "KinematicsError", "LimbKinematics", "euler_rates_from_omega",
+    "forward_kinematics", "inverse_kinematics", "jacobian_H", "jacobian_from_limbs", "limb_rates",
+    "omega_from_euler_rates", "rotation_matrix",
+]
 
 #: Below this |cos(beta)| the Euler-angle rates are singular (beta = +-90 deg).
 EULER_SINGULARITY_COS = 1e-6
 
 
-class KinematicsError(ModelError):
-    """Forward kinematics did not converge, or a pose is singular."""
-
-
 def rotation_matrix(alpha: float, beta: float, gamma: float) -> np.ndarray:
-    """R_base_top = Rz(gamma) @ Ry(beta) @ Rx(alpha), Appendix A's matrix."""
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    cb, sb = np.cos(beta), np.sin(beta)
-    cg, sg = np.cos(gamma), np.sin(gamma)
-    return np.array(
-        [
-            [cg * cb, -sg * ca + cg * sb * sa, sg * sa + cg * sb * ca],
-            [sg * cb, cg * ca + sg * sb * sa, -cg * sa + sg * sb * ca],
-            [-sb, cb * sa, cb * ca],
-        ]
-    )
+    """R_base_top = Rz(gamma) @ Ry(beta) @ Rx(alpha), Appendix A's matrix (`limb_kernel.rotation`)."""
+    R = np.empty((3, 3))
+    limb_kernel.rotation(float(alpha), float(beta), float(gamma), R)
+    return R
 
 
 def _euler_rate_matrix(euler: np.ndarray) -> np.ndarray:
@@ -128,32 +125,41 @@ class LimbKinematics:
 
 
 def inverse_kinematics(geometry: Geometry, pose: np.ndarray) -> LimbKinematics:
-    """Limb vectors, lengths and unit vectors at a pose (Appendix A: s_i = R q_i + r, l_i = s_i - p_i)."""
-    pose = np.asarray(pose, dtype=float)
-    R = rotation_matrix(pose[3], pose[4], pose[5])
-    r = geometry.q_top_joint @ R.T
-    s = r + pose[:3]
-    limb = s - geometry.p_base_joint
-    length = np.sqrt(np.einsum("ij,ij->i", limb, limb))
-    if np.any(length < 1e-9):
-        i = int(np.argmin(length))
+    """Limb vectors, lengths and unit vectors at a pose (Appendix A: s_i = R q_i + r, l_i = s_i - p_i),
+    by `limb_kernel.limbs`. KinematicsError for a non-finite pose or a zero-length limb."""
+    pose = np.ascontiguousarray(pose, dtype=float)
+    p, q = geometry.limb_layout
+    R, rho, u, L = np.empty((3, 3)), np.empty((3, 6)), np.empty((3, 6)), np.empty(6)
+    status = limb_kernel.limb_vectors(pose, p, q, limb_kernel.ZERO_LENGTH, 0.0, R, rho, u, L)
+    if status == limb_kernel.LIMB_TOO_SHORT:
+        R = rotation_matrix(*pose[3:])
+        gaps = np.linalg.norm(geometry.q_top_joint @ R.T + pose[:3] - geometry.p_base_joint, axis=1)
+        i = int(np.argmin(gaps))
         raise KinematicsError(f"limb {i + 1} has zero length: top and base joints coincide")
-    return LimbKinematics(R, r, s, limb, length, limb / length[:, None])
+    if status != limb_kernel.OK:
+        limb_kernel.raise_status(status, pose)
+    r = rho.T
+    return LimbKinematics(R, r, r + pose[:3], (r - geometry.p_base_joint) + pose[:3], L, u.T)
 
 
 def jacobian_from_limbs(kin: LimbKinematics) -> np.ndarray:
-    """H (6x6) from inverse-kinematics results: column i = [u_i; r_i x u_i]."""
-    return np.vstack([kin.unit.T, np.cross(kin.r_top_joint, kin.unit).T])
+    """H (6x6) from inverse-kinematics results: column i = [u_i; r_i x u_i] (`limb_kernel.jacobian`)."""
+    H = np.empty((6, 6))
+    limb_kernel.jacobian(kin.r_top_joint.T, kin.unit.T, H)
+    return H
 
 
 def jacobian_H(geometry: Geometry, pose: np.ndarray) -> np.ndarray:
     """H at a pose: Ldot = H^T [v; omega], wrench [f; m] = H F (eqs. 1-2)."""
-    return jacobian_from_limbs(inverse_kinematics(geometry, pose))
+    return limb_kernel.LimbKernel(geometry).jacobian(pose)
 
 
 def limb_rates(geometry: Geometry, pose: np.ndarray, twist: np.ndarray) -> np.ndarray:
-    """Ldot = H^T twist."""
-    return jacobian_H(geometry, pose).T @ np.asarray(twist, dtype=float)
+    """Ldot = H^T twist (`limb_kernel.rates`)."""
+    kin = inverse_kinematics(geometry, pose)
+    Ldot = np.empty(6)
+    limb_kernel.rates(np.asarray(twist, dtype=float), kin.r_top_joint.T, kin.unit.T, Ldot)
+    return Ldot
 
 
 def forward_kinematics(

@@ -1,15 +1,19 @@
-"""The one compiled limb-kinematics kernel (numba), used by the platform model and both controllers.
+"""The limb kinematics, written once: rotation, limb vectors, Jacobian columns and limb rates.
 
-Same quantities as the readable numpy reference `fmus.common.kinematics` (`inverse_kinematics`,
-`jacobian_from_limbs`, `limb_rates`), written as scalar loops over the six limbs because numpy's
-fixed per-call cost dominates on 6-element arrays; they agree to rounding (tests/unit/
-test_kernels_limbs.py). Joint coordinates travel as two flat component-major vectors
+Scalar loops over the six limbs (numpy's fixed per-call cost dominates on 6-element arrays), marked
+`fmus.common.jit.jitable`: the platform model, both controllers and the environment compile them into
+their kernels where numba is present, and `fmus.common.kinematics` (the numpy-facing API) calls them
+through the compiled entry points below (`limb_vectors`, `lengths_and_rates`,
+`lengths_and_jacobian`); without numba the same functions run as plain Python.
+
+Conventions (docs/CONVENTIONS.md): pose = [x, y, z, alpha, beta, gamma], R_base_top = Rz(gamma)
+Ry(beta) Rx(alpha) (Appendix A), rho_i = R q_i, limb l_i = rho_i - p_i + x, H column i =
+[u_i; rho_i x u_i], Ldot = H^T twist. Joint coordinates travel as two flat component-major vectors
 ``p = p_base_joint.T.ravel()``, ``q = q_top_joint.T.ravel()`` (18,) (`Geometry.limb_layout`), so
 ``p[6 k + i]`` is component k of base joint i.
 
-Kernels never raise: they return a status code (`OK` or one of the failure codes) and the Python
-callers raise the usual error. Without numba (`fmus.common.jit.AVAILABLE` False) `LimbKernel`
-computes with the numpy reference instead.
+The functions never raise: they return a status code (`OK` or one of the failure codes) and the
+Python callers raise the usual error (`raise_status`).
 """
 
 from __future__ import annotations
@@ -18,31 +22,28 @@ import math
 
 import numpy as np
 
-from fmus.common.jit import AVAILABLE, stable_cache_jit
-from fmus.common.kinematics import Geometry, KinematicsError, inverse_kinematics, jacobian_from_limbs
+from fmus.common.errors import ModelError
+from fmus.common.jit import AVAILABLE, jitable, stable_cache_jit
 
 OK = 0
 POSE_NOT_FINITE = 1
 EULER_SINGULAR = 2
 LIMB_TOO_SHORT = 3
 
-#: Below this limb length (m) the controllers' kinematics refuse a pose (as `inverse_kinematics`).
+#: Below this limb length (m) the kinematics refuse a pose (the limb direction is undefined).
 ZERO_LENGTH = 1e-9
 
 
-@stable_cache_jit
-def limbs(pose, p, q, min_length, min_cos, R, rho, u, L):  # pragma: no cover - compiled
-    """R_base_top (3,3), rho = R q_i (3,6), unit limb vectors u (3,6) and lengths L (6,) at `pose`;
-    status code (POSE_NOT_FINITE, EULER_SINGULAR when |cos beta| < min_cos, LIMB_TOO_SHORT when a
-    length is below min_length)."""
-    x0, x1, x2, alpha, beta, gamma = pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]
-    if not math.isfinite(x0 + x1 + x2 + alpha + beta + gamma):
-        return POSE_NOT_FINITE
+class KinematicsError(ModelError):
+    """Forward kinematics did not converge, or a pose is singular."""
+
+
+@jitable
+def rotation(alpha, beta, gamma, R):  # noqa: ANN001, ANN201
+    """R_base_top = Rz(gamma) Ry(beta) Rx(alpha) (Appendix A's matrix) into R (3, 3)."""
     ca, sa = math.cos(alpha), math.sin(alpha)
     cb, sb = math.cos(beta), math.sin(beta)
     cg, sg = math.cos(gamma), math.sin(gamma)
-    if abs(cb) < min_cos:
-        return EULER_SINGULAR
     R[0, 0] = cg * cb
     R[0, 1] = -sg * ca + cg * sb * sa
     R[0, 2] = sg * sa + cg * sb * ca
@@ -52,6 +53,19 @@ def limbs(pose, p, q, min_length, min_cos, R, rho, u, L):  # pragma: no cover - 
     R[2, 0] = -sb
     R[2, 1] = cb * sa
     R[2, 2] = cb * ca
+
+
+@jitable
+def limbs(pose, p, q, min_length, min_cos, R, rho, u, L):  # noqa: ANN001, ANN201
+    """R_base_top (3,3), rho = R q_i (3,6), unit limb vectors u (3,6) and lengths L (6,) at `pose`;
+    status code (POSE_NOT_FINITE, EULER_SINGULAR when |cos beta| < min_cos, LIMB_TOO_SHORT when a
+    length is below min_length)."""
+    x0, x1, x2, alpha, beta, gamma = pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]
+    if not math.isfinite(x0 + x1 + x2 + alpha + beta + gamma):
+        return POSE_NOT_FINITE
+    if abs(math.cos(beta)) < min_cos:
+        return EULER_SINGULAR
+    rotation(alpha, beta, gamma, R)
     for i in range(6):
         q0, q1, q2 = q[i], q[6 + i], q[12 + i]
         r0 = R[0, 0] * q0 + R[0, 1] * q1 + R[0, 2] * q2
@@ -69,8 +83,8 @@ def limbs(pose, p, q, min_length, min_cos, R, rho, u, L):  # pragma: no cover - 
     return OK
 
 
-@stable_cache_jit
-def jacobian(rho, u, H):  # pragma: no cover - compiled
+@jitable
+def jacobian(rho, u, H):  # noqa: ANN001, ANN201
     """H (6,6) from rho and u: column i = [u_i; rho_i x u_i]."""
     for i in range(6):
         r0, r1, r2 = rho[0, i], rho[1, i], rho[2, i]
@@ -83,8 +97,8 @@ def jacobian(rho, u, H):  # pragma: no cover - compiled
         H[5, i] = r0 * u1 - r1 * u0
 
 
-@stable_cache_jit
-def rates(twist, rho, u, Ldot):  # pragma: no cover - compiled
+@jitable
+def rates(twist, rho, u, Ldot):  # noqa: ANN001, ANN201
     """Ldot (6,) = H^T twist = u_i . (v + omega x rho_i), twist = [v; omega] (6,)."""
     v0, v1, v2, w0, w1, w2 = twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]
     for i in range(6):
@@ -95,8 +109,12 @@ def rates(twist, rho, u, Ldot):  # pragma: no cover - compiled
         Ldot[i] = u[0, i] * s0 + u[1, i] * s1 + u[2, i] * s2
 
 
+#: `limbs` as a compiled entry point for Python callers (`kinematics.inverse_kinematics`)
+limb_vectors = stable_cache_jit(limbs)
+
+
 @stable_cache_jit
-def lengths_and_rates(y, p, q, min_length, min_cos, out):  # pragma: no cover - compiled
+def lengths_and_rates(y, p, q, min_length, min_cos, out):  # noqa: ANN001, ANN201
     """L (6,) into out[:6] and Ldot = H^T twist into out[6:12] for y = [pose; twist]; status code."""
     R = np.empty((3, 3))
     rho = np.empty((3, 6))
@@ -114,7 +132,7 @@ def lengths_and_rates(y, p, q, min_length, min_cos, out):  # pragma: no cover - 
 
 
 @stable_cache_jit
-def lengths_and_jacobian(pose, p, q, min_length, L, H):  # pragma: no cover - compiled
+def lengths_and_jacobian(pose, p, q, min_length, L, H):  # noqa: ANN001, ANN201
     """L (6,) and H (6,6) at `pose`; status code."""
     R = np.empty((3, 3))
     rho = np.empty((3, 6))
@@ -126,20 +144,17 @@ def lengths_and_jacobian(pose, p, q, min_length, L, H):  # pragma: no cover - co
 
 
 class LimbKernel:
-    """The limb kernel for one geometry (its flat joint layout), with the numpy reference as the
-    fallback when numba is unavailable. Law objects own one each."""
+    """The limb kinematics for one geometry (anything with a `limb_layout`: `kinematics.Geometry`),
+    with its flat joint layout. Law objects own one each."""
 
-    def __init__(self, geometry: Geometry) -> None:
+    def __init__(self, geometry: object) -> None:
         self.geometry = geometry
-        self.p, self.q = geometry.limb_layout
+        self.p, self.q = geometry.limb_layout  # type: ignore[attr-defined]
         self.compiled = AVAILABLE
 
     def lengths_and_jacobian(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """L (6,) and H (6, 6) at `pose` (KinematicsError for a zero-length limb or a bad pose)."""
         pose = np.asarray(pose, dtype=float)
-        if not self.compiled:
-            kin = inverse_kinematics(self.geometry, pose)
-            return kin.length, jacobian_from_limbs(kin)
         L = np.empty(6)
         H = np.empty((6, 6))
         status = lengths_and_jacobian(pose, self.p, self.q, ZERO_LENGTH, L, H)

@@ -15,6 +15,7 @@ import numpy as np
 
 from fmus.common.errors import ModelError
 from fmus.common.jit import stable_cache_jit
+from fmus.common.limb_kernel import rotation
 from fmus.environment.contact import PlaneContact, Push
 
 # packed constants: layout of `pack`
@@ -40,16 +41,10 @@ def _outputs(P, t, pose, twist, out):  # pragma: no cover - compiled
     for k in range(6):
         if not (math.isfinite(pose[k]) and math.isfinite(twist[k])):
             return False
-    a, b, g = pose[3], pose[4], pose[5]
-    ca, sa = math.cos(a), math.sin(a)
-    cb, sb = math.cos(b), math.sin(b)
-    cg, sg = math.cos(g), math.sin(g)
-    # R_base_top = Rz(gamma) Ry(beta) Rx(alpha) (kinematics.rotation_matrix), r = R tool. The dot
-    # products go through np.dot (BLAS, as the reference's `@`), so the results are bit-identical.
+    # R_base_top (limb_kernel.rotation), r = R tool. The dot products go through np.dot (BLAS, as
+    # the reference's `@`), so the results are bit-identical.
     R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = cg * cb, -sg * ca + cg * sb * sa, sg * sa + cg * sb * ca
-    R[1, 0], R[1, 1], R[1, 2] = sg * cb, cg * ca + sg * sb * sa, -cg * sa + sg * sb * ca
-    R[2, 0], R[2, 1], R[2, 2] = -sb, cb * sa, cb * ca
+    rotation(pose[3], pose[4], pose[5], R)
     r = np.dot(R, P[_TOOL:_TOOL + 3])
     r0, r1, r2 = r[0], r[1], r[2]
     w0, w1, w2 = twist[3], twist[4], twist[5]

@@ -26,6 +26,7 @@ import numpy as np
 
 from fmus.common import limb_kernel
 from fmus.common.jit import AVAILABLE, default_cache_dir, stable_cache_jit  # noqa: F401 (re-exported)
+from fmus.common.linear6 import solve6
 
 if AVAILABLE:
     from fmus.common.jit import ContentCacheLocator  # noqa: F401 (re-exported)
@@ -36,7 +37,7 @@ OK = limb_kernel.OK
 POSE_NOT_FINITE = limb_kernel.POSE_NOT_FINITE
 EULER_SINGULAR = limb_kernel.EULER_SINGULAR
 LIMB_TOO_SHORT = limb_kernel.LIMB_TOO_SHORT
-NOT_POSITIVE_DEFINITE = 4
+SINGULAR_MASS_MATRIX = 4
 ACCELERATIONS_NOT_FINITE = 5
 STATE_NOT_FINITE = 6
 
@@ -45,7 +46,7 @@ STATUS_TEXT = {
     POSE_NOT_FINITE: "pose is not finite",
     EULER_SINGULAR: "Euler angles singular (|cos beta| below the threshold)",
     LIMB_TOO_SHORT: "a limb is shorter than MIN_LIMB_LENGTH",
-    NOT_POSITIVE_DEFINITE: "the 6x6 mass matrix is not positive definite (Cholesky pivot <= 0)",
+    SINGULAR_MASS_MATRIX: "the 6x6 mass matrix is singular (a zero pivot)",
     ACCELERATIONS_NOT_FINITE: "the accelerations are not finite",
     STATE_NOT_FINITE: "the state became non-finite",
 }
@@ -89,37 +90,6 @@ def _limbs(y, P, R, rho, u, L):  # pragma: no cover - compiled
     """R (3,3), rho = R q_i, u (unit limb vectors) as (3,6) and L (6,); status code."""
     return limb_kernel.limbs(y, P[_P_BASE:_Q_TOP], P[_Q_TOP:_J_TOP], P[_MIN_L], P[_EULER_COS],
                              R, rho, u, L)
-
-
-@stable_cache_jit
-def _solve_cholesky6(M, b, x):  # pragma: no cover - compiled
-    """x = M^-1 b for a symmetric positive definite 6x6 M (lower triangle used); status code."""
-    C = np.empty((6, 6))
-    for j in range(6):
-        s = M[j, j]
-        for k in range(j):
-            s -= C[j, k] * C[j, k]
-        if not s > 0.0:
-            return NOT_POSITIVE_DEFINITE
-        d = math.sqrt(s)
-        C[j, j] = d
-        for i in range(j + 1, 6):
-            t = M[i, j]
-            for k in range(j):
-                t -= C[i, k] * C[j, k]
-            C[i, j] = t / d
-    z = np.empty(6)
-    for i in range(6):
-        t = b[i]
-        for k in range(i):
-            t -= C[i, k] * z[k]
-        z[i] = t / C[i, i]
-    for i in range(5, -1, -1):
-        t = z[i]
-        for k in range(i + 1, 6):
-            t -= C[k, i] * x[k]
-        x[i] = t / C[i, i]
-    return OK
 
 
 @stable_cache_jit
@@ -238,6 +208,9 @@ def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
     M[5, 1] += a0
     M[3, 2] += a1
     M[4, 2] -= a0
+    for j in range(6):  # the upper triangle by symmetry
+        for k in range(j):
+            M[k, j] = M[j, k]
     b = np.empty(6)
     b[0] = -fs0 + wrench[0]
     b[1] = -fs1 + wrench[1]
@@ -246,9 +219,8 @@ def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
     b[4] = -(w2 * Jw0 - w0 * Jw2) - m1 - J_ua * t1 + wrench[4]
     b[5] = -(w0 * Jw1 - w1 * Jw0) - m2 - J_ua * t2 + wrench[5]
     acc = np.empty(6)
-    status = _solve_cholesky6(M, b, acc)
-    if status != OK:
-        return status
+    if not solve6(M, b, acc):
+        return SINGULAR_MASS_MATRIX
     for k in range(6):
         if not math.isfinite(acc[k]):
             return ACCELERATIONS_NOT_FINITE

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from fmus.common import linear6
 from fmus.common.errors import ModelError
 from fmus.common.kinematics import (
     Geometry,
@@ -16,7 +17,6 @@ from fmus.common.kinematics import (
     rotation_matrix,
 )
 from fmus.common.parameters import REFERENCE
-from fmus.controllers.force_controller import force_control as fc
 from fmus.controllers.force_controller.force_control import (
     ConditionLimits,
     ForceControlLaw,
@@ -117,16 +117,24 @@ def test_condition_number_equals_numpy_cond_over_random_matrices():
     assert condition_number(np.zeros((6, 6))) == math.inf
 
 
-def test_solve_pivots_and_equals_numpy():
+@pytest.mark.parametrize("solve", [linear6.solve6_entry, linear6.solve6], ids=["entry", "python"])
+def test_the_6x6_solver_pivots_and_equals_lapack(solve):
+    """`fmus.common.linear6.solve6` (compiled entry, and the plain Python source) against LAPACK, on
+    general and on symmetric positive definite matrices (the mass matrix)."""
     rng = np.random.default_rng(5)
     x = np.empty(6)
-    for _ in range(200):
+    for k in range(200):
         A = rng.normal(size=(6, 6))
-        A[0, 0] = 0.0  # needs a row swap
+        if k % 2:
+            A = A @ A.T + 0.1 * np.eye(6)
+        else:
+            A[0, 0] = 0.0  # needs a row swap
         b = rng.normal(size=6) * 1e3
-        assert fc._solve6(A, b, x)
+        A_before, b_before = A.copy(), b.copy()
+        assert solve(A, b, x)
+        assert np.array_equal(A, A_before) and np.array_equal(b, b_before)
         assert close(x, np.linalg.solve(A, b), 1e-11 * np.linalg.cond(A))
-    assert not fc._solve6(np.zeros((6, 6)), np.ones(6), x)
+    assert not solve(np.zeros((6, 6)), np.ones(6), x)
 
 
 # ------------------------------------------------------------------ whole laws

@@ -43,9 +43,10 @@ import numpy as np
 
 from fmus.common import limb_kernel
 from fmus.common.errors import ModelError
-from fmus.common.jit import AVAILABLE, stable_cache_jit
+from fmus.common.jit import stable_cache_jit
 from fmus.common.kinematics import Geometry, forward_kinematics
 from fmus.common.limb_kernel import LimbKernel
+from fmus.common.linear6 import solve6, solve6_entry
 from fmus.common.parameters import REFERENCE
 from fmus.common.vocabulary import POSE
 from fmus.controllers.force_controller.feedforward import EstimationWindow, GravityEstimator
@@ -85,25 +86,16 @@ def jacobian_at(geometry: Geometry, pose: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------- compiled pieces
 @stable_cache_jit
-def _rotation_rows(alpha, beta, gamma):  # pragma: no cover - compiled
-    """R_base_top = Rz(gamma) Ry(beta) Rx(alpha) row-major as nine floats (kinematics.rotation_matrix)."""
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    cb, sb = math.cos(beta), math.sin(beta)
-    cg, sg = math.cos(gamma), math.sin(gamma)
-    return (cg * cb, -sg * ca + cg * sb * sa, sg * sa + cg * sb * ca,
-            sg * cb, cg * ca + sg * sb * sa, -cg * sa + sg * sb * ca,
-            -sb, cb * sa, cb * ca)
-
-
-@stable_cache_jit
 def _rotvec(euler, euler_d, out):  # pragma: no cover - compiled
     """Rotation vector (log map, angle in [0, pi]) of R(euler) R(euler_d)^T into out[0:3]."""
-    a = _rotation_rows(euler[0], euler[1], euler[2])
-    d = _rotation_rows(euler_d[0], euler_d[1], euler_d[2])
+    a = np.empty((3, 3))
+    d = np.empty((3, 3))
+    limb_kernel.rotation(euler[0], euler[1], euler[2], a)
+    limb_kernel.rotation(euler_d[0], euler_d[1], euler_d[2], d)
     m = np.empty(9)
     for i in range(3):
         for j in range(3):
-            m[3 * i + j] = a[3 * i] * d[3 * j] + a[3 * i + 1] * d[3 * j + 1] + a[3 * i + 2] * d[3 * j + 2]
+            m[3 * i + j] = a[i, 0] * d[j, 0] + a[i, 1] * d[j, 1] + a[i, 2] * d[j, 2]
     m00, m01, m02, m10, m11, m12, m20, m21, m22 = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]
     trace = m00 + m11 + m22
     # Shepperd: the quaternion from its largest component, chosen as scipy does (first maximum of
@@ -179,51 +171,6 @@ def _condition(H):  # pragma: no cover - compiled
 
 
 @stable_cache_jit
-def _solve6(H, b, x):  # pragma: no cover - compiled
-    """x = H^-1 b (6x6, Gaussian elimination with partial pivoting); False when a pivot is zero."""
-    A = H.copy()
-    for k in range(6):
-        x[k] = b[k]
-    for k in range(6):
-        piv = k
-        amax = abs(A[k, k])
-        for i in range(k + 1, 6):
-            if abs(A[i, k]) > amax:
-                piv, amax = i, abs(A[i, k])
-        if not amax > 0.0:
-            return False
-        if piv != k:
-            for j in range(6):
-                A[k, j], A[piv, j] = A[piv, j], A[k, j]
-            x[k], x[piv] = x[piv], x[k]
-        for i in range(k + 1, 6):
-            f = A[i, k] / A[k, k]
-            for j in range(k + 1, 6):
-                A[i, j] -= f * A[k, j]
-            x[i] -= f * x[k]
-    for i in range(5, -1, -1):
-        t = x[i]
-        for j in range(i + 1, 6):
-            t -= A[i, j] * x[j]
-        x[i] = t / A[i, i]
-    return True
-
-
-if not AVAILABLE:  # plain Python: LAPACK beats the interpreted loops (same results to rounding)
-
-    def _condition(H: np.ndarray) -> float:
-        s = np.linalg.svd(H, compute_uv=False)
-        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
-
-    def _solve6(H: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
-        try:
-            x[:] = np.linalg.solve(H, b)
-        except np.linalg.LinAlgError:
-            return False
-        return True
-
-
-@stable_cache_jit
 def _all_finite(v):  # pragma: no cover - compiled
     """Every entry of the vector is finite."""
     total = 0.0
@@ -289,7 +236,7 @@ def _law(pose_d, twist_d, pose, twist, F_meas, w_ff, wrench_d, Ldot, G, out):  #
     if not cond <= G[_COND_MAX]:
         return ILL_CONDITIONED
     F = np.empty(6)
-    if not _solve6(H, w, F):
+    if not solve6(H, w, F):
         out[18] = math.inf
         return ILL_CONDITIONED
     kf, xs_max = G[_KF], G[_XS_MAX]
@@ -399,7 +346,7 @@ def limb_forces(H: np.ndarray, wrench: np.ndarray, limits: ConditionLimits) -> t
     H = np.ascontiguousarray(H, dtype=float)
     cond = condition_number(H)
     F = np.empty(6)
-    if not (cond <= limits.max and _solve6(H, np.asarray(wrench, dtype=float), F)):
+    if not (cond <= limits.max and solve6_entry(H, np.ascontiguousarray(wrench, dtype=float), F)):
         raise _ill_conditioned(cond, limits)
     return F, cond
 
