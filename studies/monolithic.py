@@ -130,7 +130,7 @@ class MonolithicModel:
         self.scheme = spec.scheme
         pv = spec.values[spec.platform]
         self.geometry = geometry_from_values(pv)
-        self.rigid = RigidBodyModel(self.geometry, rigid_body_parameters(pv), backend="numpy")
+        self.rigid = RigidBodyModel(self.geometry, rigid_body_parameters(pv))
         self.pose0 = initial_pose(pv)
         self.rigid.check_pose(self.pose0, what="initial pose (x0..gamma0)")
         self.actuators = [actuator_parameters(spec.values[a]) for a in spec.actuators]

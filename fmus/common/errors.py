@@ -8,3 +8,7 @@ class ModelError(ValueError):
     at error status and refuses the step (pythonfmu reports that as fmi2Discard); the pure models
     raise it directly to Python callers.
     """
+
+
+class KinematicsError(ModelError):
+    """Forward kinematics did not converge, or a pose is singular."""

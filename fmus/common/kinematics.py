@@ -11,12 +11,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from types import ModuleType
 
 import numpy as np
 
-from fmus.common import limb_kernel
-from fmus.common.errors import ModelError
-from fmus.common.limb_kernel import KinematicsError
+from fmus.common.errors import KinematicsError, ModelError
 from fmus.common.parameters import REFERENCE, JointLayout
 
 __all__ = [
@@ -25,6 +24,14 @@ __all__ = [
     "omega_from_euler_rates", "rotation_matrix",
 ]
 
+def _limbs() -> ModuleType:
+    """`fmus.common.limb_kernel`, the limb equations (imported on first use: it imports numba, which
+    a host that only reads the geometry's names need not pay for)."""
+    from fmus.common import limb_kernel
+
+    return limb_kernel
+
+
 #: Below this |cos(beta)| the Euler-angle rates are singular (beta = +-90 deg).
 EULER_SINGULARITY_COS = 1e-6
 
@@ -32,7 +39,7 @@ EULER_SINGULARITY_COS = 1e-6
 def rotation_matrix(alpha: float, beta: float, gamma: float) -> np.ndarray:
     """R_base_top = Rz(gamma) @ Ry(beta) @ Rx(alpha), Appendix A's matrix (`limb_kernel.rotation`)."""
     R = np.empty((3, 3))
-    limb_kernel.rotation(float(alpha), float(beta), float(gamma), R)
+    _limbs().rotation(float(alpha), float(beta), float(gamma), R)
     return R
 
 
@@ -127,6 +134,7 @@ class LimbKinematics:
 def inverse_kinematics(geometry: Geometry, pose: np.ndarray) -> LimbKinematics:
     """Limb vectors, lengths and unit vectors at a pose (Appendix A: s_i = R q_i + r, l_i = s_i - p_i),
     by `limb_kernel.limbs`. KinematicsError for a non-finite pose or a zero-length limb."""
+    limb_kernel = _limbs()
     pose = np.ascontiguousarray(pose, dtype=float)
     p, q = geometry.limb_layout
     R, rho, u, L = np.empty((3, 3)), np.empty((3, 6)), np.empty((3, 6)), np.empty(6)
@@ -145,20 +153,20 @@ def inverse_kinematics(geometry: Geometry, pose: np.ndarray) -> LimbKinematics:
 def jacobian_from_limbs(kin: LimbKinematics) -> np.ndarray:
     """H (6x6) from inverse-kinematics results: column i = [u_i; r_i x u_i] (`limb_kernel.jacobian`)."""
     H = np.empty((6, 6))
-    limb_kernel.jacobian(kin.r_top_joint.T, kin.unit.T, H)
+    _limbs().jacobian(kin.r_top_joint.T, kin.unit.T, H)
     return H
 
 
 def jacobian_H(geometry: Geometry, pose: np.ndarray) -> np.ndarray:
     """H at a pose: Ldot = H^T [v; omega], wrench [f; m] = H F (eqs. 1-2)."""
-    return limb_kernel.LimbKernel(geometry).jacobian(pose)
+    return _limbs().LimbKernel(geometry).jacobian(pose)
 
 
 def limb_rates(geometry: Geometry, pose: np.ndarray, twist: np.ndarray) -> np.ndarray:
     """Ldot = H^T twist (`limb_kernel.rates`)."""
     kin = inverse_kinematics(geometry, pose)
     Ldot = np.empty(6)
-    limb_kernel.rates(np.asarray(twist, dtype=float), kin.r_top_joint.T, kin.unit.T, Ldot)
+    _limbs().rates(np.asarray(twist, dtype=float), kin.r_top_joint.T, kin.unit.T, Ldot)
     return Ldot
 
 

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from fmus.common.errors import ModelError
+from fmus.common.errors import KinematicsError
 from fmus.common.jit import AVAILABLE, jitable, stable_cache_jit
 
 OK = 0
@@ -32,10 +32,6 @@ LIMB_TOO_SHORT = 3
 
 #: Below this limb length (m) the kinematics refuse a pose (the limb direction is undefined).
 ZERO_LENGTH = 1e-9
-
-
-class KinematicsError(ModelError):
-    """Forward kinematics did not converge, or a pose is singular."""
 
 
 @jitable
@@ -113,8 +109,8 @@ def rates(twist, rho, u, Ldot):  # noqa: ANN001, ANN201
 limb_vectors = stable_cache_jit(limbs)
 
 
-@stable_cache_jit
-def lengths_and_rates(y, p, q, min_length, min_cos, out):  # noqa: ANN001, ANN201
+@jitable
+def limb_lengths_and_rates(y, p, q, min_length, min_cos, out):  # noqa: ANN001, ANN201
     """L (6,) into out[:6] and Ldot = H^T twist into out[6:12] for y = [pose; twist]; status code."""
     R = np.empty((3, 3))
     rho = np.empty((3, 6))
@@ -131,8 +127,8 @@ def lengths_and_rates(y, p, q, min_length, min_cos, out):  # noqa: ANN001, ANN20
     return OK
 
 
-@stable_cache_jit
-def lengths_and_jacobian(pose, p, q, min_length, L, H):  # noqa: ANN001, ANN201
+@jitable
+def limb_lengths_and_jacobian(pose, p, q, min_length, L, H):  # noqa: ANN001, ANN201
     """L (6,) and H (6,6) at `pose`; status code."""
     R = np.empty((3, 3))
     rho = np.empty((3, 6))
@@ -141,6 +137,11 @@ def lengths_and_jacobian(pose, p, q, min_length, L, H):  # noqa: ANN001, ANN201
     if status == OK:
         jacobian(rho, u, H)
     return status
+
+
+#: compiled entry points for Python callers
+lengths_and_rates = stable_cache_jit(limb_lengths_and_rates)
+lengths_and_jacobian = stable_cache_jit(limb_lengths_and_jacobian)
 
 
 class LimbKernel:

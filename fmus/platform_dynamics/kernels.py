@@ -1,31 +1,30 @@
-"""numba kernels of the compact rigid-body model: right-hand side and a whole RK4 sub-step loop.
+"""The compact rigid-body model's equations, written once: assembly, right-hand side, RK4 loop.
 
-The readable reference is `fmus.platform_dynamics.rigid_body.RigidBodyModel` (numpy); these kernels
-evaluate the SAME equations with scalar loops over the six limbs, an explicit 6x6 assembly and a
-hand-written Cholesky solve (the mass matrix is symmetric positive definite), because numpy's fixed
-per-call cost dominates on 6-element arrays. They agree with the reference to rounding
-(tests/unit/test_kernels_platform.py).
+Scalar loops over the six limbs, an explicit 6x6 assembly (the mass matrix is symmetric positive
+definite) and the 6x6 solve of `fmus.common.linear6`, because numpy's fixed per-call cost dominates
+on 6-element arrays. The functions are `fmus.common.jit.jitable`; `COMPILED` holds their numba entry
+points (`rhs`, `advance`, `limb_lengths_and_rates`, `assemble_entry`), `PLAIN` the same functions
+as plain Python (numba missing, STEWART_NO_NUMBA=1, or `RigidBodyModel(..., backend="python")`).
+The equations are derived in `fmus.platform_dynamics.rigid_body` and checked against the 13-body
+Newton-Euler formulation (tests/unit/test_newton_euler.py).
 
-Kernels never raise: they return a status code (`OK`, or one of the failure codes below) and the
-caller (`RigidBodyModel.advance`) re-runs the numpy reference from the same start state, which then
-raises the usual `ModelError` with the usual message (or, for a non-positive Cholesky pivot of a
-matrix numpy can still solve, returns numpy's answer).
+Kernels never raise: they return a status code (`OK`, or one of the failure codes below) and
+`RigidBodyModel` raises the ModelError.
 
-numba is optional: `AVAILABLE` is False when it cannot be imported or when the environment variable
-``STEWART_NO_NUMBA=1`` is set; the functions are then plain (slow) Python and the model uses numpy.
-
-The limb kinematics (R, rho, u, L, limb rates) are the shared kernel `fmus.common.limb_kernel`;
-numba, its availability and the content-keyed compilation cache come from `fmus.common.jit`.
+The limb kinematics (R, rho, u, L, limb rates) are `fmus.common.limb_kernel`; numba, its
+availability and the content-keyed compilation cache come from `fmus.common.jit`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
 from fmus.common import limb_kernel
-from fmus.common.jit import AVAILABLE, default_cache_dir, stable_cache_jit  # noqa: F401 (re-exported)
+from fmus.common.jit import AVAILABLE, default_cache_dir, jitable, stable_cache_jit  # noqa: F401 (re-exported)
 from fmus.common.linear6 import solve6
 
 if AVAILABLE:
@@ -85,17 +84,17 @@ def pack_model(
 
 
 # ---------------------------------------------------------------- kernels
-@stable_cache_jit
-def _limbs(y, P, R, rho, u, L):  # pragma: no cover - compiled
+@jitable
+def _limbs(y, P, R, rho, u, L):  # noqa: ANN001, ANN202
     """R (3,3), rho = R q_i, u (unit limb vectors) as (3,6) and L (6,); status code."""
     return limb_kernel.limbs(y, P[_P_BASE:_Q_TOP], P[_Q_TOP:_J_TOP], P[_MIN_L], P[_EULER_COS],
                              R, rho, u, L)
 
 
-@stable_cache_jit
-def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
-    """dy/dt (12,) of y = [pose; twist] into `out` (RigidBodyModel.ode_rhs) under the actuator
-    forces (6,) and the external wrench [f_ext; m_ext] (6,); status code."""
+@jitable
+def assemble(y, forces, wrench, P, M, b):  # noqa: ANN001, ANN201
+    """The mass matrix M (6,6) and right-hand side b (6,) of M [a; alpha] = b at y = [pose; twist]
+    under the actuator forces (6,) and the external wrench [f_ext; m_ext] (6,); status code."""
     R = np.empty((3, 3))
     rho = np.empty((3, 6))
     u = np.empty((3, 6))
@@ -108,7 +107,9 @@ def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
     v0, v1, v2 = y[6], y[7], y[8]
     w0, w1, w2 = y[9], y[10], y[11]
     w_dot_v = w0 * v0 + w1 * v1 + w2 * v2  # omega.sdot = omega.v
-    M = np.zeros((6, 6))
+    for j in range(6):
+        for k in range(6):
+            M[j, k] = 0.0
     sumA = 0.0
     trace = 0.0  # sum A |rho|^2
     a0 = a1 = a2 = 0.0  # sum A rho
@@ -211,13 +212,25 @@ def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
     for j in range(6):  # the upper triangle by symmetry
         for k in range(j):
             M[k, j] = M[j, k]
-    b = np.empty(6)
     b[0] = -fs0 + wrench[0]
     b[1] = -fs1 + wrench[1]
     b[2] = -fs2 + mass * g_z + wrench[2]
     b[3] = -(w1 * Jw2 - w2 * Jw1) - m0 - J_ua * t0 + wrench[3]
     b[4] = -(w2 * Jw0 - w0 * Jw2) - m1 - J_ua * t1 + wrench[4]
     b[5] = -(w0 * Jw1 - w1 * Jw0) - m2 - J_ua * t2 + wrench[5]
+    return OK
+
+
+@jitable
+def state_rates(y, forces, wrench, P, out):  # noqa: ANN001, ANN201
+    """dy/dt (12,) of y = [pose; twist] into `out` under the actuator forces (6,) and the external
+    wrench [f_ext; m_ext] (6,): the Euler rates from omega and [a; alpha] = M^-1 b; status code."""
+    M = np.empty((6, 6))
+    b = np.empty(6)
+    status = assemble(y, forces, wrench, P, M, b)
+    if status != OK:
+        return status
+    w0, w1, w2 = y[9], y[10], y[11]
     acc = np.empty(6)
     if not solve6(M, b, acc):
         return SINGULAR_MASS_MATRIX
@@ -229,9 +242,9 @@ def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
     sb = math.sin(y[4])
     cg, sg = math.cos(y[5]), math.sin(y[5])
     alpha_dot = (cg * w0 + sg * w1) / cb
-    out[0] = v0
-    out[1] = v1
-    out[2] = v2
+    out[0] = y[6]
+    out[1] = y[7]
+    out[2] = y[8]
     out[3] = alpha_dot
     out[4] = -sg * w0 + cg * w1
     out[5] = w2 + sb * alpha_dot
@@ -240,17 +253,16 @@ def rhs(y, forces, wrench, P, out):  # pragma: no cover - compiled
     return OK
 
 
-@stable_cache_jit
-def limb_lengths_and_rates(y, P, out):  # pragma: no cover - compiled
+@jitable
+def limb_outputs(y, P, out):  # noqa: ANN001, ANN201
     """L (6,) into out[:6] and Ldot = H^T twist into out[6:12]; status code."""
-    return limb_kernel.lengths_and_rates(y, P[_P_BASE:_Q_TOP], P[_Q_TOP:_J_TOP], P[_MIN_L],
+    return limb_kernel.limb_lengths_and_rates(y, P[_P_BASE:_Q_TOP], P[_Q_TOP:_J_TOP], P[_MIN_L],
                                          P[_EULER_COS], out)
 
 
-@stable_cache_jit
-def advance(y0, forces, wrench, dt, n, P, out):  # pragma: no cover - compiled
-    """n classical RK4 steps of dt with constant forces and external wrench (RigidBodyModel.rk4_step,
-    same arithmetic).
+@jitable
+def rk4(y0, forces, wrench, dt, n, P, out):  # noqa: ANN001, ANN201
+    """n classical RK4 steps of dt with constant forces and external wrench.
 
     out (24,): the final state [pose; twist] (12) then L (6) and Ldot (6) there. Status code; on
     failure `out` is unspecified.
@@ -266,22 +278,22 @@ def advance(y0, forces, wrench, dt, n, P, out):  # pragma: no cover - compiled
     half = 0.5 * dt
     sixth = dt / 6.0
     for _ in range(n):
-        status = rhs(y, forces, wrench, P, k1)
+        status = state_rates(y, forces, wrench, P, k1)
         if status != OK:
             return status
         for k in range(12):
             tmp[k] = y[k] + half * k1[k]
-        status = rhs(tmp, forces, wrench, P, k2)
+        status = state_rates(tmp, forces, wrench, P, k2)
         if status != OK:
             return status
         for k in range(12):
             tmp[k] = y[k] + half * k2[k]
-        status = rhs(tmp, forces, wrench, P, k3)
+        status = state_rates(tmp, forces, wrench, P, k3)
         if status != OK:
             return status
         for k in range(12):
             tmp[k] = y[k] + dt * k3[k]
-        status = rhs(tmp, forces, wrench, P, k4)
+        status = state_rates(tmp, forces, wrench, P, k4)
         if status != OK:
             return status
         for k in range(12):
@@ -291,9 +303,27 @@ def advance(y0, forces, wrench, dt, n, P, out):  # pragma: no cover - compiled
             return STATE_NOT_FINITE
         out[k] = y[k]
     lr = np.empty(12)
-    status = limb_lengths_and_rates(y, P, lr)
+    status = limb_outputs(y, P, lr)
     if status != OK:
         return status
     for k in range(12):
         out[12 + k] = lr[k]
     return OK
+
+
+class Entries(NamedTuple):
+    """The model's entry points: compiled (`COMPILED`, numba) or the same source as plain Python
+    (`PLAIN`)."""
+
+    assemble: Callable
+    rhs: Callable
+    advance: Callable
+    limb_lengths_and_rates: Callable
+
+
+rhs = stable_cache_jit(state_rates)
+advance = stable_cache_jit(rk4)
+limb_lengths_and_rates = stable_cache_jit(limb_outputs)
+assemble_entry = stable_cache_jit(assemble)
+COMPILED = Entries(assemble_entry, rhs, advance, limb_lengths_and_rates)
+PLAIN = Entries(assemble, state_rates, rk4, limb_outputs)

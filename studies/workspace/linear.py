@@ -50,7 +50,7 @@ def capacity(params=REFERENCE) -> tuple[float, float]:
 def holding_forces(pose: np.ndarray, payload: float, geometry: Geometry) -> np.ndarray:
     """F (6,) holding the platform still at `pose` (limb weight included), the rigid-body module's."""
     params = replace(REFERENCE, top=replace(REFERENCE.top, mass=payload))
-    return RigidBodyModel(geometry, params, backend="numpy").holding_forces(pose)
+    return RigidBodyModel(geometry, params).holding_forces(pose)
 
 
 def linear_response(model: LinearModel, scheme: str, move: np.ndarray, decay: float) -> dict[str, float]:

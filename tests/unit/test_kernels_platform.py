@@ -1,5 +1,9 @@
-"""numba kernels of the rigid-body model against the numpy reference (RigidBodyModel), and the
-numpy fallback (numba missing / STEWART_NO_NUMBA=1)."""
+"""The rigid-body kernels (fmus/platform_dynamics/kernels.py, the model's one source) compiled
+against the same source run as plain Python (the path without numba: numba missing,
+STEWART_NO_NUMBA=1 or backend "python"), status codes and messages, backends.
+
+Their physics is checked against the independent 13-body Newton-Euler formulation in
+tests/unit/test_newton_euler.py and by energy and power balances in tests/unit/test_rigid_body.py."""
 
 import os
 import subprocess
@@ -20,7 +24,7 @@ GEOM = Geometry.reference()
 PARAMS = RigidBodyParameters.from_platform(REFERENCE)
 NOMINAL = np.array(REFERENCE.nominal_pose)
 ZERO_WRENCH = np.zeros(6)
-REF = RigidBodyModel(GEOM, PARAMS, backend="numpy")
+REF = RigidBodyModel(GEOM, PARAMS, backend="python")
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not importable (or STEWART_NO_NUMBA=1)")
 
@@ -47,7 +51,7 @@ def fast():
     return RigidBodyModel(GEOM, PARAMS, backend="numba")
 
 
-# ------------------------------------------------------------------ agreement with the reference
+# ------------------------------------------------------------------ compiled = plain Python (the path without numba)
 @needs_numba
 @pytest.mark.parametrize("params", [
     PARAMS,
@@ -55,8 +59,8 @@ def fast():
     replace(PARAMS, m_lower=0.0, m_upper=0.0, J_lower=0.0, J_upper=0.0, J_upper_axial=0.0),
     replace(PARAMS, J_top=np.array([[30.0, 1.0, -2.0], [1.0, 25.0, 0.5], [-2.0, 0.5, 40.0]])),
 ], ids=["reference", "no-axial-inertia", "massless-limbs", "full-inertia"])
-def test_rhs_kernel_equals_the_numpy_reference_at_random_states(params):
-    ref = RigidBodyModel(GEOM, params, backend="numpy")
+def test_rhs_kernel_equals_plain_python_at_random_states(params):
+    ref = RigidBodyModel(GEOM, params, backend="python")
     fast = RigidBodyModel(GEOM, params, backend="numba")
     ys, Fs = random_states(300, seed=1)
     out = np.empty(12)
@@ -70,7 +74,7 @@ def test_rhs_kernel_equals_the_numpy_reference_at_random_states(params):
 
 @needs_numba
 def test_rhs_and_advance_kernels_with_an_external_wrench_equal_the_reference(fast):
-    """The external wrench [f_ext; m_ext] enters the kernel exactly as in the numpy reference."""
+    """The external wrench [f_ext; m_ext] enters the compiled kernel as in plain Python (and changes the rates)."""
     ys, Fs = random_states(100, seed=7)
     rng = np.random.default_rng(8)
     out = np.empty(12)
@@ -115,7 +119,7 @@ def test_advance_kernel_equals_the_rk4_loop_and_outputs(fast, dt, n):
 
 
 @needs_numba
-def test_limb_kernel_equals_the_reference(fast):
+def test_limb_outputs_equal_plain_python(fast):
     ys, _ = random_states(100, seed=3)
     out = np.empty(12)
     for y in ys:
@@ -125,7 +129,7 @@ def test_limb_kernel_equals_the_reference(fast):
 
 
 @needs_numba
-def test_long_trajectory_stays_with_the_reference(fast):
+def test_long_trajectory_stays_with_plain_python(fast):
     """200 ms of free motion with h = 1 ms: rounding differences must not grow."""
     y = np.concatenate([NOMINAL + [0.01, 0.0, 0.02, 0.03, -0.02, 0.05], [0.1, -0.1, 0.2, 0.5, -0.3, 0.4]])
     F = REF.holding_forces(NOMINAL) * 1.05
@@ -164,7 +168,7 @@ def _message(model: RigidBodyModel, y: np.ndarray, F: np.ndarray, dt: float = 1e
 @needs_numba
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 @pytest.mark.parametrize("case", ["nan-pose", "beta-90", "limb-1", "nan-force", "inf-force", "blow-up"])
-def test_advance_raises_the_reference_messages(fast, case):
+def test_advance_raises_the_same_messages_compiled_and_plain(fast, case):
     y = np.concatenate([NOMINAL, np.zeros(6)])
     F = np.zeros(6)
     dt, n = 1e-3, 1
@@ -199,8 +203,10 @@ def test_advance_does_not_modify_its_inputs(fast):
 
 
 # ------------------------------------------------------------------ backends and fallback
-def test_numpy_backend_needs_no_kernel():
-    assert REF.backend == "numpy" and REF.packed is None
+def test_python_backend_runs_the_plain_functions():
+    assert REF.backend == "python" and RigidBodyModel(GEOM, PARAMS, backend="numpy").backend == "python"
+    assert REF._entries is kernels.PLAIN
+    assert not any(hasattr(f, "signatures") for f in kernels.PLAIN)  # no numba dispatcher
     out = REF.advance(np.concatenate([NOMINAL, np.zeros(6)]), np.full(6, 500.0), 1e-3, 2)
     assert out.shape == (24,)
 
@@ -210,9 +216,9 @@ def test_unknown_backend_is_refused():
         RigidBodyModel(GEOM, PARAMS, backend="fortran")
 
 
-def test_stewart_no_numba_forces_the_numpy_fallback():
+def test_stewart_no_numba_forces_the_plain_python_path():
     """In a fresh interpreter with STEWART_NO_NUMBA=1: numba is not even imported, the default
-    backend is numpy, "numba" is refused, and the FMU adapter steps on the numpy path."""
+    backend is plain Python, "numba" is refused, and the FMU adapter steps on that path."""
     code = (
         "import sys, numpy as np\n"
         "from fmus.platform_dynamics import kernels\n"
@@ -232,7 +238,7 @@ def test_stewart_no_numba_forces_the_numpy_fallback():
     )
     env = {**os.environ, "STEWART_NO_NUMBA": "1"}
     result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    assert result.stdout.split() == ["False", "False", "numpy", "numpy", "True"]
+    assert result.stdout.split() == ["False", "False", "python", "python", "True"]
 
 
 @needs_numba

@@ -228,7 +228,7 @@ def _law(pose_d, twist_d, pose, twist, F_meas, w_ff, wrench_d, Ldot, G, out):  #
         out[12 + k] = w[k]
     L = np.empty(6)
     H = np.empty((6, 6))
-    status = limb_kernel.lengths_and_jacobian(pose, G[_P:_Q], G[_Q:_SIZE], limb_kernel.ZERO_LENGTH, L, H)
+    status = limb_kernel.limb_lengths_and_jacobian(pose, G[_P:_Q], G[_Q:_SIZE], limb_kernel.ZERO_LENGTH, L, H)
     if status != OK:
         return status
     cond = _condition(H)
