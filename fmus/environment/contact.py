@@ -32,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmus.common.errors import ModelError
-from fmus.common.kinematics import rotation_matrix
+from fmus.common.jit import jitable, stable_cache_jit
+from fmus.common.limb_kernel import rotation
 
 
 def _finite(name: str, value: float, minimum: float | None = None, positive: bool = False) -> float:
@@ -124,6 +125,7 @@ def pulse_timing(start: float, duration: float, rise: float,
     return start, duration, rise
 
 
+@jitable
 def trapezoid(t: float, start: float, duration: float, rise: float) -> float:
     """0 before `start`, linear to 1 over `rise`, 1, linear back to 0 at `start + duration`."""
     tau = t - start
@@ -147,25 +149,84 @@ class ContactForce:
     slip: np.ndarray  # (3,) m/s tangential velocity of the tool point
 
 
+#: layout of a packed `PlaneContact` (`pack_contact`)
+_POINT, _NORMAL, _K, _C, _MU, _VSLIP2, _TOOL = 0, 3, 6, 7, 8, 9, 10
+CONTACT_SIZE = 13
+#: layout of `contact_equations`' output
+PENETRATION, PENETRATION_RATE, NORMAL, FRICTION, FORCE, MOMENT, SLIP = 0, 1, 2, 3, 6, 9, 12
+CONTACT_OUTPUTS = 15
+
+
+def pack_contact(contact: PlaneContact) -> np.ndarray:
+    """The validated contact as `contact_equations` reads it (CONTACT_SIZE,)."""
+    return np.array([*contact.point, *contact.normal, contact.stiffness, contact.damping,
+                     contact.friction, contact.v_slip**2, *contact.tool], dtype=float)
+
+
+@jitable
+def contact_equations(C, pose, twist, out):  # noqa: ANN001, ANN201
+    """The contact of the module docstring for the packed contact C at (pose, twist) into out
+    (CONTACT_OUTPUTS,): penetration, its rate, the normal force, friction (3), force (3), moment
+    about the CoM (3) and slip (3), base frame; False (out untouched) when pose or twist is not finite."""
+    for k in range(6):
+        if not (math.isfinite(pose[k]) and math.isfinite(twist[k])):
+            return False
+    # r = R_base_top tool (limb_kernel.rotation). The dot products go through np.dot (BLAS where
+    # compiled), in the operation order the co-simulation results were made with.
+    R = np.empty((3, 3))
+    rotation(pose[3], pose[4], pose[5], R)
+    r = np.dot(R, C[_TOOL:_TOOL + 3])
+    r0, r1, r2 = r[0], r[1], r[2]
+    w0, w1, w2 = twist[3], twist[4], twist[5]
+    # sdot = v + omega x r
+    v = np.empty(3)
+    v[0] = twist[0] + (w1 * r2 - w2 * r1)
+    v[1] = twist[1] + (w2 * r0 - w0 * r2)
+    v[2] = twist[2] + (w0 * r1 - w1 * r0)
+    n = C[_NORMAL:_NORMAL + 3]
+    d = np.empty(3)
+    for i in range(3):
+        d[i] = pose[i] + r[i] - C[_POINT + i]
+    delta = -np.dot(d, n)
+    delta_dot = -np.dot(v, n)
+    slip = np.empty(3)
+    for i in range(3):
+        slip[i] = v[i] + delta_dot * n[i]
+    normal = 0.0
+    k = C[_K]
+    if delta > 0.0 and k > 0.0:
+        normal = max(0.0, k * delta + C[_C] * delta_dot)
+    den = math.sqrt(np.dot(slip, slip) + C[_VSLIP2])
+    gain = -C[_MU] * normal
+    out[PENETRATION] = delta
+    out[PENETRATION_RATE] = delta_dot
+    out[NORMAL] = normal
+    for i in range(3):
+        fr = gain * slip[i] / den
+        out[FRICTION + i] = fr
+        out[FORCE + i] = normal * n[i] + fr
+        out[SLIP + i] = slip[i]
+    f0, f1, f2 = out[FORCE], out[FORCE + 1], out[FORCE + 2]
+    out[MOMENT] = r1 * f2 - r2 * f1
+    out[MOMENT + 1] = r2 * f0 - r0 * f2
+    out[MOMENT + 2] = r0 * f1 - r1 * f0
+    return True
+
+
+#: `contact_equations` as a compiled entry point for Python callers
+contact_entry = stable_cache_jit(contact_equations)
+
+
 def contact_force(contact: PlaneContact, pose: np.ndarray, twist: np.ndarray) -> ContactForce:
     """The contact force and its moment about the CoM for the top member's pose and twist."""
-    pose = np.asarray(pose, dtype=float)
-    twist = np.asarray(twist, dtype=float)
-    if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(twist))):
+    pose = np.ascontiguousarray(pose, dtype=float)
+    twist = np.ascontiguousarray(twist, dtype=float)
+    out = np.empty(CONTACT_OUTPUTS)
+    if not contact_entry(pack_contact(contact), pose, twist, out):
         raise ModelError(f"environment: pose or twist is not finite ({pose.tolist()}, {twist.tolist()})")
-    n = np.asarray(contact.normal)
-    r = rotation_matrix(*pose[3:]) @ np.asarray(contact.tool)
-    s = pose[:3] + r
-    sdot = twist[:3] + np.cross(twist[3:], r)
-    delta = -float((s - np.asarray(contact.point)) @ n)
-    delta_dot = -float(sdot @ n)
-    slip = sdot + delta_dot * n  # sdot - (sdot . n) n
-    normal = 0.0
-    if delta > 0.0 and contact.stiffness > 0.0:
-        normal = max(0.0, contact.stiffness * delta + contact.damping * delta_dot)
-    friction = -contact.friction * normal * slip / math.sqrt(float(slip @ slip) + contact.v_slip**2)
-    force = normal * n + friction
-    return ContactForce(delta, delta_dot, normal, friction, force, np.cross(r, force), slip)
+    return ContactForce(float(out[PENETRATION]), float(out[PENETRATION_RATE]), float(out[NORMAL]),
+                        out[FRICTION:FORCE].copy(), out[FORCE:MOMENT].copy(), out[MOMENT:SLIP].copy(),
+                        out[SLIP:].copy())
 
 
 @dataclass(frozen=True)
