@@ -43,7 +43,7 @@ import numpy as np
 
 from fmus.common import limb_kernel
 from fmus.common.errors import ModelError
-from fmus.common.jit import stable_cache_jit
+from fmus.common.jit import jitable, stable_cache_jit
 from fmus.common.kinematics import Geometry, forward_kinematics
 from fmus.common.limb_kernel import LimbKernel
 from fmus.common.linear6 import solve6, solve6_entry
@@ -179,6 +179,28 @@ def _all_finite(v):  # pragma: no cover - compiled
     return total == 0.0
 
 
+@jitable
+def direction_wrench(force_mode, wrench_d, Kp, e, Kv, edot, w_ff):  # noqa: ANN001, ANN201
+    """Eq. (6) in one task direction: -(Kp e + Kv edot), the desired wrench in place of -Kp e when
+    force-controlled (`force_mode`), plus the feed-forward w_ff."""
+    stiffness = wrench_d if force_mode else -Kp * e
+    return stiffness - Kv * edot + w_ff
+
+
+@jitable
+def spool_command(kf, xs_max, kv_flow, kv_flow_retract, flow, F_des, F_meas, Ldot):  # noqa: ANN001, ANN201
+    """Eq. (11) for one limb: sat(kf (F_des - F_meas) + kv Ldot, +-xs_max) (m), kv = kv_flow for
+    Ldot > 0, kv_flow_retract otherwise; the flow term only when `flow`."""
+    xs = kf * (F_des - F_meas)
+    if flow:
+        xs = xs + (kv_flow if Ldot > 0.0 else kv_flow_retract) * Ldot
+    if xs > xs_max:
+        return xs_max
+    if xs < -xs_max:
+        return -xs_max
+    return xs
+
+
 #: layout of the packed law model (`pack_law`): gains (ForceGains.packed), cond_H_max, force-mode
 #: switches (1.0 = force-controlled) and the joint layout p, q (Geometry.limb_layout)
 _KP, _KV, _KF, _XS_MAX, _KV_FLOW, _KV_FLOW_RETRACT, _COND_MAX, _MODE, _P, _Q, _SIZE = (
@@ -223,8 +245,8 @@ def _law(pose_d, twist_d, pose, twist, F_meas, w_ff, wrench_d, Ldot, G, out):  #
         e[3 + k] = rv[k]
     w = np.empty(6)
     for k in range(6):
-        stiffness = wrench_d[k] if G[_MODE + k] != 0.0 else -G[_KP + k] * e[k]
-        w[k] = stiffness - G[_KV + k] * (twist[k] - twist_d[k]) + w_ff[k]
+        w[k] = direction_wrench(G[_MODE + k] != 0.0, wrench_d[k], G[_KP + k], e[k], G[_KV + k],
+                                twist[k] - twist_d[k], w_ff[k])
         out[12 + k] = w[k]
     L = np.empty(6)
     H = np.empty((6, 6))
@@ -239,18 +261,10 @@ def _law(pose_d, twist_d, pose, twist, F_meas, w_ff, wrench_d, Ldot, G, out):  #
     if not solve6(H, w, F):
         out[18] = math.inf
         return ILL_CONDITIONED
-    kf, xs_max = G[_KF], G[_XS_MAX]
     for k in range(6):
         out[6 + k] = F[k]
-        xs = kf * (F[k] - F_meas[k])
-        if flow:
-            rate = Ldot[k]
-            xs = xs + (G[_KV_FLOW] if rate > 0.0 else G[_KV_FLOW_RETRACT]) * rate
-        if xs > xs_max:
-            xs = xs_max
-        elif xs < -xs_max:
-            xs = -xs_max
-        out[k] = xs
+        out[k] = spool_command(G[_KF], G[_XS_MAX], G[_KV_FLOW], G[_KV_FLOW_RETRACT], flow, F[k], F_meas[k],
+                               Ldot[k])
     return OK
 
 
@@ -325,15 +339,13 @@ def commanded_wrench(
     force_mode: np.ndarray | None = None,
     wrench_d: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Eq. (6) per task direction; in force-controlled directions the desired wrench replaces -Kp e."""
-    Kp, Kv = np.asarray(gains.Kp, dtype=float), np.asarray(gains.Kv, dtype=float)
-    stiffness_term = -Kp * np.asarray(e, dtype=float)
-    if force_mode is not None:
-        mode = np.asarray(force_mode, dtype=bool)
-        if mode.any():
-            wd = np.zeros(6) if wrench_d is None else np.asarray(wrench_d, dtype=float)
-            stiffness_term = np.where(mode, wd, stiffness_term)
-    return stiffness_term - Kv * np.asarray(edot, dtype=float)
+    """Eq. (6) per task direction; in force-controlled directions the desired wrench replaces -Kp e
+    (`direction_wrench`)."""
+    mode = [False] * 6 if force_mode is None else np.asarray(force_mode, dtype=bool).tolist()
+    wd = [0.0] * 6 if wrench_d is None else np.asarray(wrench_d, dtype=float).tolist()
+    e, edot = np.asarray(e, dtype=float).tolist(), np.asarray(edot, dtype=float).tolist()
+    return np.array([direction_wrench(mode[k], wd[k], float(gains.Kp[k]), e[k], float(gains.Kv[k]), edot[k],
+                                      0.0) for k in range(6)])
 
 
 def condition_number(H: np.ndarray) -> float:
@@ -361,16 +373,16 @@ def _ill_conditioned(cond: float, limits: ConditionLimits) -> ModelError:
 def spool_commands(gains: ForceGains, F_des: np.ndarray, F_meas: np.ndarray,
                    Ldot: np.ndarray | None = None) -> np.ndarray:
     """Eq. (11): xs = sat(kf (F_des - F_meas) + kv Ldot, +-xs_max) (m), kv = kv_flow for Ldot > 0,
-    kv_flow_retract for Ldot < 0.
+    kv_flow_retract for Ldot < 0 (`spool_command`).
 
     The flow feed-forward kv_flow Ldot (measured limb rates) opens the spool for the flow the moving
     limb needs, which eq. 11 alone can only get from a force error: without it the force loop acts on
     the motion like a damper of about A / (K_q kf) per limb (fmus/controllers/design/linear_analysis.py)."""
-    xs = gains.kf * (np.asarray(F_des, dtype=float) - np.asarray(F_meas, dtype=float))
-    if gains.kv_flow != 0.0 or gains.kv_flow_retract != 0.0:
-        rate = _vec6("Ldot", Ldot)
-        xs = xs + np.where(rate > 0.0, gains.kv_flow, gains.kv_flow_retract) * rate
-    return np.clip(xs, -gains.xs_max, gains.xs_max)
+    flow = gains.kv_flow != 0.0 or gains.kv_flow_retract != 0.0
+    rate = _vec6("Ldot", Ldot).tolist() if flow else [0.0] * 6
+    F_des, F_meas = np.asarray(F_des, dtype=float).tolist(), np.asarray(F_meas, dtype=float).tolist()
+    return np.array([spool_command(gains.kf, gains.xs_max, gains.kv_flow, gains.kv_flow_retract, flow,
+                                   F_des[k], F_meas[k], rate[k]) for k in range(6)])
 
 
 def pose_twist_from_limbs(

@@ -23,7 +23,7 @@ import numpy as np
 
 from fmus.common import limb_kernel
 from fmus.common.errors import ModelError
-from fmus.common.jit import stable_cache_jit
+from fmus.common.jit import jitable, stable_cache_jit
 from fmus.common.kinematics import Geometry, KinematicsError
 from fmus.common.parameters import REFERENCE
 
@@ -63,6 +63,17 @@ def pack_law(geometry: Geometry, gains: RateGains) -> np.ndarray:
     return model
 
 
+@jitable
+def limb_current(kp, kv, rated, L, L_d, Ldot, Ldot_d):  # noqa: ANN001, ANN201
+    """Eq. (9) for one limb: i = sat(-kp (L - L_d) - kv (Ldot - Ldot_d), +-rated) (A)."""
+    i = -kp * (L - L_d) - kv * (Ldot - Ldot_d)
+    if i > rated:
+        return rated
+    if i < -rated:
+        return -rated
+    return i
+
+
 @stable_cache_jit
 def _desired(pose_d, twist_d, G, L_d, Ldot_d):  # pragma: no cover - compiled
     """L_d (inverse kinematics) and Ldot_d = H(pose_d)^T twist_d; status code."""
@@ -86,12 +97,7 @@ def _law(pose_d, twist_d, L, Ldot, G, out):  # pragma: no cover - compiled
         return status
     kp, kv, rated = G[_KP], G[_KV], G[_RATED]
     for k in range(6):
-        i = -kp * (L[k] - out[6 + k]) - kv * (Ldot[k] - out[12 + k])
-        if i > rated:
-            i = rated
-        elif i < -rated:
-            i = -rated
-        out[k] = i
+        out[k] = limb_current(kp, kv, rated, L[k], out[6 + k], Ldot[k], out[12 + k])
     return OK
 
 
@@ -162,10 +168,10 @@ def rate_law(
 def valve_currents(
     gains: RateGains, L: np.ndarray, Ldot: np.ndarray, L_d: np.ndarray, Ldot_d: np.ndarray
 ) -> np.ndarray:
-    """Eq. (9): i = sat(-kp (L - L_d) - kv (Ldot - Ldot_d)) per limb (A)."""
-    e_L = np.asarray(L, dtype=float) - np.asarray(L_d, dtype=float)
-    edot_L = np.asarray(Ldot, dtype=float) - np.asarray(Ldot_d, dtype=float)
-    return np.clip(-gains.kp * e_L - gains.kv * edot_L, -gains.rated_current, gains.rated_current)
+    """Eq. (9): i = sat(-kp (L - L_d) - kv (Ldot - Ldot_d)) per limb (A) (`limb_current`)."""
+    args = (np.asarray(v, dtype=float).tolist() for v in (L, L_d, Ldot, Ldot_d))
+    return np.array([limb_current(gains.kp, gains.kv, gains.rated_current, *limb)
+                     for limb in zip(*args, strict=True)])
 
 
 def rate_control(
