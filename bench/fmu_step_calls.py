@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from fmus.common.vocabulary import LIMB_FORCE, LIMB_LENGTH, LIMB_RATE, MEASURED_FORCE
+
 REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
@@ -71,7 +73,7 @@ def model_costs(h: float, number: int = 3000) -> dict[str, float]:
     p1, p2, xs, vs = ha.state_values
     k_args = (p1, p2, xs, vs, 0.0, ha.values["L"], 0.0, n, hs, actuator._GAMMA, float(P.x_max), st._servo,
               a, b, c, d, st._constants)
-    forces = np.array([pd.values[n] for n in limb_names("F")])
+    forces = np.array([pd.values[n] for n in limb_names(LIMB_FORCE)])
     return {
         "Setpoint": best(lambda: setpoint(sp.params, 0.2)),
         "ForceController": best(lambda: fc.law.evaluate(0.0, *fc_in, sample=True)),
@@ -85,15 +87,15 @@ def fc_inputs() -> tuple[tuple[str, ...], ...]:
     from fmus.common.variables import names
     from fmus.common.vocabulary import COMMANDED_WRENCH, DESIRED_POSE, DESIRED_TWIST, POSE, TWIST
 
-    return (DESIRED_POSE, DESIRED_TWIST, POSE, TWIST, names("F_meas", 6), names("L", 6), names("Ldot", 6),
-            COMMANDED_WRENCH)
+    return (DESIRED_POSE, DESIRED_TWIST, POSE, TWIST, names(MEASURED_FORCE, 6), names(LIMB_LENGTH, 6),
+            names(LIMB_RATE, 6), COMMANDED_WRENCH)
 
 
 def rc_inputs() -> tuple[tuple[str, ...], ...]:
     from fmus.common.variables import names
     from fmus.common.vocabulary import DESIRED_POSE, DESIRED_TWIST
 
-    return DESIRED_POSE, DESIRED_TWIST, names("L", 6), names("Ldot", 6)
+    return DESIRED_POSE, DESIRED_TWIST, names(LIMB_LENGTH, 6), names(LIMB_RATE, 6)
 
 
 FMUS = ("Setpoint", "ForceController", "RateController", "HydraulicActuator", "PlatformDynamics")

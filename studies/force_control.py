@@ -33,6 +33,7 @@ from fmus.common.vocabulary import (
     PLATFORM,
     POSE,
     SETPOINT,
+    TOP_MASS,
     column,
 )
 from fmus.controllers.design import linear_analysis as la
@@ -187,7 +188,7 @@ def reduced_gravity_study(out: Path) -> list[dict[str, object]]:
     env = system.values[ENVIRONMENT]
     rows = []
     for r in _rows(out):
-        force, mass = float(r[column(ENVIRONMENT, "push_force")]), float(r[column(PLATFORM, "top_mass")])
+        force, mass = float(r[column(ENVIRONMENT, "push_force")]), float(r[column(PLATFORM, TOP_MASS)])
         push = push_schedule({**env, "push_force": force})
         cols = read_csv(out / "traces" / f"{r['scenario']}_{r['key']}.csv")
         rows.append({"push_force": force, "top_mass": mass, **emulation_error(cols, push, mass)})

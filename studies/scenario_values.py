@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fmus.common import vocabulary as vocab
+from fmus.common.vocabulary import HOLDING_FORCE, INITIAL_FORCE
 from harness.errors import ProblemsError
 from harness.run import RunOptions, prepare
 from harness.validate import coerce
@@ -200,7 +201,7 @@ def read_system(path: Path | str, sets: Sequence[str] = ()) -> SystemSpec:
         role = {m: c for c, m in models.items() if m in (ENVIRONMENT_MODEL, WRENCH_SETPOINT_MODEL)}
         linked = set(conns)
         f_init = tuple(
-            vocab.Connection(platform, vocab.limb("F_hold", k), a, "F_init") in linked
+            vocab.Connection(platform, vocab.limb(HOLDING_FORCE, k), a, INITIAL_FORCE) in linked
             for k, a in enumerate(actuators, start=1)
         )
         return SystemSpec(

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from buildtools.build import scenario_path
-from fmus.common.vocabulary import PLATFORM, TWIST, column
+from fmus.common.vocabulary import CONTROLLER, PLATFORM, SETPOINT, TWIST, column
 from fmus.common.vocabulary import POSE as AXES
 from fmus.controllers.design.gains import (
     DEFAULT_FORCE_GAINS,
@@ -96,10 +96,11 @@ def scaled_sets(scheme: str, scale: float, gains: RateGains | ForceGains | None 
 def gain_sets(g: RateGains | ForceGains) -> list[str]:
     """`--set` overrides of the controller for the gain set `g`."""
     if isinstance(g, RateGains):
-        return [f"controller.kp={g.kp!r}", f"controller.kv={g.kv!r}"]
-    sets = [f"controller.kf={g.kf!r}"]
+        return [f"{column(CONTROLLER, 'kp')}={g.kp!r}", f"{column(CONTROLLER, 'kv')}={g.kv!r}"]
+    sets = [f"{column(CONTROLLER, 'kf')}={g.kf!r}"]
     for k, axis in enumerate(AXES):
-        sets += [f"controller.Kp_{axis}={g.Kp[k]!r}", f"controller.Kv_{axis}={g.Kv[k]!r}"]
+        sets += [f"{column(CONTROLLER, f'Kp_{axis}')}={g.Kp[k]!r}",
+                 f"{column(CONTROLLER, f'Kv_{axis}')}={g.Kv[k]!r}"]
     return sets
 
 
@@ -156,7 +157,7 @@ def tune(scheme: str, out_dir: Path, scales: Sequence[float] = SCALES) -> list[T
         result = run_scenario(
             scenario_path(SCENARIO[scheme]),
             RunOptions(output=out_dir / f"tuning_{scheme}_{s:.3f}.csv", sets=scaled_sets(scheme, s),
-                       variables=["platform.x", "platform.y", "platform.z", "setpoint.*_d"],
+                       variables=[*(column(PLATFORM, a) for a in AXES[:3]), column(SETPOINT, "*_d")],
                        interval=5e-4, progress=False),
         )
         m = result.metrics

@@ -51,6 +51,12 @@ MEASURED_FORCE = "F_meas"
 VALVE_CURRENT, SPOOL_COMMAND = "i", "xs"  # RateController output / ForceController output
 DESIRED_LIMB_LENGTH, DESIRED_LIMB_RATE = "L_d", "Ldot_d"  # RateController outputs
 DESIRED_LIMB_FORCE = "F_des"  # ForceController output
+#: a HydraulicActuator's proportional spool command (input) and spool position (output)
+SPOOL_POSITION_COMMAND, SPOOL_POSITION = "xs_cmd", "xs"
+#: a HydraulicActuator's force to hold at initialisation (input, from the platform's F_hold)
+INITIAL_FORCE = "F_init"
+#: the PlatformDynamics' mass of the top member (parameter)
+TOP_MASS = "top_mass"
 #: the RateController's per-limb outputs
 RATE_CONTROLLER_OUTPUTS = (VALVE_CURRENT, DESIRED_LIMB_LENGTH, DESIRED_LIMB_RATE)
 #: the ForceController's per-limb outputs
@@ -58,7 +64,7 @@ FORCE_CONTROLLER_OUTPUTS = (SPOOL_COMMAND, DESIRED_LIMB_FORCE)
 #: the PlatformDynamics' per-limb outputs (besides the pose, the twist and F_hold)
 PLATFORM_LIMB_OUTPUTS = (LIMB_LENGTH, LIMB_RATE)
 #: a HydraulicActuator's outputs: force, measured force, chamber pressures, spool position, flows
-ACTUATOR_OUTPUTS = (LIMB_FORCE, MEASURED_FORCE, "p1", "p2", "xs", "Q2", "Q1")
+ACTUATOR_OUTPUTS = (LIMB_FORCE, MEASURED_FORCE, "p1", "p2", SPOOL_POSITION, "Q2", "Q1")
 #: the actuator's chamber pressures
 CHAMBER_PRESSURES = ("p1", "p2")
 
@@ -71,6 +77,11 @@ def column(component: str, variable: str) -> str:
 def limb(name: str, k: int) -> str:
     """The variable name of limb k's signal `name`: `L[3]`."""
     return f"{name}[{k}]"
+
+
+def limb_pattern(name: str) -> str:
+    """The per-limb pattern of signal `name` for the variable tables (`variables.vector`): `L[{i}]`."""
+    return f"{name}[{{i}}]"
 
 
 def limb_names(name: str) -> tuple[str, ...]:
@@ -133,7 +144,8 @@ class Connection(NamedTuple):
 def equilibrium_start(platform: str = PLATFORM, actuators: tuple[str, ...] = ACTUATORS) -> list[Connection]:
     """`platform.F_hold[k] -> actuator_k.F_init`: each actuator starts holding its share of the load
     (init_mode 2). Optional in an archive; the generator always writes it."""
-    return [Connection(platform, limb("F_hold", k), a, "F_init") for k, a in enumerate(actuators, start=1)]
+    return [Connection(platform, limb(HOLDING_FORCE, k), a, INITIAL_FORCE)
+            for k, a in enumerate(actuators, start=1)]
 
 
 def scheme_connections(
@@ -155,24 +167,24 @@ def scheme_connections(
     hold = {c.dst: c for c in equilibrium_start(platform, actuators)}
     for k, act in enumerate(actuators, start=1):
         conns += [
-            Connection(platform, limb("L", k), act, "L"),
-            Connection(platform, limb("Ldot", k), act, "Ldot"),
-            Connection(act, "F", platform, limb("F", k)),
+            Connection(platform, limb(LIMB_LENGTH, k), act, LIMB_LENGTH),
+            Connection(platform, limb(LIMB_RATE, k), act, LIMB_RATE),
+            Connection(act, LIMB_FORCE, platform, limb(LIMB_FORCE, k)),
         ]
         if with_equilibrium_start:
             conns.append(hold[act])
         if scheme == "rate":
             conns += [
-                Connection(platform, limb("L", k), controller, limb("L", k)),
-                Connection(platform, limb("Ldot", k), controller, limb("Ldot", k)),
-                Connection(controller, limb("i", k), act, "i"),
+                Connection(platform, limb(LIMB_LENGTH, k), controller, limb(LIMB_LENGTH, k)),
+                Connection(platform, limb(LIMB_RATE, k), controller, limb(LIMB_RATE, k)),
+                Connection(controller, limb(VALVE_CURRENT, k), act, VALVE_CURRENT),
             ]
         else:
             conns += [
-                Connection(act, "F_meas", controller, limb("F_meas", k)),
-                Connection(platform, limb("L", k), controller, limb("L", k)),
-                Connection(platform, limb("Ldot", k), controller, limb("Ldot", k)),
-                Connection(controller, limb("xs", k), act, "xs_cmd"),
+                Connection(act, MEASURED_FORCE, controller, limb(MEASURED_FORCE, k)),
+                Connection(platform, limb(LIMB_LENGTH, k), controller, limb(LIMB_LENGTH, k)),
+                Connection(platform, limb(LIMB_RATE, k), controller, limb(LIMB_RATE, k)),
+                Connection(controller, limb(SPOOL_COMMAND, k), act, SPOOL_POSITION_COMMAND),
             ]
     if scheme == "force":
         conns += [Connection(platform, s, controller, s) for s in STATE]

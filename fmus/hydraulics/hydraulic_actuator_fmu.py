@@ -5,7 +5,15 @@ from __future__ import annotations
 from typing import Any
 
 from fmus.common.slave import TableSlave, real_slots
-from fmus.common.vocabulary import ACTUATOR_OUTPUTS
+from fmus.common.vocabulary import (
+    ACTUATOR_OUTPUTS,
+    LIMB_FORCE,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    MEASURED_FORCE,
+    SPOOL_POSITION_COMMAND,
+    VALVE_CURRENT,
+)
 from fmus.hydraulics.actuator import (
     ActuatorParams,
     ActuatorState,
@@ -16,11 +24,12 @@ from fmus.hydraulics.actuator import (
 )
 from fmus.hydraulics.table import VARIABLES, actuator_parameters, initial_actuator_state
 
-_INPUTS = real_slots(VARIABLES, ("i", "xs_cmd", "L", "Ldot"))  # the order of ActuatorStepper.advance_values
-_LIMB = real_slots(VARIABLES, ("L", "Ldot"))
+#: the order of ActuatorStepper.advance_values
+_INPUTS = real_slots(VARIABLES, (VALVE_CURRENT, SPOOL_POSITION_COMMAND, LIMB_LENGTH, LIMB_RATE))
+_LIMB = real_slots(VARIABLES, (LIMB_LENGTH, LIMB_RATE))
 #: the outputs in the table's order (one slice): F, F_meas (output_values), the state p1, p2, xs, then Q2, Q1
 _OUTPUTS = real_slots(VARIABLES, ACTUATOR_OUTPUTS)
-_FORCES = real_slots(VARIABLES, ("F", "F_meas"))
+_FORCES = real_slots(VARIABLES, (LIMB_FORCE, MEASURED_FORCE))
 
 
 class HydraulicActuator(TableSlave):

@@ -13,9 +13,14 @@ from fmus.common.parameters import REFERENCE
 from fmus.common.variables import Variable, vector
 from fmus.common.vocabulary import (
     EXTERNAL_WRENCH,
+    HOLDING_FORCE,
+    LIMB_FORCE,
+    LIMB_LENGTH,
+    LIMB_RATE,
     N_LIMBS,
     POSE,
     POSE_UNITS,
+    TOP_MASS,
     TWIST,
     TWIST_UNITS,
     WRENCH_UNITS,
@@ -34,7 +39,7 @@ POSE0 = tuple(f"{a}0" for a in POSE)  # the initial-pose parameters
 VARIABLES: tuple[Variable, ...] = (
     # geometry: the joint circles that generate the joint positions (shared with the controllers)
     *GEOMETRY_VARIABLES,
-    Variable("top_mass", "parameter", _T.mass, "kg", "Mass of the top member"),
+    Variable(TOP_MASS, "parameter", _T.mass, "kg", "Mass of the top member"),
     Variable("top_Jxx", "parameter", _T.Jxx, "kg.m2", "Top member inertia about its CoM, top frame xx"),
     Variable("top_Jyy", "parameter", _T.Jyy, "kg.m2", "Top member inertia, yy"),
     Variable("top_Jzz", "parameter", _T.Jzz, "kg.m2", "Top member inertia, zz"),
@@ -64,7 +69,7 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("h_internal", "parameter", H_INTERNAL, "s",
              "Maximum internal RK4 step; a communication step h uses ceil(h/h_internal) equal sub-steps"),
     # inputs
-    *vector("F", N_LIMBS, "input", 0.0, "N", "Actuator force of limb {i} (positive extends the limb)"),
+    *vector(LIMB_FORCE, N_LIMBS, "input", 0.0, "N", "Actuator force of limb {i} (positive extends the limb)"),
     *(
         Variable(n, "input", 0.0, u, f"External {'force' if k < 3 else 'moment'} on the top member, "
                  f"base frame {'xyz'[k % 3]}, at its CoM (a contact or a push; 0 = none)")
@@ -85,17 +90,17 @@ VARIABLES: tuple[Variable, ...] = (
             strict=True,
         )
     ),
-    *vector("L", N_LIMBS, "output", 0.0, "m", "Length of limb {i} (base joint -> top joint)"),
-    *vector("Ldot", N_LIMBS, "output", 0.0, "m/s", "Extension rate of limb {i}"),
-    *vector("F_hold", N_LIMBS, "output", 0.0, "N",
+    *vector(LIMB_LENGTH, N_LIMBS, "output", 0.0, "m", "Length of limb {i} (base joint -> top joint)"),
+    *vector(LIMB_RATE, N_LIMBS, "output", 0.0, "m/s", "Extension rate of limb {i}"),
+    *vector(HOLDING_FORCE, N_LIMBS, "output", 0.0, "N",
             "Actuator force of limb {i} that holds the platform at rest at its initial pose (constant; "
             "feeds the actuators' equilibrium start, init_mode 2)"),
 )
 
-FORCE_INPUTS = limb_names("F")
-LENGTH_OUTPUTS = limb_names("L")
-RATE_OUTPUTS = limb_names("Ldot")
-HOLD_OUTPUTS = limb_names("F_hold")
+FORCE_INPUTS = limb_names(LIMB_FORCE)
+LENGTH_OUTPUTS = limb_names(LIMB_LENGTH)
+RATE_OUTPUTS = limb_names(LIMB_RATE)
+HOLD_OUTPUTS = limb_names(HOLDING_FORCE)
 
 
 def rigid_body_parameters(values: Mapping[str, float]) -> RigidBodyParameters:

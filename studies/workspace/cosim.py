@@ -19,7 +19,7 @@ import numpy as np
 
 from fmus.common.kinematics import Geometry
 from fmus.common.parameters import REFERENCE
-from fmus.common.vocabulary import PLATFORM, POSE, column
+from fmus.common.vocabulary import PLATFORM, POSE, SETPOINT, TOP_MASS, column
 from fmus.controllers.design.linear_analysis import closed_loop_poles, gain_margin, linear_model
 from harness.metrics import POSE_AXES
 from studies.workspace.linear import SCHEMES, holding_forces, linear_response
@@ -96,9 +96,11 @@ def write_spec(planned: Sequence[dict], path: Path, stop_time: float | None) -> 
     lines = ['[sweep]', 'name = "workspace"', 'metric = "settling_time"']
     if stop_time is not None:
         lines.append(f"stop_time = {_num(stop_time)}")
-    lines += ["", "[set]", '"setpoint.profile" = 0', '"setpoint.t_start" = 0.1', ""]
+    lines += ["", "[set]", f'"{column(SETPOINT, "profile")}" = 0', f'"{column(SETPOINT, "t_start")}" = 0.1',
+              ""]
     for p in planned:
-        lines += ["[[variant]]", f'label = "{p["variant"]}"', f'"platform.top_mass" = {_num(p["payload"])}']
+        lines += ["[[variant]]", f'label = "{p["variant"]}"',
+                  f'"{column(PLATFORM, TOP_MASS)}" = {_num(p["payload"])}']
         k, size = MOVES[p["move_axis"]]
         for j, n in enumerate(POSE_NAMES):
             lines += [f'"platform.{n}0" = {_num(p[n])}', f'"setpoint.{n}_0" = {_num(p[n])}',
@@ -188,7 +190,8 @@ def merge(planned: Sequence[dict], sweep_rows: Sequence[dict]) -> list[dict]:
 def variant_sets(p: dict) -> list[str]:
     """`--set` overrides of a planned variant for `harness run` (the same values the SPEC holds)."""
     k, size = MOVES[p["move_axis"]]
-    sets = ["setpoint.profile=0", "setpoint.t_start=0.1", f"platform.top_mass={float(p['payload'])!r}"]
+    sets = [f"{column(SETPOINT, 'profile')}=0", f"{column(SETPOINT, 't_start')}=0.1",
+            f"{column(PLATFORM, TOP_MASS)}={float(p['payload'])!r}"]
     for j, n in enumerate(POSE_NAMES):
         v = float(p[n])
         sets += [f"platform.{n}0={v!r}", f"setpoint.{n}_0={v!r}",

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.common.vocabulary import PLATFORM, POSE, column
 from studies.workspace import reach as ws
 from studies.workspace.study import SLICE_HEIGHTS
 
@@ -156,9 +157,9 @@ def worst_trajectories(path: Path, traces: list[tuple[dict, Path]]) -> Path | No
             t = np.asarray(c["time"])
             lab = (f"{r['chosen_as']}: ({float(r['x']):.2f}, {float(r['y']):.2f}, {float(r['z']):.2f}) m, "
                    f"{float(r['payload']):.0f} kg")
-            axes[0, col].plot(t, 1e3 * (np.asarray(c["platform.z"]) - float(r["z"])), label=lab)
+            axes[0, col].plot(t, 1e3 * (np.asarray(c[column(PLATFORM, POSE[2])]) - float(r["z"])), label=lab)
             for ax_name, ls in (("x", "-"), ("y", "--")):
-                axes[1, col].plot(t, 1e6 * (np.asarray(c[f"platform.{ax_name}"]) - float(r[ax_name])), ls,
+                axes[1, col].plot(t, 1e6 * (np.asarray(c[column(PLATFORM, ax_name)]) - float(r[ax_name])), ls,
                                   label=f"{ax_name}, {r['chosen_as']}")
         axes[0, col].set(title=f"{sc}: z - z0 (mm), paper's move", xlabel="t (s)")
         axes[1, col].set(title=f"{sc}: x, y deviation (um)", xlabel="t (s)")

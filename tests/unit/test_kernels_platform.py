@@ -51,7 +51,7 @@ def fast():
     return RigidBodyModel(GEOM, PARAMS, backend="numba")
 
 
-# ------------------------------------------------------------------ compiled = plain Python (the path without numba)
+# ------------------------------------------------------------------ compiled = plain Python (no numba)
 @needs_numba
 @pytest.mark.parametrize("params", [
     PARAMS,
@@ -74,7 +74,8 @@ def test_rhs_kernel_equals_plain_python_at_random_states(params):
 
 @needs_numba
 def test_rhs_and_advance_kernels_with_an_external_wrench_equal_the_reference(fast):
-    """The external wrench [f_ext; m_ext] enters the compiled kernel as in plain Python (and changes the rates)."""
+    """The external wrench [f_ext; m_ext] enters the compiled kernel as in plain Python (and changes
+    the rates)."""
     ys, Fs = random_states(100, seed=7)
     rng = np.random.default_rng(8)
     out = np.empty(12)

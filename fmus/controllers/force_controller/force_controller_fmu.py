@@ -8,19 +8,30 @@ from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave, real_index, real_slots
 from fmus.common.variables import names
-from fmus.common.vocabulary import COMMANDED_WRENCH, DESIRED_POSE, DESIRED_TWIST, POSE, TWIST
+from fmus.common.vocabulary import (
+    COMMANDED_WRENCH,
+    DESIRED_LIMB_FORCE,
+    DESIRED_POSE,
+    DESIRED_TWIST,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    MEASURED_FORCE,
+    POSE,
+    SPOOL_COMMAND,
+    TWIST,
+)
 from fmus.controllers.force_controller.force_control import ForceControlLaw, ForceLawOutput
 from fmus.controllers.force_controller.table import FORCE_CONTROLLER_VARIABLES, force_settings
 
 #: the law's inputs in the order of `ForceControlLaw.evaluate` (pose_d, twist_d, pose, twist, F_meas,
 #: L, Ldot, wrench_d): six values each, taken from the table of Reals in one indexing
-_LAW_INPUTS = (DESIRED_POSE, DESIRED_TWIST, POSE, TWIST, names("F_meas", 6), names("L", 6),
-               names("Ldot", 6), COMMANDED_WRENCH)
+_LAW_INPUTS = (DESIRED_POSE, DESIRED_TWIST, POSE, TWIST, names(MEASURED_FORCE, 6), names(LIMB_LENGTH, 6),
+               names(LIMB_RATE, 6), COMMANDED_WRENCH)
 _V = FORCE_CONTROLLER_VARIABLES
 _LAW_INDEX = real_index(_V, [name for group in _LAW_INPUTS for name in group])
 _LAW_SLICES = tuple(slice(6 * k, 6 * k + 6) for k in range(len(_LAW_INPUTS)))  # each group's six
 _POSE_INDEX = real_index(_V, POSE)
-_XS, _F_DES = real_slots(_V, names("xs", 6)), real_slots(_V, names("F_des", 6))
+_XS, _F_DES = real_slots(_V, names(SPOOL_COMMAND, 6)), real_slots(_V, names(DESIRED_LIMB_FORCE, 6))
 _COND_H = real_index(_V, ["cond_H"])[0]
 _FEEDFORWARD = real_slots(_V, [f"ff_{a}" for a in POSE])
 

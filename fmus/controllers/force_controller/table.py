@@ -9,14 +9,20 @@ from fmus.common.variables import Variable, vector
 from fmus.common.vocabulary import (
     COMMANDED_WRENCH,
     DESIRED,
+    DESIRED_LIMB_FORCE,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    MEASURED_FORCE,
     N_LIMBS,
     POSE,
     POSE_UNITS,
+    SPOOL_COMMAND,
     STATE,
     TWIST,
     TWIST_UNITS,
     WRENCH_UNITS,
     limb_names,
+    limb_pattern,
 )
 from fmus.controllers.force_controller.force_control import ConditionLimits, ForceControlOptions, ForceGains
 from fmus.controllers.inputs_table import NOMINAL_LENGTHS, NOMINAL_POSE, desired_inputs
@@ -123,15 +129,17 @@ def _force_table() -> tuple[Variable, ...]:
         desired_inputs()
         + measured
         + vector(
-            "F_meas", N_LIMBS, "input", 0.0, "N", "measured actuator force of limb {i} (positive extends)"
+            MEASURED_FORCE, N_LIMBS, "input", 0.0, "N",
+            "measured actuator force of limb {i} (positive extends)"
         )
         + vector(
-            "L", N_LIMBS, "input", NOMINAL_LENGTHS, "m", "measured length of limb {i} (used if pose_from_fk)"
+            LIMB_LENGTH, N_LIMBS, "input", NOMINAL_LENGTHS, "m",
+            "measured length of limb {i} (used if pose_from_fk)"
         )
-        + vector("Ldot", N_LIMBS, "input", 0.0, "m/s", "measured rate of limb {i} (used if pose_from_fk)")
+        + vector(LIMB_RATE, N_LIMBS, "input", 0.0, "m/s", "measured rate of limb {i} (used if pose_from_fk)")
         + wrench
     )
-    law_inputs = (*DESIRED, *STATE, *limb_names("L"), *limb_names("Ldot"), *COMMANDED_WRENCH)
+    law_inputs = (*DESIRED, *STATE, *limb_names(LIMB_LENGTH), *limb_names(LIMB_RATE), *COMMANDED_WRENCH)
     ff = tuple(
         Variable(
             f"ff_{a}",
@@ -144,16 +152,16 @@ def _force_table() -> tuple[Variable, ...]:
     )
     outputs = (
         vector(
-            "xs",
+            SPOOL_COMMAND,
             N_LIMBS,
             "output",
             0.0,
             "m",
             "spool command of limb {i}: sat(kf (F_des - F_meas) + kv_flow(+-) Ldot)",
-            depends_on=(*law_inputs, "F_meas[{i}]"),
+            depends_on=(*law_inputs, limb_pattern(MEASURED_FORCE)),
         )
         + vector(
-            "F_des",
+            DESIRED_LIMB_FORCE,
             N_LIMBS,
             "output",
             0.0,
@@ -168,7 +176,7 @@ def _force_table() -> tuple[Variable, ...]:
                 1.0,
                 "1",
                 "condition number of H at the measured pose",
-                depends_on=(*POSE, *limb_names("L")),
+                depends_on=(*POSE, *limb_names(LIMB_LENGTH)),
             ),
         )
         + ff

@@ -8,15 +8,22 @@ from fmus.common.geometry_table import geometry_from_values
 from fmus.common.kinematics import Geometry
 from fmus.common.slave import TableSlave, real_index, real_slots
 from fmus.common.variables import names
-from fmus.common.vocabulary import DESIRED_POSE, DESIRED_TWIST
+from fmus.common.vocabulary import (
+    DESIRED_POSE,
+    DESIRED_TWIST,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    RATE_CONTROLLER_OUTPUTS,
+)
 from fmus.controllers.rate_controller.rate_control import RateControlLaw
 from fmus.controllers.rate_controller.table import RATE_CONTROLLER_VARIABLES, rate_gains
 
 #: the law's inputs pose_d, twist_d, L, Ldot (six each), taken from the table of Reals in one indexing
 _LAW_INDEX = real_index(
-    RATE_CONTROLLER_VARIABLES, (*DESIRED_POSE, *DESIRED_TWIST, *names("L", 6), *names("Ldot", 6))
+    RATE_CONTROLLER_VARIABLES, (*DESIRED_POSE, *DESIRED_TWIST, *names(LIMB_LENGTH, 6), *names(LIMB_RATE, 6))
 )
-_CURRENT, _L_D, _LDOT_D = (real_slots(RATE_CONTROLLER_VARIABLES, names(n, 6)) for n in ("i", "L_d", "Ldot_d"))
+_CURRENT, _L_D, _LDOT_D = (real_slots(RATE_CONTROLLER_VARIABLES, names(n, 6))
+                           for n in RATE_CONTROLLER_OUTPUTS)
 
 
 class RateController(TableSlave):

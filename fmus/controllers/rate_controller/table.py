@@ -6,7 +6,17 @@ from collections.abc import Mapping
 
 from fmus.common.geometry_table import GEOMETRY_VARIABLES
 from fmus.common.variables import Variable, vector
-from fmus.common.vocabulary import DESIRED, DESIRED_POSE, N_LIMBS
+from fmus.common.vocabulary import (
+    DESIRED,
+    DESIRED_LIMB_LENGTH,
+    DESIRED_LIMB_RATE,
+    DESIRED_POSE,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    N_LIMBS,
+    VALVE_CURRENT,
+    limb_pattern,
+)
 from fmus.controllers.inputs_table import NOMINAL_LENGTHS, desired_inputs
 from fmus.controllers.rate_controller.rate_control import RateGains
 
@@ -24,21 +34,21 @@ def _rate_table() -> tuple[Variable, ...]:
     )
     inputs = (
         desired_inputs()
-        + vector("L", N_LIMBS, "input", NOMINAL_LENGTHS, "m", "measured length of limb {i}")
-        + vector("Ldot", N_LIMBS, "input", 0.0, "m/s", "measured rate of limb {i}")
+        + vector(LIMB_LENGTH, N_LIMBS, "input", NOMINAL_LENGTHS, "m", "measured length of limb {i}")
+        + vector(LIMB_RATE, N_LIMBS, "input", 0.0, "m/s", "measured rate of limb {i}")
     )
     outputs = (
         vector(
-            "i",
+            VALVE_CURRENT,
             N_LIMBS,
             "output",
             0.0,
             "A",
             "servovalve current of limb {i}: sat(-kp (L - L_d) - kv (Ldot - Ldot_d)), positive extends",
-            depends_on=("L[{i}]", "Ldot[{i}]", *DESIRED),
+            depends_on=(limb_pattern(LIMB_LENGTH), limb_pattern(LIMB_RATE), *DESIRED),
         )
         + vector(
-            "L_d",
+            DESIRED_LIMB_LENGTH,
             N_LIMBS,
             "output",
             NOMINAL_LENGTHS,
@@ -47,7 +57,7 @@ def _rate_table() -> tuple[Variable, ...]:
             depends_on=DESIRED_POSE,
         )
         + vector(
-            "Ldot_d",
+            DESIRED_LIMB_RATE,
             N_LIMBS,
             "output",
             0.0,

@@ -22,7 +22,16 @@ from scipy.integrate import solve_ivp
 
 from fmus.common.kinematics import Geometry, euler_rates_from_omega, inverse_kinematics, jacobian_H
 from fmus.common.parameters import REFERENCE
-from fmus.common.vocabulary import EXTERNAL_WRENCH, POSE, TWIST, limb_names
+from fmus.common.vocabulary import (
+    EXTERNAL_WRENCH,
+    HOLDING_FORCE,
+    LIMB_FORCE,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    POSE,
+    TWIST,
+    limb_names,
+)
 from fmus.platform_dynamics.reference import newton_euler
 from fmus.platform_dynamics.rigid_body import RigidBodyParameters
 from fmus.reference.case import Case
@@ -48,7 +57,7 @@ F_HOLD = holding_forces(NOMINAL)
 def _inputs(t: float) -> dict[str, float]:
     F = F_HOLD * (np.array([1.1, 1.1, 1, 1, 1, 1]) if t >= T_FORCE else 1.0)
     w = WRENCH if t >= T_WRENCH else np.zeros(6)
-    return {**dict(zip(limb_names("F"), F.tolist(), strict=True)),
+    return {**dict(zip(limb_names(LIMB_FORCE), F.tolist(), strict=True)),
             **dict(zip(EXTERNAL_WRENCH, w.tolist(), strict=True))}
 
 
@@ -57,8 +66,9 @@ CASE = Case(
     h=1e-3,
     n_steps=200,
     inputs=_inputs,
-    tolerance={**{n: 1e-10 for n in POSE}, **{n: 1e-9 for n in TWIST}, **{n: 1e-10 for n in limb_names("L")},
-               **{n: 1e-9 for n in limb_names("Ldot")}, **{n: 1e-8 for n in limb_names("F_hold")}},
+    tolerance={**{n: 1e-10 for n in POSE}, **{n: 1e-9 for n in TWIST},
+               **{n: 1e-10 for n in limb_names(LIMB_LENGTH)},
+               **{n: 1e-9 for n in limb_names(LIMB_RATE)}, **{n: 1e-8 for n in limb_names(HOLDING_FORCE)}},
 )
 
 
@@ -75,7 +85,7 @@ def outputs(case: Case) -> dict[str, np.ndarray]:
     bounds = [0, *edges, len(t) - 1]
     for a, b in zip(bounds[:-1], bounds[1:], strict=True):
         u = case.inputs(float(t[a]))
-        F = np.array([u[n] for n in limb_names("F")])
+        F = np.array([u[n] for n in limb_names(LIMB_FORCE)])
         w = np.array([u[n] for n in EXTERNAL_WRENCH])
         sol = solve_ivp(_rhs, (t[a], t[b]), y, method="DOP853", t_eval=t[a + 1:b + 1], rtol=1e-12, atol=1e-13,
                         args=(F, w))
@@ -85,7 +95,7 @@ def outputs(case: Case) -> dict[str, np.ndarray]:
     L = np.array([inverse_kinematics(GEOMETRY, s[:6]).length for s in S])
     Ldot = np.array([jacobian_H(GEOMETRY, s[:6]).T @ s[6:] for s in S])
     out = {n: S[:, k] for k, n in enumerate(POSE + TWIST)}
-    out.update({n: L[:, k] for k, n in enumerate(limb_names("L"))})
-    out.update({n: Ldot[:, k] for k, n in enumerate(limb_names("Ldot"))})
-    out.update({n: np.full(len(t), F_HOLD[k]) for k, n in enumerate(limb_names("F_hold"))})
+    out.update({n: L[:, k] for k, n in enumerate(limb_names(LIMB_LENGTH))})
+    out.update({n: Ldot[:, k] for k, n in enumerate(limb_names(LIMB_RATE))})
+    out.update({n: np.full(len(t), F_HOLD[k]) for k, n in enumerate(limb_names(HOLDING_FORCE))})
     return out

@@ -17,7 +17,20 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from fmus.common.kinematics import Geometry, jacobian_H, rotation_matrix
-from fmus.common.vocabulary import COMMANDED_WRENCH, DESIRED, N_LIMBS, POSE, STATE, TWIST, limb_names
+from fmus.common.vocabulary import (
+    COMMANDED_WRENCH,
+    DESIRED,
+    DESIRED_LIMB_FORCE,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    MEASURED_FORCE,
+    N_LIMBS,
+    POSE,
+    SPOOL_COMMAND,
+    STATE,
+    TWIST,
+    limb_names,
+)
 from fmus.controllers.force_controller.table import DEFAULT_FORCE_GAINS as G
 from fmus.controllers.inputs_table import NOMINAL_LENGTHS, NOMINAL_POSE
 from fmus.reference.case import Case
@@ -35,21 +48,23 @@ def _inputs(t: float) -> dict[str, float]:
     F_meas = F_HOLD + 2.0e3 * np.sin(2 * math.pi * 5 * t + np.arange(N_LIMBS))
     values = dict(zip(DESIRED, (*pose_d, *np.zeros(6)), strict=True))
     values.update(zip(STATE, (*pose, *twist), strict=True))
-    values.update(zip(limb_names("F_meas"), F_meas.tolist(), strict=True))
-    values.update(zip(limb_names("L"), NOMINAL_LENGTHS, strict=True))
-    values.update(zip(limb_names("Ldot"), (0.0,) * N_LIMBS, strict=True))
+    values.update(zip(limb_names(MEASURED_FORCE), F_meas.tolist(), strict=True))
+    values.update(zip(limb_names(LIMB_LENGTH), NOMINAL_LENGTHS, strict=True))
+    values.update(zip(limb_names(LIMB_RATE), (0.0,) * N_LIMBS, strict=True))
     values.update(zip(COMMANDED_WRENCH, (0.0, 0.0, F_Z if t >= 0.05 else 0.0, 0.0, 0.0, 0.0), strict=True))
     return values
 
 
-_OUTPUTS = limb_names("xs") + limb_names("F_des") + ("cond_H",) + tuple(f"ff_{a}" for a in POSE)
+_OUTPUTS = (limb_names(SPOOL_COMMAND) + limb_names(DESIRED_LIMB_FORCE) + ("cond_H",)
+            + tuple(f"ff_{a}" for a in POSE))
 CASE = Case(
     model="ForceController",
     h=1e-3,
     n_steps=150,
     parameters={"force_mode_z": True},
     inputs=_inputs,
-    tolerance={**{n: 1e-12 for n in limb_names("xs")}, **{n: 1e-6 for n in limb_names("F_des")},
+    tolerance={**{n: 1e-12 for n in limb_names(SPOOL_COMMAND)},
+               **{n: 1e-6 for n in limb_names(DESIRED_LIMB_FORCE)},
                "cond_H": 1e-9, **{f"ff_{a}": 0.0 for a in POSE}},
 )
 
@@ -65,7 +80,7 @@ def _law(u: dict[str, float]) -> np.ndarray:
     w[2] = u["f_d_z"] - G.Kv[2] * (twist[2] - twist_d[2])  # force mode on z: the command replaces -Kp e
     H = jacobian_H(Geometry.reference(), pose)
     F_des = np.linalg.solve(H, w)
-    F_meas = np.array([u[n] for n in limb_names("F_meas")])
+    F_meas = np.array([u[n] for n in limb_names(MEASURED_FORCE)])
     xs = np.clip(G.kf * (F_des - F_meas), -G.xs_max, G.xs_max)
     return np.concatenate([xs, F_des, [np.linalg.cond(H)], np.zeros(6)])
 

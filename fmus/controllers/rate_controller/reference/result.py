@@ -14,7 +14,18 @@ import math
 import numpy as np
 
 from fmus.common.kinematics import Geometry, inverse_kinematics, jacobian_from_limbs
-from fmus.common.vocabulary import DESIRED, DESIRED_POSE, DESIRED_TWIST, N_LIMBS, limb_names
+from fmus.common.vocabulary import (
+    DESIRED,
+    DESIRED_LIMB_LENGTH,
+    DESIRED_LIMB_RATE,
+    DESIRED_POSE,
+    DESIRED_TWIST,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    N_LIMBS,
+    VALVE_CURRENT,
+    limb_names,
+)
 from fmus.controllers.inputs_table import NOMINAL_LENGTHS, NOMINAL_POSE
 from fmus.reference.case import Case
 
@@ -34,8 +45,8 @@ def _inputs(t: float) -> dict[str, float]:
     L = inverse_kinematics(Geometry.reference(), _desired(max(t - lag, 0.0))[0]).length
     Ldot = 0.5 * np.sin(2 * math.pi * 3 * t + np.arange(N_LIMBS)) * 0.01
     values = dict(zip(DESIRED, (*pose_d, *twist_d), strict=True))
-    values.update(zip(limb_names("L"), L.tolist(), strict=True))
-    values.update(zip(limb_names("Ldot"), Ldot.tolist(), strict=True))
+    values.update(zip(limb_names(LIMB_LENGTH), L.tolist(), strict=True))
+    values.update(zip(limb_names(LIMB_RATE), Ldot.tolist(), strict=True))
     return values
 
 
@@ -45,8 +56,9 @@ CASE = Case(
     n_steps=500,
     parameters={"kp": KP, "kv": KV, "rated_current": RATED},
     inputs=_inputs,
-    tolerance={**{n: 1e-12 for n in limb_names("i")}, **{n: 1e-12 for n in limb_names("L_d")},
-               **{n: 1e-12 for n in limb_names("Ldot_d")}},
+    tolerance={**{n: 1e-12 for n in limb_names(VALVE_CURRENT)},
+               **{n: 1e-12 for n in limb_names(DESIRED_LIMB_LENGTH)},
+               **{n: 1e-12 for n in limb_names(DESIRED_LIMB_RATE)}},
 )
 assert len(NOMINAL_LENGTHS) == N_LIMBS
 
@@ -60,10 +72,10 @@ def outputs(case: Case) -> dict[str, np.ndarray]:
         twist_d = np.array([u[n] for n in DESIRED_TWIST])
         kin = inverse_kinematics(geometry, pose_d)
         L_d, Ldot_d = kin.length, jacobian_from_limbs(kin).T @ twist_d
-        L = np.array([u[n] for n in limb_names("L")])
-        Ldot = np.array([u[n] for n in limb_names("Ldot")])
+        L = np.array([u[n] for n in limb_names(LIMB_LENGTH)])
+        Ldot = np.array([u[n] for n in limb_names(LIMB_RATE)])
         i = np.clip(-KP * (L - L_d) - KV * (Ldot - Ldot_d), -RATED, RATED)
         rows.append(np.concatenate([i, L_d, Ldot_d]))
     data = np.array(rows)
-    names = limb_names("i") + limb_names("L_d") + limb_names("Ldot_d")
+    names = limb_names(VALVE_CURRENT) + limb_names(DESIRED_LIMB_LENGTH) + limb_names(DESIRED_LIMB_RATE)
     return {n: data[:, j] for j, n in enumerate(names)}
