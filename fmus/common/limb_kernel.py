@@ -144,6 +144,18 @@ lengths_and_rates = stable_cache_jit(limb_lengths_and_rates)
 lengths_and_jacobian = stable_cache_jit(limb_lengths_and_jacobian)
 
 
+@stable_cache_jit
+def limbs_of_poses(poses, p, q, R, u, L, H):  # noqa: ANN001, ANN201
+    """`limbs` and `jacobian` at every pose of poses (n, 6) into R (n,3,3), u (n,3,6), L (n,6) and
+    H (n,6,6) (the workspace studies' batches); -1, or the index of the first pose that failed."""
+    rho = np.empty((3, 6))
+    for k in range(poses.shape[0]):
+        if limbs(poses[k], p, q, ZERO_LENGTH, 0.0, R[k], rho, u[k], L[k]) != OK:
+            return k
+        jacobian(rho, u[k], H[k])
+    return -1
+
+
 class LimbKernel:
     """The limb kinematics for one geometry (anything with a `limb_layout`: `kinematics.Geometry`),
     with its flat joint layout. Law objects own one each."""

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmus.common.kinematics import Geometry, rotation_matrix
+from fmus.common import limb_kernel
+from fmus.common.kinematics import Geometry, KinematicsError
 from fmus.common.parameters import REFERENCE, PlatformParameters
 from fmus.common.vocabulary import POSE
 
@@ -33,11 +34,17 @@ BOX_HIGH = np.array([0.75, 0.75, 1.85, 0.8, 0.8, 1.35])
 POSE_NAMES = POSE
 
 
-def rotations(poses: np.ndarray) -> np.ndarray:
-    """R_base_top (n, 3, 3) = Rz(gamma) Ry(beta) Rx(alpha) of every pose (n, 6)
-    (`kinematics.rotation_matrix`, evaluated on the whole column of angles at once)."""
-    poses = np.asarray(poses, dtype=float)
-    return np.moveaxis(rotation_matrix(poses[:, 3], poses[:, 4], poses[:, 5]), -1, 0)
+def limbs_of_poses(poses: np.ndarray, geometry: Geometry) -> tuple[np.ndarray, ...]:
+    """R_base_top (n, 3, 3), unit limb vectors u (n, 6, 3), lengths (n, 6) and H (n, 6, 6) of every
+    pose (n, 6), by the limb equations of `fmus.common.limb_kernel` (KinematicsError for a non-finite
+    pose or a zero-length limb)."""
+    n = poses.shape[0]
+    R, u, L, H = np.empty((n, 3, 3)), np.empty((n, 3, 6)), np.empty((n, 6)), np.empty((n, 6, 6))
+    p, q = geometry.limb_layout
+    failed = limb_kernel.limbs_of_poses(np.ascontiguousarray(poses), p, q, R, u, L, H)
+    if failed >= 0:
+        raise KinematicsError(f"pose {poses[failed].tolist()}: not finite, or a limb of zero length")
+    return R, u.transpose(0, 2, 1), L, H
 
 
 @dataclass(frozen=True)
@@ -62,15 +69,11 @@ def reach(poses: np.ndarray, geometry: Geometry | None = None,
     """Evaluate the three limits at every pose (n, 6)."""
     geometry = Geometry.reference() if geometry is None else geometry
     poses = np.atleast_2d(np.asarray(poses, dtype=float))
-    R = rotations(poses)
-    r = np.einsum("nij,kj->nki", R, geometry.q_top_joint)  # (n, 6, 3) CoM -> top joint
-    limb = r + poses[:, None, :3] - geometry.p_base_joint[None]
-    length = np.linalg.norm(limb, axis=2)
-    u = limb / length[..., None]
+    R, u, length, H = limbs_of_poses(poses, geometry)
     base_angle = np.arccos(np.clip(u[..., 2], -1.0, 1.0))
     top_normal = R[:, :, 2]  # the top member's z axis in the base frame
     top_angle = np.arccos(np.clip(np.einsum("nki,ni->nk", u, top_normal), -1.0, 1.0))
-    H = np.concatenate([u, np.cross(r, u) / params.joints.top_radius], axis=2).transpose(0, 2, 1)
+    H[:, 3:, :] /= params.joints.top_radius  # dimensionless: moments per top-joint radius
     s = np.linalg.svd(H, compute_uv=False)
     cond = np.where(s[:, -1] > 0, s[:, 0] / np.where(s[:, -1] > 0, s[:, -1], 1.0), np.inf)
     cyl = params.cylinder
