@@ -72,11 +72,16 @@ if not numba_disabled():
         AVAILABLE = True
 
 
+#: numba's error model of every compiled function: "numpy", a division by zero gives inf/nan (caught by
+#: the status checks) instead of raising ZeroDivisionError, so the kernels never raise
+ERROR_MODEL = "numpy"
+
+
 def jitable(func: Callable) -> Callable:
     """Mark `func` as an equation compiled kernels may call (numba's ``register_jitable``); the
     function itself is returned unchanged, so Python callers run it as plain Python."""
-    if AVAILABLE:
-        _register_jitable(func)
+    if AVAILABLE:  # compiled with the entry points' error model (see `stable_cache_jit`)
+        _register_jitable(error_model=ERROR_MODEL)(func)
     func.__stewart_jitable__ = True  # type: ignore[attr-defined]
     return func
 
@@ -134,10 +139,10 @@ def callee_files(func: types.FunctionType) -> list[str]:
 
 
 def source_digest(func: types.FunctionType, py_file: str | None = None) -> str:
-    """sha256 (16 hex digits) over the contents of `callee_files(func)`, in order (`py_file` in
-    place of `func`'s own file when given)."""
+    """sha256 (16 hex digits) over this module (the compiler options) and the contents of
+    `callee_files(func)`, in order (`py_file` in place of `func`'s own file when given)."""
     own = inspect.getfile(func)
-    h = hashlib.sha256()
+    h = hashlib.sha256(Path(__file__).read_bytes())  # this module: the compiler options
     for path in callee_files(func):
         h.update(Path(py_file if (py_file and path == own) else path).read_bytes())
     return h.hexdigest()[:16]
@@ -189,9 +194,7 @@ def stable_cache_jit(func: Callable) -> Callable:
     func.__stewart_compiled__ = True  # type: ignore[attr-defined]
     if not AVAILABLE:
         return func
-    # error_model "numpy": a division by zero gives inf/nan (caught by the status checks) instead of
-    # raising ZeroDivisionError, so the kernels never raise
-    dispatcher = numba.njit(error_model="numpy")(func)
+    dispatcher = numba.njit(error_model=ERROR_MODEL)(func)
     with contextlib.suppress(RuntimeError):  # numba: "cannot cache function ...: no locator available"
         dispatcher._cache = _ContentFunctionCache(dispatcher.py_func)
     return dispatcher

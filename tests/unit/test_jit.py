@@ -103,13 +103,47 @@ def test_editing_a_callee_recompiles_its_caller(tmp_path: Path) -> None:
     assert edited["y"] == -5.0 and edited["path"] != first["path"]
 
 
+_DIVIDE = """
+from fmus.common.jit import jitable, stable_cache_jit
+
+
+@jitable
+def ratio(a, b):
+    return a / b
+
+
+@stable_cache_jit
+def run(a, b):
+    return ratio(a, b)
+
+
+print(run(1.0, 0.0), ratio(1.0, 2.0))
+"""
+
+
+@needs_numba
+def test_compiled_equations_never_raise_on_a_division_by_zero(tmp_path: Path) -> None:
+    """A `jitable` equation compiled into an entry point follows the entry point's error model:
+    1 / 0 is inf (the kernels' status checks see it), not a ZeroDivisionError."""
+    (tmp_path / "divide.py").write_text(_DIVIDE)
+    env = {k: v for k, v in os.environ.items() if k != "STEWART_NO_NUMBA"}
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    done = _python("import divide", env, tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["inf", "0.5"]
+
+
 def test_the_digest_follows_module_attributes_and_compiled_callees() -> None:
     """The hydraulic loop reaches the pressure equations (a `jitable` in cylinder.py); the rigid-body
-    step reaches the limb kinematics in fmus/common through a compiled callee."""
+    step reaches the limb kinematics and the 6x6 solver of fmus/common (through `module.name`)."""
+    from fmus.common import limb_kernel, linear6
     from fmus.hydraulics import cylinder, kernel
+    from fmus.platform_dynamics import kernels
 
     files = jit.callee_files(jit.python_function(kernel.advance_kernel))
-    assert kernel.__file__ in files and cylinder.__file__ in files
+    assert files == sorted([kernel.__file__, cylinder.__file__])
+    files = jit.callee_files(jit.python_function(kernels.advance))
+    assert files == sorted([kernels.__file__, limb_kernel.__file__, linear6.__file__])
 
 
 @needs_numba
