@@ -18,10 +18,12 @@ Profiles (`SetpointParameters.profile`):
 of an edge counts as at it, so accumulated communication times such as 0.09 + 0.01 =
 0.09999999999999999 do not delay the step by one communication step.
 
-Implementation: `setpoint` is one compiled kernel (`_setpoint`, numba through `fmus.common.jit`,
-plain Python without numba) on the parameters packed once per `SetpointParameters`; the time
-comparisons stay with `fmus.common.time_rule` (done before the call). The readable numpy version,
-`pose_and_rates` + `omega_from_euler_rates`, is the reference in tests/unit/test_setpoint.py.
+Implementation: the profiles are written once, `profile_values` (`fmus.common.jit.jitable`, numba
+where present, plain Python otherwise) on the parameters packed once per `SetpointParameters`;
+`setpoint` (the FMU's) adds omega from the Euler-angle rates, `pose_and_rates` returns the rates.
+The time comparisons stay with `fmus.common.time_rule` (done before the call). Independent checks:
+finite differences and the analytic profiles in tests/unit/test_setpoint.py, the reference of
+fmus/controllers/setpoint/reference/result.py.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fmus.common.errors import ModelError
-from fmus.common.jit import stable_cache_jit
+from fmus.common.jit import jitable, stable_cache_jit
 from fmus.common.parameters import REFERENCE
 from fmus.common.time_rule import reached
 from fmus.common.vocabulary import POSE
@@ -104,62 +106,30 @@ class SetpointParameters:
         return self._arrays[name].copy()
 
 
+@jitable
 def quintic(tau: float) -> tuple[float, float, float]:
-    """s, ds/dtau, d2s/dtau2 of the quintic 10 tau^3 - 15 tau^4 + 6 tau^5, clamped to [0, 1]."""
+    """s, ds/dtau, d2s/dtau2 of the quintic 10 tau^3 - 15 tau^4 + 6 tau^5, clamped to [0, 1] (the
+    powers through pow, as Python's ** computes them)."""
     if tau <= 0.0:
         return 0.0, 0.0, 0.0
     if tau >= 1.0:
         return 1.0, 0.0, 0.0
     return (
-        tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2),
-        30.0 * tau**2 * (1.0 - tau) ** 2,
+        math.pow(tau, 3.0) * (10.0 - 15.0 * tau + 6.0 * math.pow(tau, 2.0)),
+        30.0 * math.pow(tau, 2.0) * math.pow(1.0 - tau, 2.0),
         60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau),
     )
-
-
-def pose_and_rates(params: SetpointParameters, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """Desired pose and its time derivative d(pose)/dt (Euler-angle rates, not omega) at time t."""
-    p0 = params.array("pose_0")
-    started = reached(t, params.t_start)
-    if params.profile == STEP:
-        return (params.array("pose_1") if started else p0), np.zeros(6)
-    if params.profile == SMOOTH:
-        if not started:
-            tau = 0.0
-        elif reached(t, params.t_start + params.duration):
-            tau = 1.0
-        else:
-            tau = (t - params.t_start) / params.duration
-        s, ds, _ = quintic(tau)
-        delta = params.array("pose_1") - p0
-        return p0 + s * delta, delta * ds / params.duration
-    if not started:
-        return p0, np.zeros(6)
-    w = 2.0 * math.pi * params.array("frequency")
-    arg = w * (t - params.t_start) + params.array("phase")
-    amp = params.array("amplitude")
-    return p0 + amp * np.sin(arg), amp * w * np.cos(arg)
 
 
 _PROFILE, _T_START, _DURATION, _P0, _P1, _AMP, _FREQ, _PHASE = 0, 1, 2, 3, 9, 15, 21, 27
 _BETA_LIMIT = 0.5 * math.pi - 1e-9
 
 
-@stable_cache_jit
-def _quintic(tau):  # pragma: no cover - compiled
-    """s, ds/dtau of `quintic` (same arithmetic; the powers through pow as in Python)."""
-    if tau <= 0.0:
-        return 0.0, 0.0
-    if tau >= 1.0:
-        return 1.0, 0.0
-    return (math.pow(tau, 3.0) * (10.0 - 15.0 * tau + 6.0 * math.pow(tau, 2.0)),
-            30.0 * math.pow(tau, 2.0) * math.pow(1.0 - tau, 2.0))
-
-
-@stable_cache_jit
-def _setpoint(P, t, started, finished, out):  # pragma: no cover - compiled
-    """Desired pose into out[0:6] and twist into out[6:12] at t (`started`: t reached t_start,
-    `finished`: t reached t_start + duration, by the time rule); False at the Euler singularity."""
+@jitable
+def profile_values(P, t, started, finished, out):  # noqa: ANN001, ANN201
+    """The profile of the packed parameters P at t: the desired pose into out[0:6] and its time
+    derivative (Euler-angle rates, not omega) into out[6:12] (`started`: t reached t_start,
+    `finished`: t reached t_start + duration, by the time rule)."""
     profile = P[_PROFILE]
     for k in range(6):
         out[k] = P[_P0 + k]
@@ -171,7 +141,7 @@ def _setpoint(P, t, started, finished, out):  # pragma: no cover - compiled
     elif profile == SMOOTH:
         duration = P[_DURATION]
         tau = 0.0 if not started else (1.0 if finished else (t - P[_T_START]) / duration)
-        s, ds = _quintic(tau)
+        s, ds, _ = quintic(tau)
         for k in range(6):
             delta = P[_P1 + k] - P[_P0 + k]
             out[k] = P[_P0 + k] + s * delta
@@ -183,6 +153,30 @@ def _setpoint(P, t, started, finished, out):  # pragma: no cover - compiled
             amp = P[_AMP + k]
             out[k] = P[_P0 + k] + amp * math.sin(arg)
             out[6 + k] = amp * w * math.cos(arg)
+
+
+#: `profile_values` as a compiled entry point for Python callers
+_profile_entry = stable_cache_jit(profile_values)
+
+
+def _edges(params: SetpointParameters, t: float) -> tuple[bool, bool]:
+    """(t reached t_start, t reached the end of the smooth move), by the time rule."""
+    finished = params.profile == SMOOTH and reached(t, params.t_start + params.duration)
+    return reached(t, params.t_start), finished
+
+
+def pose_and_rates(params: SetpointParameters, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Desired pose and its time derivative d(pose)/dt (Euler-angle rates, not omega) at time t."""
+    out = np.empty(12)
+    _profile_entry(params.packed, float(t), *_edges(params, t), out)
+    return out[:6], out[6:]
+
+
+@stable_cache_jit
+def _setpoint(P, t, started, finished, out):  # pragma: no cover - compiled
+    """Desired pose into out[0:6] and twist into out[6:12] at t (`profile_values`, then omega from
+    the Euler-angle rates); False at the Euler singularity."""
+    profile_values(P, t, started, finished, out)
     beta, gamma = out[4], out[5]
     if abs(beta) >= _BETA_LIMIT:
         return False
@@ -201,9 +195,7 @@ def setpoint(params: SetpointParameters, t: float) -> tuple[np.ndarray, np.ndarr
     if not math.isfinite(t):
         raise ModelError(f"setpoint: time must be finite, got {t}")
     out = np.empty(12)
-    t_start = params.t_start
-    finished = params.profile == SMOOTH and reached(t, t_start + params.duration)
-    if not _setpoint(params.packed, float(t), reached(t, t_start), finished, out):
+    if not _setpoint(params.packed, float(t), *_edges(params, t), out):
         raise ModelError(
             f"setpoint: desired beta = {out[4]:.6g} rad reaches the Euler singularity (+-90 deg)"
         )
