@@ -17,9 +17,6 @@ from enum import StrEnum
 from fmus.common import vocabulary as vocab
 from fmus.common.vocabulary import Connection, FmuModel, limb
 
-#: a HydraulicActuator's proportional spool command (input)
-ACTUATOR_SPOOL_COMMAND = "xs_cmd"
-
 
 @dataclass(frozen=True)
 class SchemeTraits:
@@ -114,7 +111,7 @@ _TRAITS = {
     Scheme.FORCE: SchemeTraits(
         controller=vocab.FORCE_CONTROLLER, valve_type=2, valve_order=1,
         actuator_feedback=(vocab.MEASURED_FORCE,), limb_feedback=vocab.PLATFORM_LIMB_OUTPUTS,
-        command=(vocab.SPOOL_COMMAND, ACTUATOR_SPOOL_COMMAND), pose_feedback=True),
+        command=(vocab.SPOOL_COMMAND, vocab.SPOOL_POSITION_COMMAND), pose_feedback=True),
 }
 
 #: every scheme, in the order the studies report them

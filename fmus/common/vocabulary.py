@@ -52,6 +52,12 @@ MEASURED_FORCE = "F_meas"
 VALVE_CURRENT, SPOOL_COMMAND = "i", "xs"  # RateController output / ForceController output
 DESIRED_LIMB_LENGTH, DESIRED_LIMB_RATE = "L_d", "Ldot_d"  # RateController outputs
 DESIRED_LIMB_FORCE = "F_des"  # ForceController output
+#: a HydraulicActuator's proportional spool command (input) and spool position (output)
+SPOOL_POSITION_COMMAND, SPOOL_POSITION = "xs_cmd", "xs"
+#: a HydraulicActuator's force to hold at initialisation (input, from the platform's F_hold)
+INITIAL_FORCE = "F_init"
+#: the PlatformDynamics' mass of the top member (parameter)
+TOP_MASS = "top_mass"
 #: the RateController's per-limb outputs
 RATE_CONTROLLER_OUTPUTS = (VALVE_CURRENT, DESIRED_LIMB_LENGTH, DESIRED_LIMB_RATE)
 #: the ForceController's per-limb outputs
@@ -59,7 +65,7 @@ FORCE_CONTROLLER_OUTPUTS = (SPOOL_COMMAND, DESIRED_LIMB_FORCE)
 #: the PlatformDynamics' per-limb outputs (besides the pose, the twist and F_hold)
 PLATFORM_LIMB_OUTPUTS = (LIMB_LENGTH, LIMB_RATE)
 #: a HydraulicActuator's outputs: force, measured force, chamber pressures, spool position, flows
-ACTUATOR_OUTPUTS = (LIMB_FORCE, MEASURED_FORCE, "p1", "p2", "xs", "Q2", "Q1")
+ACTUATOR_OUTPUTS = (LIMB_FORCE, MEASURED_FORCE, "p1", "p2", SPOOL_POSITION, "Q2", "Q1")
 #: the actuator's chamber pressures
 CHAMBER_PRESSURES = ("p1", "p2")
 
@@ -72,6 +78,11 @@ def column(component: str, variable: str) -> str:
 def limb(name: str, k: int) -> str:
     """The variable name of limb k's signal `name`: `L[3]`."""
     return f"{name}[{k}]"
+
+
+def limb_pattern(name: str) -> str:
+    """The per-limb pattern of signal `name` for the variable tables (`variables.vector`): `L[{i}]`."""
+    return f"{name}[{{i}}]"
 
 
 def limb_names(name: str) -> tuple[str, ...]:
@@ -129,7 +140,8 @@ class Connection(NamedTuple):
 def equilibrium_start(platform: str = PLATFORM, actuators: tuple[str, ...] = ACTUATORS) -> list[Connection]:
     """`platform.F_hold[k] -> actuator_k.F_init`: each actuator starts holding its share of the load
     (init_mode 2). Optional in an archive; the generator always writes it."""
-    return [Connection(platform, limb("F_hold", k), a, "F_init") for k, a in enumerate(actuators, start=1)]
+    return [Connection(platform, limb(HOLDING_FORCE, k), a, INITIAL_FORCE)
+            for k, a in enumerate(actuators, start=1)]
 
 
 def environment_connections(platform: str = PLATFORM, environment: str = ENVIRONMENT) -> list[Connection]:

@@ -10,6 +10,17 @@ from collections.abc import Mapping
 from dataclasses import fields
 
 from fmus.common.variables import Variable
+from fmus.common.vocabulary import (
+    HOLDING_FORCE,
+    INITIAL_FORCE,
+    LIMB_FORCE,
+    LIMB_LENGTH,
+    LIMB_RATE,
+    MEASURED_FORCE,
+    SPOOL_POSITION,
+    SPOOL_POSITION_COMMAND,
+    VALVE_CURRENT,
+)
 from fmus.hydraulics.actuator import (
     INIT_EQUILIBRIUM,
     INIT_EQUILIBRIUM_INPUT,
@@ -56,7 +67,7 @@ PARAMETER_NAMES: tuple[str, ...] = tuple(name for name, _, _ in _PARAMETERS)
 
 #: at initialisation the force feeds through Ldot (damping) and F_init (init_mode 2 pressures), not L:
 #: the initial length must lie inside the stroke, where no end stop acts
-_AT_INITIALISATION = ("Ldot", "F_init")
+_AT_INITIALISATION = (LIMB_RATE, INITIAL_FORCE)
 
 VARIABLES: tuple[Variable, ...] = (
     *(Variable(name, "parameter", getattr(_P, name), unit, desc) for name, unit, desc in _PARAMETERS),
@@ -65,25 +76,26 @@ VARIABLES: tuple[Variable, ...] = (
              "2 = equilibrium holding the input F_init"),
     Variable("p1_0", "parameter", 10.65e6, "Pa", "initial pressure of chamber 1 (init_mode 0)"),
     Variable("p2_0", "parameter", 10.65e6, "Pa", "initial pressure of chamber 2 (init_mode 0)"),
-    Variable("F_hold", "parameter", 0.0, "N", "force held at rest at the start (init_mode 1)"),
-    Variable("i", "input", 0.0, "A", "servovalve current (valve_type 1); positive extends"),
-    Variable("xs_cmd", "input", 0.0, "m", "proportional spool command (valve_type 2), positive extends"),
-    Variable("L", "input", _P.b2 + 0.5 * _P.b1, "m",
+    Variable(HOLDING_FORCE, "parameter", 0.0, "N", "force held at rest at the start (init_mode 1)"),
+    Variable(VALVE_CURRENT, "input", 0.0, "A", "servovalve current (valve_type 1); positive extends"),
+    Variable(SPOOL_POSITION_COMMAND, "input", 0.0, "m",
+             "proportional spool command (valve_type 2), positive extends"),
+    Variable(LIMB_LENGTH, "input", _P.b2 + 0.5 * _P.b1, "m",
              "limb length, base joint to top joint; its value at initialisation is the initial length"),
-    Variable("Ldot", "input", 0.0, "m/s", "limb length rate"),
-    Variable("F_init", "input", 0.0, "N",
+    Variable(LIMB_RATE, "input", 0.0, "m/s", "limb length rate"),
+    Variable(INITIAL_FORCE, "input", 0.0, "N",
              "force to hold at rest, read at initialisation only (init_mode 2): the platform's F_hold"),
-    Variable("F", "output", 0.0, "N",
+    Variable(LIMB_FORCE, "output", 0.0, "N",
              "actuator force along the limb, positive extends: p2 A2 - p1 A1 - c Ldot + end stops",
-             depends_on=("L", "Ldot"), initial_depends_on=_AT_INITIALISATION),
-    Variable("F_meas", "output", 0.0, "N",
+             depends_on=(LIMB_LENGTH, LIMB_RATE), initial_depends_on=_AT_INITIALISATION),
+    Variable(MEASURED_FORCE, "output", 0.0, "N",
              "measured force: F (load cell, force_sensor 1) or p2 A2 - p1 A1 (pressure transducers, 2)",
-             depends_on=("L", "Ldot"), initial_depends_on=_AT_INITIALISATION),
+             depends_on=(LIMB_LENGTH, LIMB_RATE), initial_depends_on=_AT_INITIALISATION),
     Variable("p1", "output", 0.0, "Pa", "pressure of chamber 1 (rod side, absolute)",
-             initial_depends_on=("F_init",)),
+             initial_depends_on=(INITIAL_FORCE,)),
     Variable("p2", "output", 0.0, "Pa", "pressure of chamber 2 (cap side, absolute)",
-             initial_depends_on=("F_init",)),
-    Variable("xs", "output", 0.0, "m", "spool position (positive connects supply to chamber 2)"),
+             initial_depends_on=(INITIAL_FORCE,)),
+    Variable(SPOOL_POSITION, "output", 0.0, "m", "spool position (positive connects supply to chamber 2)"),
     Variable("Q2", "output", 0.0, "m3/s", "net flow from the valve into chamber 2"),
     Variable("Q1", "output", 0.0, "m3/s", "net flow out of chamber 1 into the valve"),
 )

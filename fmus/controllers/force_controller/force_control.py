@@ -43,9 +43,10 @@ import numpy as np
 
 from fmus.common import limb_kernel
 from fmus.common.errors import ModelError
-from fmus.common.jit import AVAILABLE, stable_cache_jit
+from fmus.common.jit import jitable, stable_cache_jit
 from fmus.common.kinematics import Geometry, forward_kinematics
 from fmus.common.limb_kernel import LimbKernel
+from fmus.common.linear6 import solve6, solve6_entry
 from fmus.common.parameters import REFERENCE
 from fmus.common.vocabulary import POSE
 from fmus.controllers.force_controller.feedforward import EstimationWindow, GravityEstimator
@@ -85,25 +86,16 @@ def jacobian_at(geometry: Geometry, pose: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------- compiled pieces
 @stable_cache_jit
-def _rotation_rows(alpha, beta, gamma):  # pragma: no cover - compiled
-    """R_base_top = Rz(gamma) Ry(beta) Rx(alpha) row-major as nine floats (kinematics.rotation_matrix)."""
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    cb, sb = math.cos(beta), math.sin(beta)
-    cg, sg = math.cos(gamma), math.sin(gamma)
-    return (cg * cb, -sg * ca + cg * sb * sa, sg * sa + cg * sb * ca,
-            sg * cb, cg * ca + sg * sb * sa, -cg * sa + sg * sb * ca,
-            -sb, cb * sa, cb * ca)
-
-
-@stable_cache_jit
 def _rotvec(euler, euler_d, out):  # pragma: no cover - compiled
     """Rotation vector (log map, angle in [0, pi]) of R(euler) R(euler_d)^T into out[0:3]."""
-    a = _rotation_rows(euler[0], euler[1], euler[2])
-    d = _rotation_rows(euler_d[0], euler_d[1], euler_d[2])
+    a = np.empty((3, 3))
+    d = np.empty((3, 3))
+    limb_kernel.rotation(euler[0], euler[1], euler[2], a)
+    limb_kernel.rotation(euler_d[0], euler_d[1], euler_d[2], d)
     m = np.empty(9)
     for i in range(3):
         for j in range(3):
-            m[3 * i + j] = a[3 * i] * d[3 * j] + a[3 * i + 1] * d[3 * j + 1] + a[3 * i + 2] * d[3 * j + 2]
+            m[3 * i + j] = a[i, 0] * d[j, 0] + a[i, 1] * d[j, 1] + a[i, 2] * d[j, 2]
     m00, m01, m02, m10, m11, m12, m20, m21, m22 = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]
     trace = m00 + m11 + m22
     # Shepperd: the quaternion from its largest component, chosen as scipy does (first maximum of
@@ -179,57 +171,34 @@ def _condition(H):  # pragma: no cover - compiled
 
 
 @stable_cache_jit
-def _solve6(H, b, x):  # pragma: no cover - compiled
-    """x = H^-1 b (6x6, Gaussian elimination with partial pivoting); False when a pivot is zero."""
-    A = H.copy()
-    for k in range(6):
-        x[k] = b[k]
-    for k in range(6):
-        piv = k
-        amax = abs(A[k, k])
-        for i in range(k + 1, 6):
-            if abs(A[i, k]) > amax:
-                piv, amax = i, abs(A[i, k])
-        if not amax > 0.0:
-            return False
-        if piv != k:
-            for j in range(6):
-                A[k, j], A[piv, j] = A[piv, j], A[k, j]
-            x[k], x[piv] = x[piv], x[k]
-        for i in range(k + 1, 6):
-            f = A[i, k] / A[k, k]
-            for j in range(k + 1, 6):
-                A[i, j] -= f * A[k, j]
-            x[i] -= f * x[k]
-    for i in range(5, -1, -1):
-        t = x[i]
-        for j in range(i + 1, 6):
-            t -= A[i, j] * x[j]
-        x[i] = t / A[i, i]
-    return True
-
-
-if not AVAILABLE:  # plain Python: LAPACK beats the interpreted loops (same results to rounding)
-
-    def _condition(H: np.ndarray) -> float:
-        s = np.linalg.svd(H, compute_uv=False)
-        return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
-
-    def _solve6(H: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
-        try:
-            x[:] = np.linalg.solve(H, b)
-        except np.linalg.LinAlgError:
-            return False
-        return True
-
-
-@stable_cache_jit
 def _all_finite(v):  # pragma: no cover - compiled
     """Every entry of the vector is finite."""
     total = 0.0
     for k in range(v.shape[0]):
         total += 0.0 * v[k]  # nan for an inf or nan entry, 0 otherwise
     return total == 0.0
+
+
+@jitable
+def direction_wrench(force_mode, wrench_d, Kp, e, Kv, edot, w_ff):  # noqa: ANN001, ANN201
+    """Eq. (6) in one task direction: -(Kp e + Kv edot), the desired wrench in place of -Kp e when
+    force-controlled (`force_mode`), plus the feed-forward w_ff."""
+    stiffness = wrench_d if force_mode else -Kp * e
+    return stiffness - Kv * edot + w_ff
+
+
+@jitable
+def spool_command(kf, xs_max, kv_flow, kv_flow_retract, flow, F_des, F_meas, Ldot):  # noqa: ANN001, ANN201
+    """Eq. (11) for one limb: sat(kf (F_des - F_meas) + kv Ldot, +-xs_max) (m), kv = kv_flow for
+    Ldot > 0, kv_flow_retract otherwise; the flow term only when `flow`."""
+    xs = kf * (F_des - F_meas)
+    if flow:
+        xs = xs + (kv_flow if Ldot > 0.0 else kv_flow_retract) * Ldot
+    if xs > xs_max:
+        return xs_max
+    if xs < -xs_max:
+        return -xs_max
+    return xs
 
 
 #: layout of the packed law model (`pack_law`): gains (ForceGains.packed), cond_H_max, force-mode
@@ -276,12 +245,12 @@ def _law(pose_d, twist_d, pose, twist, F_meas, w_ff, wrench_d, Ldot, G, out):  #
         e[3 + k] = rv[k]
     w = np.empty(6)
     for k in range(6):
-        stiffness = wrench_d[k] if G[_MODE + k] != 0.0 else -G[_KP + k] * e[k]
-        w[k] = stiffness - G[_KV + k] * (twist[k] - twist_d[k]) + w_ff[k]
+        w[k] = direction_wrench(G[_MODE + k] != 0.0, wrench_d[k], G[_KP + k], e[k], G[_KV + k],
+                                twist[k] - twist_d[k], w_ff[k])
         out[12 + k] = w[k]
     L = np.empty(6)
     H = np.empty((6, 6))
-    status = limb_kernel.lengths_and_jacobian(pose, G[_P:_Q], G[_Q:_SIZE], limb_kernel.ZERO_LENGTH, L, H)
+    status = limb_kernel.limb_lengths_and_jacobian(pose, G[_P:_Q], G[_Q:_SIZE], limb_kernel.ZERO_LENGTH, L, H)
     if status != OK:
         return status
     cond = _condition(H)
@@ -289,21 +258,13 @@ def _law(pose_d, twist_d, pose, twist, F_meas, w_ff, wrench_d, Ldot, G, out):  #
     if not cond <= G[_COND_MAX]:
         return ILL_CONDITIONED
     F = np.empty(6)
-    if not _solve6(H, w, F):
+    if not solve6(H, w, F):
         out[18] = math.inf
         return ILL_CONDITIONED
-    kf, xs_max = G[_KF], G[_XS_MAX]
     for k in range(6):
         out[6 + k] = F[k]
-        xs = kf * (F[k] - F_meas[k])
-        if flow:
-            rate = Ldot[k]
-            xs = xs + (G[_KV_FLOW] if rate > 0.0 else G[_KV_FLOW_RETRACT]) * rate
-        if xs > xs_max:
-            xs = xs_max
-        elif xs < -xs_max:
-            xs = -xs_max
-        out[k] = xs
+        out[k] = spool_command(G[_KF], G[_XS_MAX], G[_KV_FLOW], G[_KV_FLOW_RETRACT], flow, F[k], F_meas[k],
+                               Ldot[k])
     return OK
 
 
@@ -378,15 +339,13 @@ def commanded_wrench(
     force_mode: np.ndarray | None = None,
     wrench_d: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Eq. (6) per task direction; in force-controlled directions the desired wrench replaces -Kp e."""
-    Kp, Kv = np.asarray(gains.Kp, dtype=float), np.asarray(gains.Kv, dtype=float)
-    stiffness_term = -Kp * np.asarray(e, dtype=float)
-    if force_mode is not None:
-        mode = np.asarray(force_mode, dtype=bool)
-        if mode.any():
-            wd = np.zeros(6) if wrench_d is None else np.asarray(wrench_d, dtype=float)
-            stiffness_term = np.where(mode, wd, stiffness_term)
-    return stiffness_term - Kv * np.asarray(edot, dtype=float)
+    """Eq. (6) per task direction; in force-controlled directions the desired wrench replaces -Kp e
+    (`direction_wrench`)."""
+    mode = [False] * 6 if force_mode is None else np.asarray(force_mode, dtype=bool).tolist()
+    wd = [0.0] * 6 if wrench_d is None else np.asarray(wrench_d, dtype=float).tolist()
+    e, edot = np.asarray(e, dtype=float).tolist(), np.asarray(edot, dtype=float).tolist()
+    return np.array([direction_wrench(mode[k], wd[k], float(gains.Kp[k]), e[k], float(gains.Kv[k]), edot[k],
+                                      0.0) for k in range(6)])
 
 
 def condition_number(H: np.ndarray) -> float:
@@ -399,7 +358,7 @@ def limb_forces(H: np.ndarray, wrench: np.ndarray, limits: ConditionLimits) -> t
     H = np.ascontiguousarray(H, dtype=float)
     cond = condition_number(H)
     F = np.empty(6)
-    if not (cond <= limits.max and _solve6(H, np.asarray(wrench, dtype=float), F)):
+    if not (cond <= limits.max and solve6_entry(H, np.ascontiguousarray(wrench, dtype=float), F)):
         raise _ill_conditioned(cond, limits)
     return F, cond
 
@@ -414,16 +373,16 @@ def _ill_conditioned(cond: float, limits: ConditionLimits) -> ModelError:
 def spool_commands(gains: ForceGains, F_des: np.ndarray, F_meas: np.ndarray,
                    Ldot: np.ndarray | None = None) -> np.ndarray:
     """Eq. (11): xs = sat(kf (F_des - F_meas) + kv Ldot, +-xs_max) (m), kv = kv_flow for Ldot > 0,
-    kv_flow_retract for Ldot < 0.
+    kv_flow_retract for Ldot < 0 (`spool_command`).
 
     The flow feed-forward kv_flow Ldot (measured limb rates) opens the spool for the flow the moving
     limb needs, which eq. 11 alone can only get from a force error: without it the force loop acts on
     the motion like a damper of about A / (K_q kf) per limb (fmus/controllers/design/linear_analysis.py)."""
-    xs = gains.kf * (np.asarray(F_des, dtype=float) - np.asarray(F_meas, dtype=float))
-    if gains.kv_flow != 0.0 or gains.kv_flow_retract != 0.0:
-        rate = _vec6("Ldot", Ldot)
-        xs = xs + np.where(rate > 0.0, gains.kv_flow, gains.kv_flow_retract) * rate
-    return np.clip(xs, -gains.xs_max, gains.xs_max)
+    flow = gains.kv_flow != 0.0 or gains.kv_flow_retract != 0.0
+    rate = _vec6("Ldot", Ldot).tolist() if flow else [0.0] * 6
+    F_des, F_meas = np.asarray(F_des, dtype=float).tolist(), np.asarray(F_meas, dtype=float).tolist()
+    return np.array([spool_command(gains.kf, gains.xs_max, gains.kv_flow, gains.kv_flow_retract, flow,
+                                   F_des[k], F_meas[k], rate[k]) for k in range(6)])
 
 
 def pose_twist_from_limbs(
