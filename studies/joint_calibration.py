@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from buildtools.build import REPO_ROOT, scenario_path
-from fmus.common.vocabulary import PLATFORM, POSE, column
+from fmus.common.vocabulary import DESIRED, PLATFORM, POSE, SETPOINT, column
 from fmus.controllers.design.linear_analysis import gain_margin, linear_model, scaled_gains
 from fmus.controllers.force_controller.force_control import ForceGains
 from fmus.controllers.rate_controller.rate_control import RateGains
@@ -69,7 +69,7 @@ CLOSE = 0.03
 PAPER_ARCHIVE = {"rate": "paper_step_rate", "force": "paper_step_force"}
 SENSITIVITY_FACTOR = 1.1
 READINGS = ("settling_time", "settling_time_5", "time_to_98", "steady_state_error")
-RECORDED = [column(PLATFORM, a) for a in POSE] + ["setpoint.*_d", *TWIST_COLUMNS]
+RECORDED = [column(PLATFORM, a) for a in POSE] + [column(SETPOINT, d) for d in DESIRED] + [*TWIST_COLUMNS]
 
 
 # --------------------------------------------------------------------------- one co-simulated run
