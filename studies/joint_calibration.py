@@ -69,7 +69,9 @@ CLOSE = 0.03
 PAPER_ARCHIVE = {"rate": "paper_step_rate", "force": "paper_step_force"}
 SENSITIVITY_FACTOR = 1.1
 READINGS = ("settling_time", "settling_time_5", "time_to_98", "steady_state_error")
-RECORDED = [column(PLATFORM, a) for a in POSE] + [column(SETPOINT, d) for d in DESIRED] + [*TWIST_COLUMNS]
+#: the pose and the setpoint: what the step metrics read (`archive_reading` records these alone)
+POSE_AND_SETPOINT = [column(PLATFORM, a) for a in POSE] + [column(SETPOINT, d) for d in DESIRED]
+RECORDED = [*POSE_AND_SETPOINT, *TWIST_COLUMNS]
 
 
 # --------------------------------------------------------------------------- one co-simulated run
@@ -366,7 +368,7 @@ def archive_reading(cache: RunCache, scenario: str) -> dict[str, object]:
         out = cache.path.parent / "run.csv"
         try:
             result = run_scenario(scenario_path(scenario), RunOptions(
-                output=out, variables=RECORDED[:8], progress=False))
+                output=out, variables=POSE_AND_SETPOINT, progress=False))
             cache.data[key] = {r: float(getattr(result.metrics.step, r)) for r in READINGS}
             cache.data[key]["step"] = result.step
         finally:
