@@ -53,6 +53,10 @@ def _run_options(args: argparse.Namespace):
         sets=args.set or (),
         plot=args.plot,
         progress=not args.quiet,
+        tolerance=args.tolerance,
+        min_step=args.min_step,
+        max_step=args.max_step,
+        error_estimate=args.error_estimate,
     )
 
 
@@ -78,6 +82,8 @@ def _print_summary(result) -> None:
         f"{'resolved' if result.feedthrough == 'resolve' else 'read after doStep'}; "
         f"order {', '.join(result.order)})"
     )
+    if result.adaptive is not None:
+        print(f"adaptive steps: {result.adaptive.summary()}")
     rtf = result.real_time_factor
     print(f"wall time {result.wall_time:.3f} s, real-time factor {rtf:.3g} (wall / simulated time)")
     if result.metrics is not None:
@@ -150,6 +156,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     imports, ~50 ms) is added unless it is one of the others."""
     from harness.coupling import COUPLINGS, DEFAULT_COUPLING
     from harness.master.algorithms import DEFAULT_FEEDTHROUGH, FEEDTHROUGH_MODES
+    from harness.master.error_estimate import DEFAULT_ESTIMATE, ESTIMATES
 
     parser = _Parser(prog="harness", description="Stewart platform co-simulation harness")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -184,6 +191,17 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="COMP.PARAM=VALUE", help="override a parameter")
     p.add_argument("--plot", type=Path, metavar="FILE.png", help="also plot the recorded columns")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--tolerance", type=_positive_float,
+                   help="error-controlled steps: the tolerance of each step's local error estimate "
+                   "(relative, and times each signal's nominal size absolute; harness/README.md); "
+                   "the first step is --step")
+    p.add_argument("--min-step", type=_positive_float, help="with --tolerance: the smallest step "
+                   "(default: the first step / 64)")
+    p.add_argument("--max-step", type=_positive_float, help="with --tolerance: the largest step "
+                   "(default: 10 x the first step)")
+    p.add_argument("--error-estimate", choices=ESTIMATES, default=DEFAULT_ESTIMATE,
+                   help="with --tolerance: defect (the coupling's extrapolation against the published "
+                   "output, no extra step; default) or doubling (one step against two half steps)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("compare", help="run scenarios on the same move; figure and table of the metrics")

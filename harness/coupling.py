@@ -332,6 +332,9 @@ class Extrapolation(Coupling):
         # components without arguments (`Algorithm.setup`)
         pull.commence = commence  # type: ignore[attr-defined]
         pull.component = pulls.__getitem__  # type: ignore[attr-defined]
+        # for the adaptive master (harness.master.adaptive): the history rows (newest first), the
+        # joint Real positions of its columns and its counters, saved, restored and resampled there
+        pull.memory = (history, snap_index, state)  # type: ignore[attr-defined]
         return pull
 
 

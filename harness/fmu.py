@@ -54,6 +54,9 @@ _PROTOTYPES: dict[str, tuple[object, tuple[object, ...]]] = {
     "fmi2DoStep": (ctypes.c_int, (_C, ctypes.c_double, ctypes.c_double, ctypes.c_int)),
     "fmi2Terminate": (ctypes.c_int, (_C,)),
     "fmi2FreeInstance": (None, (_C,)),
+    "fmi2GetFMUstate": (ctypes.c_int, (_C, ctypes.POINTER(_C))),
+    "fmi2SetFMUstate": (ctypes.c_int, (_C, _C)),
+    "fmi2FreeFMUstate": (ctypes.c_int, (_C, ctypes.POINTER(_C))),
 }
 
 
@@ -257,6 +260,7 @@ class FmuSlave:
         self.component = None
         self.warnings = 0
         self._freed = True
+        self._saved = _C(None)  # the one FMU state slot of save_state / restore_state
         try:
             self.fmu = FMU2Slave(
                 guid=model.guid,
@@ -420,6 +424,17 @@ class FmuSlave:
         if status:
             self.fail(status, f"fmi2DoStep(t={t:.9g}, h={h:.9g})")
 
+    def save_state(self) -> None:
+        """fmi2GetFMUstate into this instance's one state slot (the slot is reused: overwritten)."""
+        status = self._fns["fmi2GetFMUstate"](self.component, ctypes.byref(self._saved))
+        self._check(status, "fmi2GetFMUstate")
+
+    def restore_state(self) -> None:
+        """fmi2SetFMUstate from the slot `save_state` filled (it stays valid: restore again at will)."""
+        if not self._saved:
+            raise HarnessError("no saved FMU state to restore", f"component {self.name}")
+        self._check(self._fns["fmi2SetFMUstate"](self.component, self._saved), "fmi2SetFMUstate")
+
     def terminate(self) -> None:
         if self.component is not None and not self._freed and not FmuSlave.fatal_seen:
             self._check(self._fns["fmi2Terminate"](self.component), "fmi2Terminate")
@@ -429,6 +444,8 @@ class FmuSlave:
             del _LIVE[self.name]
         if self.component is not None and not self._freed and not FmuSlave.fatal_seen:
             self._freed = True
+            if self._saved:
+                self._fns["fmi2FreeFMUstate"](self.component, ctypes.byref(self._saved))
             self._fns["fmi2FreeInstance"](self.component)
             self.fmu.freeLibrary()
 

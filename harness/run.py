@@ -24,7 +24,10 @@ from harness.master import (
     gauss_seidel_order,
     n_steps_for,
 )
+from harness.master.adaptive import AdaptiveMaster, AdaptiveSettings, AdaptiveStats
 from harness.master.connections import CheckedConnections
+from harness.master.error_estimate import DEFAULT_ESTIMATE, ESTIMATES
+from harness.master.step_control import QUANTA_PER_STEP
 from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
 from harness.recorder import Recorder, output_format, read_output
 from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
@@ -71,6 +74,12 @@ class RunOptions:
     progress: bool = True
     events: Sequence[InputOverride] = ()
     max_archive_bytes: int = MAX_UNPACKED_BYTES
+    #: error-controlled steps (harness.master.adaptive) when given: the tolerance of the local error
+    #: estimate; the first step is `step` (the archive's base step by default)
+    tolerance: float | None = None
+    min_step: float | None = None
+    max_step: float | None = None
+    error_estimate: str = DEFAULT_ESTIMATE
 
 
 @dataclass
@@ -94,6 +103,7 @@ class RunResult:
     units: dict[str, str | None] | None = None  # column -> modelDescription unit
     coupling: str = DEFAULT_COUPLING
     feedthrough: str = DEFAULT_FEEDTHROUGH
+    adaptive: AdaptiveStats | None = None  # the step statistics of an adaptive run
 
 
 @dataclass
@@ -235,6 +245,7 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
         problems += check_loops(scenario, loaded, connections)
     variables, found = _select_variables(options.variables, scenario, loaded)
     problems += found
+    problems += _adaptive_problems(options, step)
     if options.interval is not None and step is not None and step > 0:
         n = options.interval / step
         if not (math.isfinite(n) and round(n) >= 1 and abs(n - round(n)) < 1e-6):
@@ -345,6 +356,7 @@ class Outcome:
     error: HarnessError | None
     wall_time: float
     order: list[str]
+    adaptive: AdaptiveStats | None = None
 
 
 def simulate_prepared(
@@ -358,10 +370,14 @@ def simulate_prepared(
     coupling: str = DEFAULT_COUPLING,
     feedthrough: str = DEFAULT_FEEDTHROUGH,
     on_initialized: Callable[[], None] | None = None,
+    adaptive: AdaptiveSettings | None = None,
+    outputs: Sequence[object] = (),
 ) -> Outcome:
     """Instantiate the components of a prepared archive, apply its parameters (then `overrides`,
     (component, parameter, value) triples), initialise, step to `stop_time` and terminate;
-    `on_initialized` is called between the initialisation and the first step.
+    `on_initialized` is called between the initialisation and the first step. With `adaptive`
+    the steps are error-controlled (`harness.master.adaptive`; `outputs`: observers sampled only
+    at the output times), else fixed (`outputs` are then plain observers).
 
     The shared core of `run_scenario` and the sweep's tasks. Raises HarnessError before anything
     runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
@@ -369,7 +385,7 @@ def simulate_prepared(
     with signals.simulating():
         return _simulate(
             prep, step, stop_time, algorithm, observers, events, overrides, coupling, feedthrough,
-            on_initialized,
+            on_initialized, adaptive, outputs,
         )
 
 
@@ -384,6 +400,8 @@ def _simulate(
     coupling: str = DEFAULT_COUPLING,
     feedthrough: str = DEFAULT_FEEDTHROUGH,
     on_initialized: Callable[[], None] | None = None,
+    adaptive: AdaptiveSettings | None = None,
+    outputs: Sequence[object] = (),
 ) -> Outcome:
     from harness.fmu import FmuSlave
 
@@ -411,22 +429,30 @@ def _simulate(
     ex = Execution(slaves, prep.connections, step, prep.start, master, decimation)
     variables = {s.name: s.variables for s in slaves}
     ex.add_observer(PlausibilityGuard(stroke_rules(variables, parameters, prep.connections)))
-    for observer in observers:
+    for observer in (*observers, *outputs):
         ex.add_observer(observer)
     for event in events:
         ex.add_manipulator(event)
     error: HarnessError | None = None
+    stats: AdaptiveStats | None = None
     wall0 = _time.perf_counter()
     try:
         ex.initialize(stop_time)
         if on_initialized is not None:
             on_initialized()
-        ex.run(n_steps_for(prep.start, stop_time, step))
+        if adaptive is None:
+            ex.run(n_steps_for(prep.start, stop_time, step))
+        else:
+            adaptive_master = AdaptiveMaster(ex, adaptive, outputs)
+            stats = adaptive_master.stats
+            adaptive_master.run(stop_time)
     except HarnessError as err:
         error = err
     finally:
         ex.terminate()
-    return Outcome(ex, error, _time.perf_counter() - wall0, list(master.order))
+    if stats is not None and stats.end_time == 0.0:
+        stats.end_time = stats.steps[-1][0] if stats.steps else prep.start
+    return Outcome(ex, error, _time.perf_counter() - wall0, list(master.order), stats)
 
 
 def check_outputs(path: Path, output: Path, plot: Path | None) -> None:
@@ -475,10 +501,11 @@ def run_scenario(
             say(f"harness: warning: {warning}")
         assert prep.step is not None and prep.stop is not None
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
-        every = 1 if options.interval is None else round(options.interval / prep.step)
+        adaptive = adaptive_settings(prep, options)
+        every = 1 if options.interval is None or adaptive else round(options.interval / prep.step)
         recorder = Recorder(output, prep.variables, every)
-        observers: list[object] = [recorder]
-        if options.progress:
+        observers: list[object] = [] if adaptive else [recorder]
+        if options.progress and adaptive is None:
             from harness.master.observers import ProgressBar
 
             observers.append(ProgressBar(n_steps))
@@ -486,6 +513,7 @@ def run_scenario(
             outcome = simulate_prepared(
                 prep, prep.step, prep.stop, options.algorithm, observers, options.events,
                 coupling=options.coupling, feedthrough=options.feedthrough, on_initialized=on_initialized,
+                adaptive=adaptive, outputs=[recorder] if adaptive else (),
             )
         except BaseException:
             recorder.discard()
@@ -493,6 +521,9 @@ def run_scenario(
         written = recorder.commit(outcome.error is None)
     steps_done = outcome.execution.k
     end_time = outcome.execution.time(steps_done)
+    if outcome.adaptive is not None:
+        n_steps = steps_done = outcome.adaptive.accepted
+        end_time = outcome.adaptive.end_time
     result = RunResult(
         written or recorder.partial_path,
         recorder.columns,
@@ -508,6 +539,7 @@ def run_scenario(
         outcome.wall_time / (end_time - prep.start) if end_time > prep.start else math.inf,
         coupling=resolve_coupling(options.coupling, options.algorithm),
         feedthrough=options.feedthrough,
+        adaptive=outcome.adaptive,
     )
     if written is not None and recorder.rows >= 2:
         result.metrics = _metrics_from_csv(written, recorder.columns)
@@ -520,6 +552,57 @@ def run_scenario(
         outcome.error.result = result  # type: ignore[attr-defined]
         raise outcome.error
     return result
+
+
+def adaptive_settings(
+    prep: Prepared, options: RunOptions, overrides: Sequence[tuple[str, str, object]] = ()
+) -> AdaptiveSettings | None:
+    """The adaptive master's settings of a run (None: fixed steps): `options.tolerance`, the first
+    step `prep.step`, the archive's known time events (`harness.time_events`)."""
+    if options.tolerance is None:
+        return None
+    from harness.time_events import archive_events
+
+    assert prep.step is not None
+    first = prep.step
+    if options.max_step is not None:
+        first = min(first, options.max_step)
+    if options.min_step is not None:
+        first = max(first, options.min_step)
+    return AdaptiveSettings(
+        tolerance=options.tolerance,
+        first_step=first,
+        min_step=options.min_step,
+        max_step=options.max_step,
+        estimate=options.error_estimate,
+        events=archive_events(prep, options.events, overrides),
+        output_interval=options.interval,
+    )
+
+
+def _adaptive_problems(options: RunOptions, step: float | None) -> list[Problem]:
+    """The adaptive options checked: a positive finite tolerance, steps that fit together."""
+    problems = []
+    if options.tolerance is None:
+        for name, value in (("--min-step", options.min_step), ("--max-step", options.max_step)):
+            if value is not None:
+                problems.append(Problem(name, f"{value:g}", "needs --tolerance (error-controlled steps)"))
+        return problems
+    if not (math.isfinite(options.tolerance) and options.tolerance > 0):
+        problems.append(Problem("--tolerance", f"{options.tolerance:g}", "must be positive and finite"))
+    if options.error_estimate not in ESTIMATES:
+        problems.append(Problem("--error-estimate", options.error_estimate,
+                                f"unknown estimate (one of {', '.join(ESTIMATES)})"))
+    lo, hi = options.min_step, options.max_step
+    for name, value in (("--min-step", lo), ("--max-step", hi)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            problems.append(Problem(name, f"{value:g}", "must be positive and finite"))
+    if lo is not None and hi is not None and lo > hi * (1 + 1e-9):
+        problems.append(Problem("--min-step", f"{lo:g}", f"larger than --max-step {hi:g}"))
+    if step is not None and lo is not None and lo * QUANTA_PER_STEP < step * (1 - 1e-9):
+        problems.append(Problem("--min-step", f"{lo:g}", f"below the adaptive time grid (the first step "
+                                f"{step:g} s / {QUANTA_PER_STEP})"))
+    return problems
 
 
 def _metrics_from_csv(output: Path, columns: list[str]) -> PoseStepMetrics | None:

@@ -118,6 +118,11 @@ class Algorithm:
                     if self.feedthrough == "resolve" else [])
         self._resolved = [(wiring[n].pull_inputs, wiring[n].publish, wiring[n].decimation) for n in resolved]
 
+    def set_step(self, start: float, h: float) -> None:
+        """The times of the next `step(k)` calls: from start + k*h over h (set at `setup` to the
+        execution's; the adaptive master, `harness.master.adaptive`, sets them per macro step)."""
+        self._start, self._h = start, h
+
     def resolve_feedthrough(self, k: int) -> None:
         """End of base step k: the feed-through components whose step ends at t_{k+1} re-read on the
         t_{k+1} inputs (held, then the overrides), in the Gauss-Seidel order."""
