@@ -31,7 +31,7 @@ y_k, y_{k-1}, ... one step apart. When the step changes, the rows are replaced b
 through the accepted points (of the coupling's own degree) evaluated at t_n - h, t_n - 2h, ...: the
 coupling then extrapolates the same polynomial over the new step. With a constant step nothing is
 resampled, so a run whose minimum and maximum step are both the first step is the fixed-step run
-at that step, bit for bit (also under step doubling, whose kept half steps are the step).
+at that step, bit for bit (with the coupling defect; step doubling records the ends of its pairs).
 
 Manipulators are told `step_commencing(k, t)` with k the fixed-step index of t at the first step
 (rounded up), before each try; `InputOverride` depends on time only, so a retried step sees the
@@ -93,8 +93,9 @@ class AdaptiveSettings:
 
 @dataclass
 class AdaptiveStats:
-    """What an adaptive run did. Step counts are macro steps; `tried` counts every macro step
-    computed (accepted, rejected and the extra ones of step doubling)."""
+    """What an adaptive run did. Step counts are macro steps: `accepted` the kept ones (under step
+    doubling both half steps of a kept pair), `tried` every one computed (accepted, rejected and
+    the extra ones of step doubling: three per pair tried); the step range is of the kept steps."""
 
     accepted: int = 0
     rejected: int = 0
@@ -131,7 +132,8 @@ class AdaptiveMaster:
         self.settings = settings
         self.outputs = list(outputs)
         self.stats = AdaptiveStats(components=len(execution.slaves))
-        self.controller = StepController(settings.safety, settings.grow, settings.shrink, pi=settings.pi)
+        self.controller = StepController(settings.safety, settings.grow, settings.shrink, order=1.0,
+                                         pi=settings.pi)
         self.grid = StepGrid.for_first_step(execution.start_time, settings.first_step)
         first = QUANTA_PER_STEP
         lo = settings.min_step if settings.min_step is not None else settings.first_step * MIN_STEP_FACTOR
@@ -239,8 +241,9 @@ class AdaptiveMaster:
             target = min(target, (n // self._out_every + 1) * self._out_every)
         return target
 
-    def _try(self, n: int, m: int) -> tuple[float, int]:
-        """Try the step from n (m quanta per base step); (normalised error, quanta advanced)."""
+    def _try(self, n: int, m: int) -> tuple[float | None, int]:
+        """Try the step from n (m quanta per base step); (normalised error or None where the
+        estimate has nothing to go on, quanta advanced)."""
         span = m * self.repeat
         y_old = self._joint["Real"][self.index]
         if self.settings.estimate == "doubling" and span >= 1:
@@ -252,14 +255,20 @@ class AdaptiveMaster:
             self.record.append((n + span, self._joint["Real"].copy()))
             self.macro_step(n + span, m)
             y_new = self.coupled()
-            return self.scale.norm(y_new - y_big, y_old, y_new), 2 * span
+            return self.scale.norm(y_new - y_big, y_old, y_new) * self._per_unit_step(m), 2 * span
         self.macro_step(n, m)
         y_new = self.coupled()
         last = self.record[-2][0] if len(self.record) >= 2 else None
-        linear = last is not None and not any(last < e <= n for e in self.events)
+        if last is None or any(last < e <= n for e in self.events):
+            return None, span  # no line through two points of one law: no estimate
         hist = [(self.grid.time(p), y[self.index]) for p, y in self.record[-2:]]
-        e = defect(y_new, self.grid.time(n + span), hist, linear)
-        return self.scale.norm(e, y_old, y_new), span
+        e = defect(y_new, self.grid.time(n + span), hist, True)
+        return self.scale.norm(e, y_old, y_new) * self._per_unit_step(m), span
+
+    def _per_unit_step(self, m: int) -> float:
+        """The estimate per unit step: times first step / h (the error of a first-order scheme
+        accumulates over 1/h steps, so the global error then follows the tolerance)."""
+        return self.m_first / m
 
     def run(self, stop_time: float) -> AdaptiveStats:
         """Step to `stop_time` (hit exactly on the grid); the statistics."""
@@ -291,21 +300,25 @@ class AdaptiveMaster:
                     if any(getattr(s, "fatal_seen", False) for s in ex.slaves) or m_try <= self.m_min:
                         raise
                     err, span = math.inf, 0
-            accepted = err <= 1.0 or m_try <= self.m_min
-            factor = self.controller.factor(err, accepted)
+            if err is None:  # the first step, or the first after a time event: kept, step kept
+                accepted, factor, err = True, 1.0, math.nan
+            else:
+                accepted = err <= 1.0 or m_try <= self.m_min
+                factor = self.controller.factor(err, accepted)
             if not accepted:
                 self.restore()
                 st.rejected += 1
                 rejected_here += 1
                 m = max(self.m_min, min(m_try - 1, int(m_try * factor)))
                 continue
-            if err > 1.0:
+            if err > 1.0:  # False for nan
                 st.forced += 1
             self.n = n = n + span
             self.record.append((n, self._joint["Real"].copy()))
             del self.record[:-4]
-            h = (span // (2 if doubling and m_try else 1)) / self.repeat * self.grid.quantum
-            st.accepted += 1
+            pair = doubling and m_try > 0  # two kept macro steps of h
+            h = (span // (2 if pair else 1)) / self.repeat * self.grid.quantum
+            st.accepted += 2 if pair else 1
             st.min_step, st.max_step = min(st.min_step, h), max(st.max_step, h)
             t = self.grid.time(n)
             st.steps.append((t, h, err, rejected_here))
