@@ -316,6 +316,10 @@ def describe_archive(path: Path | str) -> str:
             f"experiment: start {prep.start:g} s, stop {prep.stop if prep.stop is not None else '-'} s, "
             f"step {prep.step if prep.step is not None else '-'} s"
         )
+        lines.append(
+            "step mode: fixed at the base step (error-controlled with `harness run --tolerance`; known time "
+            f"events: {', '.join(f'{t:g}' for t in archive_time_events(prep)) or 'none'} s)"
+        )
         lines.append("components:")
         for comp in sc.components.values():
             model = prep.loaded.models.get(comp.source)
@@ -339,6 +343,13 @@ def describe_archive(path: Path | str) -> str:
             lines.append(f"{len(prep.problems)} problem(s):")
             lines.extend(f"  {p}" for p in prep.problems)
         return "\n".join(lines)
+
+
+def archive_time_events(prep: Prepared) -> tuple[float, ...]:
+    """The known time events of a prepared archive (`harness.time_events`)."""
+    from harness.time_events import archive_events
+
+    return archive_events(prep)
 
 
 def default_output(path: Path) -> Path:
@@ -575,7 +586,7 @@ def adaptive_settings(
         min_step=options.min_step,
         max_step=options.max_step,
         estimate=options.error_estimate,
-        events=archive_events(prep, options.events, overrides),
+        events=archive_events(prep, (), overrides),
         output_interval=options.interval,
     )
 

@@ -111,8 +111,15 @@ def reference_for(archive: Path, stop: float, sets: Sequence[str] = ()) -> Monol
     return MonolithicModel(read_system(archive, sets)).simulate(stop, interval=1e-3)
 
 
-def run_study(archives: Path, scenarios: Sequence[str], algorithms: Sequence[str], tolerances: Sequence[float],
-              estimates: Sequence[str], steps: dict[str, Sequence[float]] | None = None, log=print) -> list[StepRun]:
+def run_study(
+    archives: Path,
+    scenarios: Sequence[str],
+    algorithms: Sequence[str],
+    tolerances: Sequence[float],
+    estimates: Sequence[str],
+    steps: dict[str, Sequence[float]] | None = None,
+    log=print,
+) -> list[StepRun]:
     rows = []
     for name in scenarios:
         archive = archives / f"{name}.ssp"
@@ -125,9 +132,10 @@ def run_study(archives: Path, scenarios: Sequence[str], algorithms: Sequence[str
             for mode, value in cases:
                 row = run_case(archive, ref, alg, mode, value, stop)
                 rows.append(row)
-                log(f"  {alg:12s} {mode:8s} {value:8.2g}: max|dz| {row.err_z * 1e6:9.3g} um, {row.accepted:5d} "
-                    f"steps ({row.rejected} rejected, {row.tried} computed), {row.min_step:.2g} .. "
-                    f"{row.max_step:.2g} s, {row.wall:6.1f} s wall {'' if row.status == 'ok' else row.status}")
+                status = "" if row.status == "ok" else row.status
+                log(f"  {alg:12s} {mode:8s} {value:8.2g}: max|dz| {row.err_z * 1e6:9.3g} um, "
+                    f"{row.accepted:5d} steps ({row.rejected} rejected, {row.tried} computed), "
+                    f"{row.min_step:.2g} .. {row.max_step:.2g} s, {row.wall:6.1f} s wall {status}")
     return rows
 
 
@@ -161,7 +169,8 @@ def _cell(r: StepRun | None, fixed: StepRun | None = None) -> str:
 def markdown(rows: Sequence[StepRun]) -> str:
     """The README table: per case, the best fixed and adaptive run within 20 um, then every run."""
     modes = list(dict.fromkeys(r.mode for r in rows if r.mode != "fixed"))
-    head = ["scenario (stop)", "algorithm", "best fixed step within 20 um", *[f"adaptive, {m}" for m in modes]]
+    head = ["scenario (stop)", "algorithm", "best fixed step within 20 um",
+            *[f"adaptive, {m}" for m in modes]]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     stops = {r.scenario: r.stop_time for r in rows}
     for v in verdicts(rows):
@@ -170,8 +179,8 @@ def markdown(rows: Sequence[StepRun]) -> str:
         cells += [_cell(v["adaptive"].get(m), v["fixed"]) for m in modes]
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append("| scenario | algorithm | mode | step or tolerance | max dz (um) | steps accepted / rejected / "
-                 "computed | step range (s) | wall (s) | state save / restore per FMU (us) |")
+    lines.append("| scenario | algorithm | mode | step or tolerance | max dz (um) | steps accepted / rejected"
+                 " / computed | step range (s) | wall (s) | state save / restore per FMU (us) |")
     lines.append("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         dz = "failed" if not math.isfinite(r.err_z) else f"{r.err_z * 1e6:.3g}"
@@ -179,8 +188,8 @@ def markdown(rows: Sequence[StepRun]) -> str:
         rng = f"{r.min_step:.2g} .. {r.max_step:.2g}" if math.isfinite(r.min_step) else "-"
         rb = ("-" if not math.isfinite(r.save_us) else
               f"{r.save_us:.0f} / {'-' if not math.isfinite(r.restore_us) else f'{r.restore_us:.0f}'}")
-        lines.append(f"| {r.scenario}{sets} | {r.algorithm} | {r.mode} | {r.value:g} | {dz} | {r.accepted} / "
-                     f"{r.rejected} / {r.tried} | {rng} | {r.wall:.1f} | {rb} |")
+        lines.append(f"| {r.scenario}{sets} | {r.algorithm} | {r.mode} | {r.value:g} | {dz} | "
+                     f"{r.accepted} / {r.rejected} / {r.tried} | {rng} | {r.wall:.1f} | {rb} |")
     return "\n".join(lines)
 
 
@@ -222,8 +231,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             old = load(args.json) if args.json.exists() else []
             keys = {(r.scenario, r.algorithm) for r in rows}
             merged = [r for r in old if (r.scenario, r.algorithm) not in keys or r.sets] + rows
-            save(merged, args.json, f"measured {_time.strftime('%Y-%m-%d %H:%M UTC', _time.gmtime())}, "
-                 "2 shared cores")
+            when = _time.strftime("%Y-%m-%d %H:%M UTC", _time.gmtime())
+            save(merged, args.json, f"measured {when}, 2 shared cores")
             rows = merged
     table = markdown(rows)
     print(table)

@@ -33,9 +33,10 @@ coupling then extrapolates the same polynomial over the new step. With a constan
 resampled, so a run whose minimum and maximum step are both the first step is the fixed-step run
 at that step, bit for bit (with the coupling defect; step doubling records the ends of its pairs).
 
-Manipulators are told `step_commencing(k, t)` with k the fixed-step index of t at the first step
-(rounded up), before each try; `InputOverride` depends on time only, so a retried step sees the
-same overrides.
+Manipulators are told `step_commencing(k, t)` before each try, with k the index of the base step
+of the first step's fixed grid that t lies in: an `InputOverride` takes effect where it would at
+the fixed first step (the first point t_k >= its start), and that point is a time event (a step
+ends there). It depends on time only, so a retried step sees the same overrides.
 """
 
 from __future__ import annotations
@@ -154,7 +155,13 @@ class AdaptiveMaster:
         #: accepted points (grid index, every published Real output), oldest first
         self.record: list[tuple[int, np.ndarray]] = [(0, self._joint["Real"].copy())]
         self._saved_record: list[tuple[int, np.ndarray]] = []
-        self.events = sorted({self.grid.quanta_at_or_after(t) for t in settings.events})
+        events = {self.grid.quanta_at_or_after(t) for t in settings.events}
+        for m in execution.manipulators:  # an override's start and end on the first step's grid
+            for t in (getattr(m, "t_start", None), getattr(m, "t_end", None)):
+                if t is not None:
+                    k = math.ceil((t - execution.start_time) / settings.first_step - 1e-9)
+                    events.add(k * QUANTA_PER_STEP)
+        self.events = sorted(events)
         self._out_every = (None if settings.output_interval is None
                            else self.grid.quanta_of(settings.output_interval))
         if self._out_every is not None and self._out_every < 1:
@@ -196,7 +203,7 @@ class AdaptiveMaster:
         ex = self.ex
         t = self.grid.time(n)
         h = m * self.grid.quantum
-        k_fixed = -(-n // QUANTA_PER_STEP) if n % QUANTA_PER_STEP else n // QUANTA_PER_STEP
+        k_fixed = n // QUANTA_PER_STEP
         for manipulator in ex.manipulators:
             manipulator.step_commencing(k_fixed, t)
         self._resample(n, m)
