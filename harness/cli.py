@@ -57,6 +57,7 @@ def _run_options(args: argparse.Namespace):
         min_step=args.min_step,
         max_step=args.max_step,
         error_estimate=args.error_estimate,
+        step_controller=args.step_controller,
     )
 
 
@@ -202,6 +203,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     p.add_argument("--error-estimate", choices=ESTIMATES, default=DEFAULT_ESTIMATE,
                    help="with --tolerance: defect (the coupling's extrapolation against the published "
                    "output, no extra step; default) or doubling (one step against two half steps)")
+    p.add_argument("--step-controller", choices=("pi", "i"), default="pi",
+                   help="with --tolerance: pi (default: damps the accept-grow-reject cycle) or i "
+                   "(elementary)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("compare", help="run scenarios on the same move; figure and table of the metrics")

@@ -27,7 +27,7 @@ from harness.master import (
 from harness.master.adaptive import AdaptiveMaster, AdaptiveSettings, AdaptiveStats
 from harness.master.connections import CheckedConnections
 from harness.master.error_estimate import DEFAULT_ESTIMATE, ESTIMATES
-from harness.master.step_control import QUANTA_PER_STEP
+from harness.master.step_control import QUANTA_PER_STEP, STEP_CONTROLLERS
 from harness.metrics import PoseStepMetrics, is_pose_column, pose_step_metrics
 from harness.recorder import Recorder, output_format, read_output
 from harness.ssp import MAX_UNPACKED_BYTES, ExtractionBudget, Scenario, open_archive, read_scenario
@@ -80,6 +80,8 @@ class RunOptions:
     min_step: float | None = None
     max_step: float | None = None
     error_estimate: str = DEFAULT_ESTIMATE
+    #: "pi" (default) or "i": the step controller (harness.master.step_control)
+    step_controller: str = "pi"
 
 
 @dataclass
@@ -588,6 +590,7 @@ def adaptive_settings(
         estimate=options.error_estimate,
         events=archive_events(prep, (), overrides),
         output_interval=options.interval,
+        pi=options.step_controller == "pi",
     )
 
 
@@ -601,6 +604,9 @@ def _adaptive_problems(options: RunOptions, step: float | None) -> list[Problem]
         return problems
     if not (math.isfinite(options.tolerance) and options.tolerance > 0):
         problems.append(Problem("--tolerance", f"{options.tolerance:g}", "must be positive and finite"))
+    if options.step_controller not in STEP_CONTROLLERS:
+        problems.append(Problem("--step-controller", options.step_controller,
+                                f"unknown controller (one of {', '.join(STEP_CONTROLLERS)})"))
     if options.error_estimate not in ESTIMATES:
         problems.append(Problem("--error-estimate", options.error_estimate,
                                 f"unknown estimate (one of {', '.join(ESTIMATES)})"))

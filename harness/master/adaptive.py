@@ -83,7 +83,7 @@ class AdaptiveSettings:
     safety: float = 0.8
     grow: float = 2.0
     shrink: float = 0.2
-    pi: bool = False
+    pi: bool = True
 
     def __post_init__(self) -> None:
         if self.estimate not in ESTIMATES:
@@ -248,12 +248,18 @@ class AdaptiveMaster:
             target = min(target, (n // self._out_every + 1) * self._out_every)
         return target
 
-    def _try(self, n: int, m: int) -> tuple[float | None, int]:
-        """Try the step from n (m quanta per base step); (normalised error or None where the
-        estimate has nothing to go on, quanta advanced)."""
+    def _restarts(self, n: int) -> bool:
+        """No line through two accepted points of one law ends at n: the first step, or the first
+        after a time event (the defect estimate then doubles that step)."""
+        last = self.record[-2][0] if len(self.record) >= 2 else None
+        return last is None or any(last < e <= n for e in self.events)
+
+    def _try(self, n: int, m: int, doubled: bool) -> tuple[float, int]:
+        """Try the step from n (m quanta per base step; `doubled`: a pair of them, estimated by
+        step doubling, else one, estimated by the defect); (normalised error, quanta advanced)."""
         span = m * self.repeat
         y_old = self._joint["Real"][self.index]
-        if self.settings.estimate == "doubling" and span >= 1:
+        if doubled:
             # the kept solution: two steps of m; the estimate: one step of 2m from the same state
             self.macro_step(n, 2 * m)
             y_big = self.coupled()
@@ -265,9 +271,6 @@ class AdaptiveMaster:
             return self.scale.norm(y_new - y_big, y_old, y_new) * self._per_unit_step(m), 2 * span
         self.macro_step(n, m)
         y_new = self.coupled()
-        last = self.record[-2][0] if len(self.record) >= 2 else None
-        if last is None or any(last < e <= n for e in self.events):
-            return None, span  # no line through two points of one law: no estimate
         hist = [(self.grid.time(p), y[self.index]) for p, y in self.record[-2:]]
         e = defect(y_new, self.grid.time(n + span), hist, True)
         return self.scale.norm(e, y_old, y_new) * self._per_unit_step(m), span
@@ -287,9 +290,10 @@ class AdaptiveMaster:
         m = self.m_first
         rejected_here = 0
         signals.raise_pending()
-        doubling = self.settings.estimate == "doubling"
         while self.n < n_stop:
             n = self.n
+            # a restart under the defect estimate is doubled, unless the step is fixed anyway
+            doubling = self.settings.estimate == "doubling" or (self._restarts(n) and self.m_min < self.m_max)
             per = 2 * self.repeat if doubling else self.repeat
             rest = self._target(n, n_stop) - n
             span_wanted = next_quanta(m * per, rest, self.m_min * per)
@@ -302,23 +306,20 @@ class AdaptiveMaster:
                 err, span = 0.0, max(1, rest // self.repeat) * self.repeat
             else:
                 try:
-                    err, span = self._try(n, m_try)
+                    err, span = self._try(n, m_try, doubling)
                 except StepFailedError:
                     if any(getattr(s, "fatal_seen", False) for s in ex.slaves) or m_try <= self.m_min:
                         raise
                     err, span = math.inf, 0
-            if err is None:  # the first step, or the first after a time event: kept, step kept
-                accepted, factor, err = True, 1.0, math.nan
-            else:
-                accepted = err <= 1.0 or m_try <= self.m_min
-                factor = self.controller.factor(err, accepted)
+            accepted = err <= 1.0 or m_try <= self.m_min
+            factor = self.controller.factor(err, accepted)
             if not accepted:
                 self.restore()
                 st.rejected += 1
                 rejected_here += 1
                 m = max(self.m_min, min(m_try - 1, int(m_try * factor)))
                 continue
-            if err > 1.0:  # False for nan
+            if err > 1.0:
                 st.forced += 1
             self.n = n = n + span
             self.record.append((n, self._joint["Real"].copy()))
@@ -341,7 +342,7 @@ class AdaptiveMaster:
                     sample(n // self._out_every, t)
             m = max(self.m_min, min(self.m_max, int(m_try * factor))) if m_try else m
             if n in self.events:
-                m = min(m, self.m_first)
+                m = min(m, self.m_first // 2 if self.settings.estimate == "defect" else self.m_first)
             if signals.received:
                 signals.raise_pending()
         st.end_time = self.grid.time(self.n)

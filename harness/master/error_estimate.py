@@ -21,7 +21,11 @@ Estimates:
   of h/2; e_i = y_i(h/2, h/2) - y_i(h) (a first-order scheme: the error of the two half steps is
   about this difference); the two half steps are kept.
 
-Both scale with h^2 on smooth signals (`step_control.StepController.order`).
+Both scale with h^2 on smooth signals. The adaptive master takes the norm per unit step (times
+the first step / h, `harness.master.adaptive`): the local errors of a first-order scheme add up
+over 1/h steps, so the global error then follows the tolerance (`StepController.order` 1). A
+restart (the first step, the first after a time event) has no line through two points of one law:
+there the master doubles the step even under `defect`.
 """
 
 from __future__ import annotations

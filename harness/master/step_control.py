@@ -7,11 +7,12 @@ that step, bit for bit). A step is a whole number of quanta between the minimum 
 
 Controller (`StepController`): the error estimate `err` of a step is a weighted RMS normalised to
 the tolerance (`harness.master.error_estimate`): accepted when err <= 1. The next step is
-h * clamp(safety * err^(-1/order), shrink, grow) (elementary, "I"), or with `pi`
-h * safety * err^(-0.7/order) * err_prev^(0.4/order) (Gustafsson's PI form), clamped the same way;
-after a rejection the next step does not grow. `order` is the power of h the estimate scales with
-(2 for both estimates here: the coupling defect of a linear extrapolation and the step-doubling
-difference of a first-order scheme).
+h * clamp(safety * err^(-1/order), shrink, grow) (elementary, "I"), or with `pi` (the adaptive
+master's default) h * safety * err^(-0.7/order) * err_prev^(0.4/order) (Gustafsson's PI form, which
+damps the accept-grow-reject cycle at a stability limit), clamped the same way; a rejection uses
+the elementary form; after a rejection the next step does not grow. `order` is the power of h the
+estimate scales with: 1 for both estimates here, taken per unit step (`error_estimate`: the coupling
+defect of a linear extrapolation and the step-doubling difference scale with h^2, divided by h).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+#: the controllers: Gustafsson's PI form, the elementary one
+STEP_CONTROLLERS = ("pi", "i")
 #: quanta per first step (a power of two: exact scaling in binary floating point)
 QUANTA_PER_STEP = 1024
 

@@ -4,7 +4,17 @@ from __future__ import annotations
 
 import math
 
-from studies.adaptive_steps import BEGIN, DEFAULT_JSON, END, REPO, StepRun, load, markdown, verdicts, with_table
+from studies.adaptive_steps import (
+    BEGIN,
+    DEFAULT_JSON,
+    END,
+    REPO,
+    StepRun,
+    load,
+    markdown,
+    verdicts,
+    with_table,
+)
 
 
 def test_the_readme_table_is_the_rendering_of_the_saved_json():
@@ -15,7 +25,8 @@ def test_the_readme_table_is_the_rendering_of_the_saved_json():
 
 
 def _run(mode, value, err, steps):
-    return StepRun("s", "jacobi", mode, value, 0.3, err, steps, 0, steps, value, value, 1.0, math.nan, math.nan)
+    nan = math.nan
+    return StepRun("s", "jacobi", mode, value, 0.3, err, steps, 0, steps, value, value, 1.0, nan, nan)
 
 
 def test_the_verdict_takes_the_fewest_steps_within_the_rule():
