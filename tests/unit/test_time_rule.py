@@ -99,3 +99,25 @@ def test_setpoint_profiles_switch_at_the_communication_point_of_their_edge(times
     assert pose_and_rates(smooth, t[150])[0][2] == 1.4 + 1.0 * (1.402 - 1.4)  # the end, exactly s = 1
     assert pose_and_rates(smooth, t[150])[1][2] == 0.0
     assert pose_and_rates(smooth, t[149])[0][2] < pose_and_rates(smooth, t[150])[0][2]
+
+
+def test_gravity_estimator_weights_samples_by_their_step():
+    """At a constant step the weights are exactly 1 (the plain mean, bit for bit); with variable
+    steps the estimate is the rectangle-rule time average over the window, whatever the sampling."""
+    window = EstimationWindow(0.0, 0.1)
+    plain, weighted = GravityEstimator(window), GravityEstimator(window)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        w = rng.normal(size=6) * 1e3
+        plain.add(w)
+        weighted.add(w, 2e-3)
+    assert weighted.estimate.tolist() == plain.estimate.tolist()
+    # a wrench 1 over [0, 0.05) and 3 over [0.05, 0.1]: sampled densely in the first half (1e-3),
+    # sparsely in the second (1e-2); the time average is 2, the plain mean of the samples 1.18
+    est = GravityEstimator(window)
+    t = 0.0
+    while t < 0.1 - 1e-12:
+        step = 1e-3 if t < 0.05 - 1e-12 else 1e-2
+        est.update(t, np.full(6, 1.0 if t < 0.05 - 1e-12 else 3.0), step)
+        t += step
+    assert np.allclose(est.estimate, 2.0, rtol=0, atol=1e-9)

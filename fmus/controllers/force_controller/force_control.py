@@ -561,14 +561,16 @@ class ForceControlLaw:
         Ldot: np.ndarray | None = None,
         wrench_d: np.ndarray | None = None,
         sample: bool = True,
+        step: float | None = None,
     ) -> ForceLawOutput:
-        """Measured pose, feed-forward at t (`sample`: take the estimate's sample first), eqs. (10)-(11)."""
+        """Measured pose, feed-forward at t (`sample`: take the estimate's sample first, weighted by
+        the communication `step` it starts), eqs. (10)-(11)."""
         pose_m, twist_m = self.measured_pose_twist(pose, twist, L, Ldot, move_seed=sample)
         w_ff = self.w_ff
         if self.estimator is not None and sample:
             if self.estimator.takes_sample(t):
                 H = self.limbs.jacobian(_vec6("pose", pose_m))
-                self.estimator.add(H @ _vec6("F_meas", F_meas))
+                self.estimator.add(H @ _vec6("F_meas", F_meas), step)
             w_ff = self.w_ff = self.estimator.feedforward(t)
         elif self.estimator is not None:
             w_ff = self.estimator.feedforward(t)

@@ -59,7 +59,7 @@ class ForceController(TableSlave):
         self._sampled(self._evaluate(self.time, sample=False))
 
     def step(self, t: float, h: float) -> None:
-        self._sampled(self._evaluate(t, sample=True))
+        self._sampled(self._evaluate(t, sample=True, step=h))
         self.time = t + h
 
     def feedthrough(self) -> None:
@@ -67,10 +67,10 @@ class ForceController(TableSlave):
         communication point; no sample, no state change (that happens once per doStep)."""
         self._evaluate(self.time, sample=False)
 
-    def _evaluate(self, t: float, sample: bool) -> ForceLawOutput:
+    def _evaluate(self, t: float, sample: bool, step: float | None = None) -> ForceLawOutput:
         r = self.reals
         inputs = r[_LAW_INDEX]  # a new array per call: the law gets views of it only
-        out = self.law.evaluate(t, *[inputs[k] for k in _LAW_SLICES], sample=sample)
+        out = self.law.evaluate(t, *[inputs[k] for k in _LAW_SLICES], sample=sample, step=step)
         r[_XS] = out.xs
         r[_F_DES] = out.F_des
         r[_COND_H] = out.cond_H
