@@ -68,9 +68,14 @@ def _split(values: Sequence[str] | None) -> list[str] | None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from harness.errors import HarnessError
     from harness.run import run_scenario
 
+    if args.step_log is not None and args.tolerance is None:
+        raise HarnessError("needs --tolerance (error-controlled steps)", "--step-log")
     result = run_scenario(args.archive, _run_options(args), on_initialized=_end_start_up)
+    if args.step_log is not None and result.adaptive is not None:
+        result.adaptive.write_steps(args.step_log)
     _print_summary(result)
     return 0
 
@@ -203,6 +208,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     p.add_argument("--error-estimate", choices=ESTIMATES, default=DEFAULT_ESTIMATE,
                    help="with --tolerance: defect (the coupling's extrapolation against the published "
                    "output, no extra step; default) or doubling (one step against two half steps)")
+    p.add_argument("--step-log", type=Path, metavar="FILE.csv", help="with --tolerance: one row per accepted "
+                   "step (a doubled pair: one row): time, step, normalised error, rejections before it")
     p.add_argument("--step-controller", choices=("pi", "i"), default="pi",
                    help="with --tolerance: pi (default: damps the accept-grow-reject cycle) or i "
                    "(elementary)")

@@ -113,6 +113,13 @@ class AdaptiveStats:
     #: per accepted step: (t_end, h, normalised error, rejections before it)
     steps: list[tuple[float, float, float, int]] = field(default_factory=list)
 
+    def write_steps(self, path) -> None:
+        """`steps` as CSV: time_s (end of the step), step_s, error (normalised), rejected_before."""
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write("time_s,step_s,error,rejected_before\n")
+            for t, h, err, rejected in self.steps:
+                fh.write(f"{t!r},{h!r},{err!r},{rejected}\n")
+
     def summary(self) -> str:
         if self.accepted == 0:
             return "no step taken"
