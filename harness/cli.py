@@ -58,6 +58,7 @@ def _run_options(args: argparse.Namespace):
         max_step=args.max_step,
         error_estimate=args.error_estimate,
         step_controller=args.step_controller,
+        iterations=args.iterations,
     )
 
 
@@ -210,6 +211,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                    "output, no extra step; default) or doubling (one step against two half steps)")
     p.add_argument("--step-log", type=Path, metavar="FILE.csv", help="with --tolerance: one row per accepted "
                    "step (a doubled pair: one row): time, step, normalised error, rejections before it")
+    p.add_argument("--iterations", type=int, default=0, metavar="N", help="with --tolerance: iterate each "
+                   "macro step up to N times until the coupled signals converge (implicit-like coupling)")
     p.add_argument("--step-controller", choices=("pi", "i"), default="pi",
                    help="with --tolerance: pi (default: damps the accept-grow-reject cycle) or i "
                    "(elementary)")

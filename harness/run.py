@@ -82,6 +82,8 @@ class RunOptions:
     error_estimate: str = DEFAULT_ESTIMATE
     #: "pi" (default) or "i": the step controller (harness.master.step_control)
     step_controller: str = "pi"
+    #: fixed-point iterations per macro step (harness.master.adaptive), 0 = explicit coupling
+    iterations: int = 0
 
 
 @dataclass
@@ -591,6 +593,7 @@ def adaptive_settings(
         events=archive_events(prep, (), overrides),
         output_interval=options.interval,
         pi=options.step_controller == "pi",
+        iterations=options.iterations,
     )
 
 

@@ -45,8 +45,9 @@ STUDY_STOP = {"step_rate": 0.3, "step_force": 0.3, "step_force_ff": 0.3, "contac
 STEPS = {"step_rate": (5e-4, 1e-3, 2e-3), "step_force": (2.5e-4, 5e-4, 1e-3),
          "step_force_ff": (2.5e-4, 5e-4, 1e-3), "contact_force": (1e-4, 2e-4, 5e-4)}
 TOLERANCES = (3e-3, 1e-2, 3e-2)
-#: the error estimates; "defect-i": the defect with the elementary step controller instead of PI
-ESTIMATES = ("defect", "doubling", "defect-i")
+#: the error estimates; "defect-i": the defect with the elementary step controller instead of PI;
+#: "defect-it2": with two fixed-point iterations per macro step
+ESTIMATES = ("defect", "doubling", "defect-i", "defect-it2")
 DEFAULT_ESTIMATES = ("defect", "doubling")
 #: perturbed variants (scenario, label): run with the defect estimate at PERTURBED_TOLERANCES and
 #: at the archive's step, Gauss-Seidel
@@ -82,9 +83,11 @@ class StepRun:
 
 
 def run_case(archive: Path, reference: MonolithicResult, algorithm: str, mode: str, value: float,
-             stop: float, sets: Sequence[str] = (), first_step: float | None = None) -> StepRun:
+             stop: float, sets: Sequence[str] = (), first_step: float | None = None,
+             max_step: float | None = None) -> StepRun:
     """One fixed (`mode` "fixed", `value` the step) or adaptive (`mode` the estimate, `value` the
-    tolerance) run, compared with `reference`."""
+    tolerance; "defect-i": the elementary controller, "defect-itN": N fixed-point iterations) run,
+    compared with `reference`."""
     name = archive.name.removesuffix(".ssp")
     with tempfile.TemporaryDirectory(prefix="adaptive_") as tmp:
         out = Path(tmp) / "run.csv"
@@ -92,8 +95,10 @@ def run_case(archive: Path, reference: MonolithicResult, algorithm: str, mode: s
         options = RunOptions(stop_time=stop, step=first_step if adaptive else value, algorithm=algorithm,
                              output=out, progress=False, variables=[f"{reference.model.spec.platform}.z"],
                              sets=tuple(sets), tolerance=value if adaptive else None,
-                             error_estimate=mode.removesuffix("-i") if adaptive else "defect",
-                             step_controller="i" if mode.endswith("-i") else "pi")
+                             error_estimate=mode.split("-")[0] if adaptive else "defect",
+                             step_controller="i" if mode.endswith("-i") else "pi",
+                             iterations=int(mode.split("-it")[1]) if "-it" in mode else 0,
+                             max_step=max_step)
         wall0 = _time.perf_counter()
         try:
             result = run_scenario(archive, options)
@@ -276,8 +281,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         source = str(args.json or DEFAULT_JSON)
         if args.json is not None:
             old = load(args.json) if args.json.exists() else []
-            keys = {(r.scenario, r.algorithm, r.sets) for r in rows}
-            merged = [r for r in old if (r.scenario, r.algorithm, r.sets) not in keys] + rows
+            keys = {(r.scenario, r.algorithm, r.sets, r.mode, r.value) for r in rows}
+            merged = [r for r in old if (r.scenario, r.algorithm, r.sets, r.mode, r.value) not in keys] + rows
             when = _time.strftime("%Y-%m-%d %H:%M UTC", _time.gmtime())
             save(merged, args.json, f"measured {when}, 2 shared cores")
             rows = merged

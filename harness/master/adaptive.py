@@ -33,6 +33,13 @@ coupling then extrapolates the same polynomial over the new step. With a constan
 resampled, so a run whose minimum and maximum step are both the first step is the fixed-step run
 at that step, bit for bit (with the coupling defect; step doubling records the ends of its pairs).
 
+Fixed-point iteration (`iterations` N > 0, the midpoint coupling): a macro step estimated by the
+defect is repeated up to N times from the restored state, each time with the inputs from sources
+not yet stepped set to the average of the line from their start value to their end value of the
+previous try (instead of the extrapolation), until an iterate moves the coupled signals by at most
+`ITERATION_CONVERGED` in the norm: an implicit-like (trapezoidal) coupling. Each iteration costs a
+restore and a macro step.
+
 Manipulators are told `step_commencing(k, t)` before each try, with k the index of the base step
 of the first step's fixed grid that t lies in: an `InputOverride` takes effect where it would at
 the fixed first step (the first point t_k >= its start), and that point is a time event (a step
@@ -67,6 +74,8 @@ if TYPE_CHECKING:
 #: the default minimum and maximum step, as factors of the first step
 MIN_STEP_FACTOR = 1 / 64
 MAX_STEP_FACTOR = 10.0
+#: fixed-point iterations stop when an iterate moves the coupled signals by at most this (the norm)
+ITERATION_CONVERGED = 0.1
 
 
 @dataclass(frozen=True)
@@ -84,12 +93,16 @@ class AdaptiveSettings:
     grow: float = 2.0
     shrink: float = 0.2
     pi: bool = True
+    #: fixed-point iterations of each defect-estimated macro step (0: explicit coupling)
+    iterations: int = 0
 
     def __post_init__(self) -> None:
         if self.estimate not in ESTIMATES:
             raise ValueError(f"unknown error estimate {self.estimate!r} (one of {', '.join(ESTIMATES)})")
         if not (math.isfinite(self.tolerance) and self.tolerance > 0):
             raise ValueError(f"the tolerance must be positive and finite, got {self.tolerance}")
+        if self.iterations < 0:
+            raise ValueError(f"the iterations must be at least 0, got {self.iterations}")
 
 
 @dataclass
@@ -109,6 +122,8 @@ class AdaptiveStats:
     save_seconds: float = 0.0
     restore_seconds: float = 0.0
     components: int = 0
+    iterations: int = 0  # fixed-point iterations done (each a restore and a macro step)
+    iteration_seconds: float = 0.0  # their wall time, the restores excluded
     end_time: float = 0.0
     #: per accepted step: (t_end, h, normalised error, rejections before it)
     steps: list[tuple[float, float, float, int]] = field(default_factory=list)
@@ -169,6 +184,9 @@ class AdaptiveMaster:
                     k = math.ceil((t - execution.start_time) / settings.first_step - 1e-9)
                     events.add(k * QUANTA_PER_STEP)
         self.events = sorted(events)
+        if settings.iterations and (memory is None or len(memory[0]) != 2 or self.repeat != 1):
+            raise HarnessError("fixed-point iterations need the midpoint coupling and no step-size hints",
+                               "--iterations")
         self._out_every = (None if settings.output_interval is None
                            else self.grid.quanta_of(settings.output_interval))
         if self._out_every is not None and self._out_every < 1:
@@ -205,8 +223,10 @@ class AdaptiveMaster:
             state.update(self._saved_memory[1])
         self.record = list(self._saved_record)
 
-    def macro_step(self, n: int, m: int) -> None:
-        """One macro step from grid point n over m quanta per base step (`repeat` base steps)."""
+    def macro_step(self, n: int, m: int, end: np.ndarray | None = None) -> None:
+        """One macro step from grid point n over m quanta per base step (`repeat` base steps);
+        `end` (every published Real output at the step's end, from an earlier try of the same
+        step): the coupling interpolates towards it instead of extrapolating (`iterations`)."""
         ex = self.ex
         t = self.grid.time(n)
         h = m * self.grid.quantum
@@ -214,6 +234,12 @@ class AdaptiveMaster:
         for manipulator in ex.manipulators:
             manipulator.step_commencing(k_fixed, t)
         self._resample(n, m)
+        if end is not None:
+            # the row the snapshot shifts to y_{k-1}: 2 y_k - end, so that the first-order coupling's
+            # y_k + (y_k - y_{k-1}) / 2 is (y_k + end) / 2, the average of the line towards `end`
+            history, index, state = self._memory
+            history[0] = 2.0 * self._joint["Real"][index] - end[index]
+            state["n"] = max(state["n"], 1)
         if self._memory is not None:
             self._memory[2]["k"] = -1  # the first pull of the step snapshots the history
         algorithm = ex.algorithm
@@ -278,6 +304,16 @@ class AdaptiveMaster:
             return self.scale.norm(y_new - y_big, y_old, y_new) * self._per_unit_step(m), 2 * span
         self.macro_step(n, m)
         y_new = self.coupled()
+        for _ in range(self.settings.iterations):
+            end = self._joint["Real"].copy()
+            self.restore()
+            t0 = _time.perf_counter()
+            self.macro_step(n, m, end)
+            self.stats.iterations += 1
+            self.stats.iteration_seconds += _time.perf_counter() - t0
+            y_prev, y_new = y_new, self.coupled()
+            if self.scale.norm(y_new - y_prev, y_old, y_new) <= ITERATION_CONVERGED:
+                break
         hist = [(self.grid.time(p), y[self.index]) for p, y in self.record[-2:]]
         e = defect(y_new, self.grid.time(n + span), hist, True)
         return self.scale.norm(e, y_old, y_new) * self._per_unit_step(m), span

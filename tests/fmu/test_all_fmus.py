@@ -35,6 +35,9 @@ def test_model_description_is_valid_with_units_and_structure(fmu):
     assert validate_fmu(str(path)) == []
     md = read_model_description(str(path))
     assert md.modelName == name and md.coSimulation.canGetAndSetFMUstate
+    # every model re-derives its sub-steps from each step and weights its samples by their step
+    # (the force controller's feed-forward window), so none depends on a constant step
+    assert md.coSimulation.canHandleVariableCommunicationStepSize
     assert {u.name for u in md.unitDefinitions} >= {v.unit for v in md.modelVariables if v.type == "Real"}
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert len(md.initialUnknowns) == len(outputs) and len(md.outputs) == len(outputs)
