@@ -151,3 +151,22 @@ def test_a_rejected_step_restores_every_state_bit_for_bit(oscillator, tmp_path, 
         assert not np.array_equal(first, before[0])
     finally:
         ex.terminate()
+
+
+def test_fixed_point_iterations_keep_the_error_and_are_counted(oscillator, tmp_path):
+    explicit, t0, x0 = run(oscillator, tmp_path / "e.csv", tolerance=1e-3, min_step=1e-5)
+    iterated, t1, x1 = run(oscillator, tmp_path / "i.csv", tolerance=1e-3, min_step=1e-5, iterations=3)
+    err0 = float(np.max(np.abs(x0 - exact(t0))))
+    err1 = float(np.max(np.abs(x1 - exact(t1))))
+    assert iterated.adaptive.iterations > iterated.adaptive.accepted / 2 and explicit.adaptive.iterations == 0
+    assert err1 < ERROR_FACTOR["defect"] * 1e-3 * X0 and err1 < 2 * err0, (err0, err1)
+
+
+def test_adaptive_options_are_checked(oscillator, tmp_path):
+    from harness.errors import ProblemsError
+
+    for options in (RunOptions(min_step=1e-3), RunOptions(tolerance=1e-3, min_step=0.02, max_step=0.01),
+                    RunOptions(tolerance=-1.0), RunOptions(tolerance=1e-3, error_estimate="guess")):
+        with pytest.raises(ProblemsError):
+            run_scenario(oscillator, RunOptions(**{**options.__dict__, "output": tmp_path / "x.csv",
+                                                   "progress": False}))
