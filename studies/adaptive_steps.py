@@ -211,8 +211,29 @@ def _cell(r: StepRun | None, fixed: StepRun | None = None) -> str:
     if r.mode != "fixed":
         text += f" ({r.rejected} rejected, {r.tried} computed)"
     if fixed is not None and r.accepted:
-        text += f", {fixed.accepted / r.accepted:.2g}x fewer"
-    return text + f", {r.wall:.1f} s"
+        kept, computed = fixed.accepted / r.accepted, fixed.accepted / r.tried
+        text += f"; {kept:.2g}x fewer kept, {computed:.2g}x fewer computed"
+    return text + f"; {r.wall:.1f} s"
+
+
+def summary(rows: Sequence[StepRun], goal: float = 3.0) -> list[str]:
+    """The verdicts in words: the step goal per estimate, the tolerance's relation to the error."""
+    lines = []
+    vs = verdicts(rows)
+    for mode in dict.fromkeys(r.mode for r in rows if r.mode != "fixed"):
+        pairs = [(v["fixed"], v["adaptive"].get(mode)) for v in vs if v["fixed"] is not None]
+        ratios = [f.accepted / a.tried for f, a in pairs if a is not None and a.tried]
+        reached = sum(x >= goal for x in ratios)
+        best = f", at best {max(ratios):.2g}x" if ratios else ""
+        lines.append(f"* {mode}: {goal:g}x fewer computed steps than the best fixed step within 20 um in "
+                     f"{reached} of {len(pairs)} cases{best}.")
+    honoured = [r for r in rows if r.mode == "defect" and math.isfinite(r.err_z)]
+    if honoured:
+        per = [r.err_z / r.value * 1e6 for r in honoured]
+        lines.append(f"* tolerance: max dz / tolerance over every defect run above (perturbed variants "
+                     f"included) {min(per):.3g} .. {max(per):.3g} um per unit tolerance, a factor "
+                     f"{max(per) / min(per):.2g} between the extremes.")
+    return lines
 
 
 def markdown(rows: Sequence[StepRun]) -> str:
@@ -227,6 +248,8 @@ def markdown(rows: Sequence[StepRun]) -> str:
         cells = [f"{s} ({stops[s]:g} s)", a, _cell(v["fixed"])]
         cells += [_cell(v["adaptive"].get(m), v["fixed"]) for m in modes]
         lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.extend(summary(rows))
     lines.append("")
     lines.append("| scenario | algorithm | mode | step or tolerance | max dz (um) | steps accepted / rejected"
                  " / computed | step range (s) | wall (s) | state save / restore per FMU (us) |")
