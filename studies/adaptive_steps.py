@@ -221,7 +221,8 @@ def summary(rows: Sequence[StepRun], goal: float = 3.0) -> list[str]:
     lines = []
     vs = verdicts(rows)
     for mode in dict.fromkeys(r.mode for r in rows if r.mode != "fixed"):
-        pairs = [(v["fixed"], v["adaptive"].get(mode)) for v in vs if v["fixed"] is not None]
+        pairs = [(v["fixed"], v["adaptive"][mode]) for v in vs
+                 if v["fixed"] is not None and mode in v["adaptive"]]
         ratios = [f.accepted / a.tried for f, a in pairs if a is not None and a.tried]
         reached = sum(x >= goal for x in ratios)
         best = f", at best {max(ratios):.2g}x" if ratios else ""
@@ -246,7 +247,7 @@ def markdown(rows: Sequence[StepRun]) -> str:
     for v in verdicts(rows):
         s, a = v["case"]
         cells = [f"{s} ({stops[s]:g} s)", a, _cell(v["fixed"])]
-        cells += [_cell(v["adaptive"].get(m), v["fixed"]) for m in modes]
+        cells += [_cell(v["adaptive"][m], v["fixed"]) if m in v["adaptive"] else "not run" for m in modes]
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     lines.extend(summary(rows))
