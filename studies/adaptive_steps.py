@@ -231,9 +231,12 @@ def summary(rows: Sequence[StepRun], goal: float = 3.0) -> list[str]:
     honoured = [r for r in rows if r.mode == "defect" and math.isfinite(r.err_z)]
     if honoured:
         per = [r.err_z / r.value * 1e6 for r in honoured]
+        worst = honoured[int(np.argmax(per))]
+        variant = f" ({worst.variant})" if worst.variant else ""
         lines.append(f"* tolerance: max dz / tolerance over every defect run above (perturbed variants "
                      f"included) {min(per):.3g} .. {max(per):.3g} um per unit tolerance, a factor "
-                     f"{max(per) / min(per):.2g} between the extremes.")
+                     f"{max(per) / min(per):.2g} between the extremes (the largest: {worst.scenario}"
+                     f"{variant}, {worst.algorithm}, tol {worst.value:g}).")
     return lines
 
 
