@@ -44,7 +44,7 @@ from __future__ import annotations
 
 from harness.master.couplings import Coupling, ZeroOrderHold
 from harness.master.graph import feedthrough_order, gauss_seidel_order
-from harness.master.protocols import Clock
+from harness.master.protocols import Clock, Pulls
 from harness.master.transfer import Transfer
 
 #: "resolve": feed-through outputs re-read at every communication point; "off": only after doStep
@@ -68,6 +68,7 @@ class Algorithm:
             raise ValueError(f"unknown feedthrough {feedthrough!r} (one of {', '.join(FEEDTHROUGH_MODES)})")
         self.order: list[str] = []
         self.transfer: Transfer | None = None
+        self.pulls: Pulls | None = None  # the bound coupling (`setup`)
         self.coupling = coupling or ZeroOrderHold()
         self.feedthrough = feedthrough
 
@@ -96,6 +97,11 @@ class Algorithm:
         resolved = (feedthrough_order(transfer.slaves, transfer.connections)
                     if self.feedthrough == "resolve" else [])
         self._resolved = [(ports[n].pull, ports[n].publish, ports[n].decimation) for n in resolved]
+
+    def set_step(self, start: float, h: float) -> None:
+        """The times of the next `step(k)` calls: from start + k*h over h (set at `setup` to the
+        execution's; the adaptive master, `harness.master.adaptive`, sets them per macro step)."""
+        self._start, self._h = start, h
 
     def resolve_feedthrough(self, k: int) -> None:
         """End of base step k: the feed-through components whose step ends at t_{k+1} re-read on the

@@ -80,6 +80,9 @@ class Slave(Protocol):
 
     def free(self) -> None: ...
 
+    # for the adaptive master only (`harness.master.adaptive`): `save_state()` (the component's
+    # state into its one slot, fmi2GetFMUstate) and `restore_state()` (back to it, fmi2SetFMUstate)
+
 
 @dataclass(frozen=True)
 class Connection:
@@ -112,24 +115,47 @@ class Schedule(Protocol):
         ...
 
 
+class CouplingMemory(Protocol):
+    """The history a coupling keeps between steps, for a master that rolls steps back or changes
+    the step (`harness.master.adaptive`): `rows` y_k, y_{k-1}, ... of the coupled Real outputs
+    (newest first; column j is the joint Real output `index[j]`, `Transfer.joint`), `filled` the
+    rows holding values (settable), `rearm()`: the next `commence(k)` snapshots the published
+    values whatever k (a macro step restarting its counter at 0), `save()` / `restore(saved)`:
+    the rows and counters."""
+
+    rows: np.ndarray
+    index: np.ndarray
+    filled: int
+
+    def rearm(self) -> None: ...
+
+    def save(self) -> Any: ...
+
+    def restore(self, saved: Any) -> None: ...
+
+
 class Pulls(Protocol):
     """A coupling bound to a transfer (`Coupling.bind`): the pull protocol of the algorithms.
 
     `pull_of(component)` is made once per component at set-up and called at every step the
     component takes; `commence(k)`, when not None, is called once at the start of base step k (every
-    published value is still the one of t_k), before the first pull of that step."""
+    published value is still the one of t_k), before the first pull of that step; `memory`: the
+    coupling's history (`CouplingMemory`), None for a coupling without one (the zero-order hold)."""
 
     commence: Callable[[int], None] | None
+    memory: CouplingMemory | None
 
     def pull_of(self, component: str) -> Callable[[], None]: ...
 
 
 @dataclass(frozen=True)
 class BoundPulls:
-    """`Pulls` as a record: `pull_of`, and `commence` (None: nothing to do at a step's start)."""
+    """`Pulls` as a record: `pull_of`, `commence` (None: nothing to do at a step's start) and
+    `memory` (None: no history)."""
 
     pull_of: Callable[[str], Callable[[], None]]
     commence: Callable[[int], None] | None = field(default=None)
+    memory: CouplingMemory | None = field(default=None)
 
 
 class ObservedExecution(Protocol):
@@ -179,10 +205,17 @@ class AlgorithmProtocol(Protocol):
        computed, the coupling bound (`Coupling.bind(transfer, self)`) and the per-step plan made;
     3. `step(k)` for k = 0, 1, ...: advance every due component from t_k to t_{k+1} (pull, do_step,
        publish through the transfer), ending with the feed-through resolution.
+
+    For a master that varies the step (`harness.master.adaptive`): `pulls` (after `setup`) is the
+    bound coupling, its `memory` the history to save, restore and resample; `set_step(start, h)`
+    makes the next `step(k)` calls advance from start + k*h over h.
     """
 
     order: list[str]
     transfer: Any  # harness.master.transfer.Transfer
+    pulls: Pulls
+
+    def set_step(self, start: float, h: float) -> None: ...
 
     def connect(self, transfer: Any) -> None: ...
 

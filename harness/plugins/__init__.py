@@ -9,7 +9,9 @@ for a system made of the FMUs it knows (`HostPlugin`):
 * `keeps` / `metrics`: the recorded columns its metrics read, and the metrics of a run, computed
   from the run's own samples (printed in the summary, `RunResult.metrics`);
 * `layout`: the figure layout of `--plot` (`harness.plot.Layout`; without a plug-in, one panel per
-  variable and unit).
+  variable and unit);
+* `time_events` (optional): the known time events of a component of one of its models, from its
+  parameter values (`harness.time_events`: the adaptive master ends a step on each).
 
 Registration is here, in `REGISTERED`: a plug-in module and the FMU model names (`modelName` of
 modelDescription.xml) it knows. A plug-in is imported only for a system with one of them, so a
@@ -65,6 +67,11 @@ class HostPlugin(Protocol):
     @property
     def layout(self) -> Any:
         """The `harness.plot.Layout` of its systems' figures."""
+        ...
+
+    def time_events(self, model: str, values: Mapping[str, object]) -> list[float]:
+        """Optional: the times where a component of FMU model `model` with these parameter values
+        jumps or changes its law ([] when none or not its model)."""
         ...
 
 

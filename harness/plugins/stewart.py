@@ -9,7 +9,9 @@ checks and reports for a system of this project's FMUs.
   (`fmus.common.geometry_table`: the plant's and the controllers' kinematics) with different values
   (a warning, not a problem: a study may give a controller a deliberately wrong geometry);
 * metrics: the step metrics of the commanded pose axis (`harness.metrics.pose_step_metrics`) from
-  the recorded platform and setpoint columns.
+  the recorded platform and setpoint columns;
+* time events: the command and feed-forward times the adaptive master ends its steps on
+  (`harness.plugins.stewart_events`).
 """
 
 from __future__ import annotations
@@ -113,6 +115,11 @@ class StewartPlugin:
 
     def keeps(self, column: str) -> bool:
         return is_pose_column(column)
+
+    def time_events(self, model: str, values: Mapping[str, object]) -> list[float]:
+        from harness.plugins.stewart_events import time_events
+
+        return time_events(model, values)
 
     def metrics(self, samples: Mapping[str, np.ndarray]) -> PoseStepMetrics | None:
         cols = {c: v for c, v in samples.items() if is_pose_column(c)}
