@@ -1,8 +1,9 @@
 """The co-simulation master, one file per role (after libcosim):
 
 * `protocols`: what the master talks to (`Slave`, `ValueBlock`, `VarInfo`, `Connection`) and the
-  protocols between its parts (the step API `AlgorithmProtocol`, the pull protocol `Pulls`, the
-  views `ObservedExecution` / `ManipulatedExecution`, `Observer`, `Manipulator`);
+  protocols between its parts (the step API `AlgorithmProtocol`, the pull protocol `Pulls` and the
+  coupling's `CouplingMemory`, the views `ObservedExecution` / `ManipulatedExecution`, `Observer`,
+  `Manipulator`);
 * `graph`: the dependency graph (direct feed-through, algebraic loops, the Gauss-Seidel order);
 * `connections`: the one connection check (`CheckedConnections`), shared with `harness.validate`;
 * `transfer`: the value transfer (`Transfer`, one `Port` per component: connections, published
@@ -11,7 +12,10 @@
 * `algorithms`: `GaussSeidel`, `Jacobi` (the step; the feed-through resolution);
 * `execution`: the `Execution` (components, time t0 + k*h; the call order) and `ExecutionView`;
 * `observers`: what reads values (`ProgressBar`; the recorder and the guard live with the run);
-* `manipulators`: what changes values (`InputOverride`).
+* `manipulators`: what changes values (`InputOverride`);
+* `adaptive`, `step_control`, `error_estimate`, `timegrid`: error-controlled steps with rollback
+  (`AdaptiveMaster`, through the public step API only), its grid and controller, its error
+  estimate; the host's one time rule.
 """
 
 from harness.master.algorithms import (
@@ -44,6 +48,7 @@ from harness.master.protocols import (
     BoundPulls,
     Clock,
     Connection,
+    CouplingMemory,
     ManipulatedExecution,
     Manipulator,
     ObservedExecution,
@@ -72,6 +77,7 @@ __all__ = [
     "Clock",
     "Connection",
     "Coupling",
+    "CouplingMemory",
     "Execution",
     "ExecutionView",
     "Extrapolation",

@@ -179,7 +179,7 @@ def _combined(scheme: Scheme, hist: np.ndarray, live: np.ndarray | None, weights
     return out
 
 
-class CouplingMemory:
+class ExtrapolationMemory:
     """The history an extrapolating coupling keeps (`harness.master.protocols.CouplingMemory`):
     `rows` y_k, y_{k-1}, ... (newest first; columns: the joint Real positions `index`), `filled`
     (rows that hold values), `rearm()` (the next `commence` snapshots whatever its k), `save()` /
@@ -373,7 +373,7 @@ class Extrapolation(Coupling):
                 state["k"] = k
                 snapshot()
 
-        return BoundPulls(pulls.__getitem__, commence, CouplingMemory(history, snap_index, state))
+        return BoundPulls(pulls.__getitem__, commence, ExtrapolationMemory(history, snap_index, state))
 
 
 def make_coupling(name: str) -> Coupling:

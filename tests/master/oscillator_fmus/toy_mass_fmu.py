@@ -19,6 +19,8 @@ class ToyMass(TableSlave):
         Variable("x", "output", 0.0, "m", "position", depends_on=()),
         Variable("v", "output", 0.0, "m/s", "velocity", depends_on=()),
     )
+    #: the model's own state, saved with the FMU state (`fmus.common.slave`)
+    STATE = ("pos", "vel")
 
     def setup(self) -> None:
         self.pos = float(self.values["x0"])
