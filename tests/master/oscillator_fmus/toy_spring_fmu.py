@@ -11,7 +11,7 @@ class ToySpring(TableSlave):
 
     VARIABLES = (
         Variable("k", "parameter", 1.0, "N/m", "stiffness"),
-        Variable("c", "parameter", 0.0, "N.s/m", "damping"),
+        Variable("c", "parameter", 0.0, "N.s/m", "damping", variability="tunable"),  # set mid-run by a test
         Variable("x", "input", 0.0, "m", "position"),
         Variable("v", "input", 0.0, "m/s", "velocity"),
         Variable("F", "output", 0.0, "N", "spring and damper force", depends_on=("x", "v")),
