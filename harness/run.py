@@ -27,7 +27,10 @@ from harness.master import (
     resolve_coupling,
     timegrid,
 )
+from harness.master.adaptive import AdaptiveMaster, AdaptiveSettings, AdaptiveStats
 from harness.master.connections import CheckedConnections
+from harness.master.error_estimate import DEFAULT_ESTIMATE, ESTIMATES
+from harness.master.step_control import QUANTA_PER_STEP, STEP_CONTROLLERS
 from harness.plugins import HostPlugin, RunMetrics, plugins_for
 from harness.recorder import Recorder
 from harness.results import output_format
@@ -69,6 +72,16 @@ class RunOptions:
     progress: bool = True
     events: Sequence[InputOverride] = ()
     max_archive_bytes: int = MAX_UNPACKED_BYTES
+    #: error-controlled steps (harness.master.adaptive) when given: the tolerance of the local error
+    #: estimate; the first step is `step` (the archive's base step by default)
+    tolerance: float | None = None
+    min_step: float | None = None
+    max_step: float | None = None
+    error_estimate: str = DEFAULT_ESTIMATE
+    #: "pi" (default) or "i": the step controller (harness.master.step_control)
+    step_controller: str = "pi"
+    #: fixed-point iterations per macro step (harness.master.adaptive), 0 = explicit coupling
+    iterations: int = 0
 
 
 @dataclass
@@ -92,6 +105,7 @@ class RunResult:
     units: dict[str, str | None] | None = None  # column -> modelDescription unit
     coupling: str = DEFAULT_COUPLING
     feedthrough: str = DEFAULT_FEEDTHROUGH
+    adaptive: AdaptiveStats | None = None  # the step statistics of an adaptive run
 
 
 @dataclass
@@ -233,6 +247,7 @@ def prepare(path: Path, workdir: Path, options: RunOptions) -> Prepared:
         problems += composition.loops()
     variables, found = _select_variables(options.variables, composition)
     problems += found
+    problems += _adaptive_problems(options, step)
     if (options.interval is not None and step is not None and step > 0
             and timegrid.whole_steps(options.interval, step) is None):
         problems.append(
@@ -300,6 +315,10 @@ def describe_archive(path: Path | str) -> str:
             f"experiment: start {prep.start:g} s, stop {prep.stop if prep.stop is not None else '-'} s, "
             f"step {prep.step if prep.step is not None else '-'} s"
         )
+        lines.append(
+            "step mode: fixed at the base step (error-controlled with `harness run --tolerance`; known time "
+            f"events: {', '.join(f'{t:g}' for t in archive_time_events(prep)) or 'none'} s)"
+        )
         lines.append("components:")
         for comp in sc.components.values():
             model = prep.loaded.models.get(comp.source)
@@ -325,6 +344,13 @@ def describe_archive(path: Path | str) -> str:
         return "\n".join(lines)
 
 
+def archive_time_events(prep: Prepared) -> tuple[float, ...]:
+    """The known time events of a prepared archive (`harness.time_events`)."""
+    from harness.time_events import archive_events
+
+    return archive_events(prep)
+
+
 def default_output(path: Path) -> Path:
     """`<archive name without .ssp>.csv` next to the archive."""
     name = path.name[:-4] if path.name.lower().endswith(".ssp") else path.name
@@ -340,13 +366,15 @@ class Outcome:
     error: HarnessError | None
     wall_time: float
     order: list[str]
+    adaptive: AdaptiveStats | None = None
 
 
 @dataclass(frozen=True)
 class Simulation:
     """How one prepared archive is simulated: the base step and stop time, the algorithm, its
-    coupling and feed-through mode, the scenario events and the parameter overrides (component,
-    parameter, value), applied after the archive's parameters."""
+    coupling and feed-through mode, the scenario events, the parameter overrides (component,
+    parameter, value), applied after the archive's parameters, and the error-controlled steps
+    (`adaptive`, from `RunOptions.tolerance` and its companions; None: fixed steps of `step`)."""
 
     step: float
     stop_time: float
@@ -355,13 +383,14 @@ class Simulation:
     feedthrough: str = DEFAULT_FEEDTHROUGH
     events: Sequence[InputOverride] = ()
     overrides: Sequence[tuple[str, str, object]] = ()
+    adaptive: AdaptiveSettings | None = None
 
     @classmethod
     def of(cls, prep: Prepared, options: RunOptions) -> Simulation:
         """The simulation `options` ask for on `prep` (its step and stop time already resolved)."""
         assert prep.step is not None and prep.stop is not None
         return cls(prep.step, prep.stop, options.algorithm, options.coupling, options.feedthrough,
-                   tuple(options.events))
+                   tuple(options.events), adaptive=adaptive_settings(prep, options))
 
 
 def simulate_prepared(
@@ -369,16 +398,19 @@ def simulate_prepared(
     simulation: Simulation,
     observers: Sequence[object] = (),
     on_initialized: Callable[[], None] | None = None,
+    outputs: Sequence[object] = (),
 ) -> Outcome:
     """Instantiate the components of a prepared archive, apply its parameters (then the
     simulation's overrides), initialise, step to the stop time and terminate; `on_initialized` is
-    called between the initialisation and the first step.
+    called between the initialisation and the first step. With `simulation.adaptive` the steps are
+    error-controlled (`harness.master.adaptive`; `outputs`: observers sampled only at the output
+    times), else fixed (`outputs` are then plain observers).
 
     The shared core of `run_scenario` and the sweep's tasks. Raises HarnessError before anything
     runs on a bad step or stop time; a failure while running is returned in `Outcome.error`.
     """
     with signals.simulating():
-        return _simulate(prep, simulation, observers, on_initialized)
+        return _simulate(prep, simulation, observers, on_initialized, outputs)
 
 
 def _simulate(
@@ -386,6 +418,7 @@ def _simulate(
     sim: Simulation,
     observers: Sequence[object],
     on_initialized: Callable[[], None] | None,
+    outputs: Sequence[object] = (),
 ) -> Outcome:
     from harness.fmu import FmuSlave
 
@@ -417,22 +450,30 @@ def _simulate(
     rules = [rule for plugin in prep.plugins
              for rule in plugin.guard_rules(variables, parameters, prep.connections)]
     ex.add_observer(PlausibilityGuard(rules))
-    for observer in observers:
+    for observer in (*observers, *outputs):
         ex.add_observer(observer)
     for event in sim.events:
         ex.add_manipulator(event)
     error: HarnessError | None = None
+    stats: AdaptiveStats | None = None
     wall0 = _time.perf_counter()
     try:
         ex.initialize(stop_time)
         if on_initialized is not None:
             on_initialized()
-        ex.run(n_steps_for(prep.start, stop_time, step))
+        if sim.adaptive is None:
+            ex.run(n_steps_for(prep.start, stop_time, step))
+        else:
+            adaptive_master = AdaptiveMaster(ex, sim.adaptive, outputs)
+            stats = adaptive_master.stats
+            adaptive_master.run(stop_time)
     except HarnessError as err:
         error = err
     finally:
         ex.terminate()
-    return Outcome(ex, error, _time.perf_counter() - wall0, list(master.order))
+    if stats is not None and stats.end_time == 0.0:
+        stats.end_time = stats.steps[-1][0] if stats.steps else prep.start
+    return Outcome(ex, error, _time.perf_counter() - wall0, list(master.order), stats)
 
 
 def check_outputs(path: Path, output: Path, plot: Path | None) -> None:
@@ -481,25 +522,32 @@ def run_scenario(
             say(f"harness: warning: {warning}")
         assert prep.step is not None and prep.stop is not None
         n_steps = n_steps_for(prep.start, prep.stop, prep.step)
-        every = 1 if options.interval is None else timegrid.whole_steps(options.interval, prep.step)
+        simulation = Simulation.of(prep, options)
+        adaptive = simulation.adaptive is not None
+        every = (1 if options.interval is None or adaptive
+                 else timegrid.whole_steps(options.interval, prep.step))
         # the columns the metrics read, or every column for a plot: kept from the run's own samples
         plugins = prep.plugins
         keep = ((lambda column: True) if options.plot is not None
                 else (lambda column: any(p.keeps(column) for p in plugins)))
         recorder = Recorder(output, prep.variables, every, keep=keep)
-        observers: list[object] = [recorder]
-        if options.progress:
+        observers: list[object] = [] if adaptive else [recorder]
+        if options.progress and not adaptive:
             from harness.master.observers import ProgressBar
 
             observers.append(ProgressBar(n_steps))
         try:
-            outcome = simulate_prepared(prep, Simulation.of(prep, options), observers, on_initialized)
+            outcome = simulate_prepared(prep, simulation, observers, on_initialized,
+                                        outputs=[recorder] if adaptive else ())
         except BaseException:
             recorder.discard()
             raise
         written = recorder.commit(outcome.error is None)
     steps_done = outcome.execution.k
     end_time = outcome.execution.time(steps_done)
+    if outcome.adaptive is not None:
+        n_steps = steps_done = outcome.adaptive.accepted
+        end_time = outcome.adaptive.end_time
     result = RunResult(
         written or recorder.partial_path,
         recorder.columns,
@@ -515,6 +563,7 @@ def run_scenario(
         outcome.wall_time / (end_time - prep.start) if end_time > prep.start else math.inf,
         coupling=resolve_coupling(options.coupling, options.algorithm),
         feedthrough=options.feedthrough,
+        adaptive=outcome.adaptive,
     )
     samples = recorder.samples()
     if written is not None and recorder.rows >= 2:
@@ -539,3 +588,60 @@ def column_units(prepared: Prepared) -> dict[str, str | None]:
         model = prepared.loaded.models[prepared.scenario.components[comp].source]
         out[f"{comp}.{var}"] = model.variables[var].unit
     return out
+
+
+def adaptive_settings(
+    prep: Prepared, options: RunOptions, overrides: Sequence[tuple[str, str, object]] = ()
+) -> AdaptiveSettings | None:
+    """The adaptive master's settings of a run (None: fixed steps): `options.tolerance`, the first
+    step `prep.step`, the archive's known time events (`harness.time_events`)."""
+    if options.tolerance is None:
+        return None
+    from harness.time_events import archive_events
+
+    assert prep.step is not None
+    first = prep.step
+    if options.max_step is not None:
+        first = min(first, options.max_step)
+    if options.min_step is not None:
+        first = max(first, options.min_step)
+    return AdaptiveSettings(
+        tolerance=options.tolerance,
+        first_step=first,
+        min_step=options.min_step,
+        max_step=options.max_step,
+        estimate=options.error_estimate,
+        events=archive_events(prep, (), overrides),
+        output_interval=options.interval,
+        pi=options.step_controller == "pi",
+        iterations=options.iterations,
+    )
+
+
+def _adaptive_problems(options: RunOptions, step: float | None) -> list[Problem]:
+    """The adaptive options checked: a positive finite tolerance, steps that fit together."""
+    problems = []
+    if options.tolerance is None:
+        for name, value in (("--min-step", options.min_step), ("--max-step", options.max_step)):
+            if value is not None:
+                problems.append(Problem(name, f"{value:g}", "needs --tolerance (error-controlled steps)"))
+        return problems
+    if not (math.isfinite(options.tolerance) and options.tolerance > 0):
+        problems.append(Problem("--tolerance", f"{options.tolerance:g}", "must be positive and finite"))
+    if options.step_controller not in STEP_CONTROLLERS:
+        problems.append(Problem("--step-controller", options.step_controller,
+                                f"unknown controller (one of {', '.join(STEP_CONTROLLERS)})"))
+    if options.error_estimate not in ESTIMATES:
+        problems.append(Problem("--error-estimate", options.error_estimate,
+                                f"unknown estimate (one of {', '.join(ESTIMATES)})"))
+    lo, hi = options.min_step, options.max_step
+    for name, value in (("--min-step", lo), ("--max-step", hi)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            problems.append(Problem(name, f"{value:g}", "must be positive and finite"))
+    if lo is not None and hi is not None and lo > 0 and timegrid.exceeds(lo, hi, hi):
+        problems.append(Problem("--min-step", f"{lo:g}", f"larger than --max-step {hi:g}"))
+    quantum = step / QUANTA_PER_STEP if step is not None and step > 0 else None
+    if quantum is not None and lo is not None and lo > 0 and timegrid.exceeds(quantum, lo, quantum):
+        problems.append(Problem("--min-step", f"{lo:g}", f"below the adaptive time grid (the first step "
+                                f"{step:g} s / {QUANTA_PER_STEP})"))
+    return problems

@@ -179,6 +179,40 @@ def _combined(scheme: Scheme, hist: np.ndarray, live: np.ndarray | None, weights
     return out
 
 
+class ExtrapolationMemory:
+    """The history an extrapolating coupling keeps (`harness.master.protocols.CouplingMemory`):
+    `rows` y_k, y_{k-1}, ... (newest first; columns: the joint Real positions `index`), `filled`
+    (rows that hold values), `rearm()` (the next `commence` snapshots whatever its k), `save()` /
+    `restore(saved)` (rows and counters). The adaptive master (`harness.master.adaptive`) rolls it
+    back with the components and resamples it when the step changes."""
+
+    __slots__ = ("rows", "index", "_state")
+
+    def __init__(self, rows: np.ndarray, index: np.ndarray, state: dict[str, int]) -> None:
+        self.rows = rows
+        self.index = index
+        self._state = state
+
+    @property
+    def filled(self) -> int:
+        return self._state["n"]
+
+    @filled.setter
+    def filled(self, n: int) -> None:
+        self._state["n"] = int(n)
+
+    def rearm(self) -> None:
+        self._state["k"] = -1
+
+    def save(self) -> tuple[np.ndarray, dict[str, int]]:
+        return self.rows.copy(), dict(self._state)
+
+    def restore(self, saved: tuple[np.ndarray, dict[str, int]]) -> None:
+        rows, state = saved
+        self.rows[:] = rows
+        self._state.update(state)
+
+
 class Extrapolation(Coupling):
     """Inputs set to the step average of the source estimated by `scheme` (see the module text).
 
@@ -339,7 +373,7 @@ class Extrapolation(Coupling):
                 state["k"] = k
                 snapshot()
 
-        return BoundPulls(pulls.__getitem__, commence)
+        return BoundPulls(pulls.__getitem__, commence, ExtrapolationMemory(history, snap_index, state))
 
 
 def make_coupling(name: str) -> Coupling:
