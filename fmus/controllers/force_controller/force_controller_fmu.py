@@ -47,7 +47,7 @@ class ForceController(TableSlave):
 
     VARIABLES = FORCE_CONTROLLER_VARIABLES
     STATE = ("time", "cond_warned", "law.seed_pose", "law.w_ff", "law.estimator.wrench_sum",
-             "law.estimator.samples")
+             "law.estimator.samples", "law.estimator.weight_sum", "law.estimator.unit_step")
     description = (
         "Force-based scheme: six proportional-valve spool commands from task-space PD and force loops"
     )
