@@ -51,8 +51,12 @@ def without_build_python(toy_fmu: BuiltFmu, tmp_path: Path) -> BuiltFmu:
 
 
 def link(folder: Path, name: str, target: str) -> Path:
+    """`folder/name` runs the interpreter `target` as itself. A script that execs it, not a symlink:
+    a symlinked venv python outside its venv is the base interpreter, without the venv's packages."""
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / name).symlink_to(target)
+    exe = folder / name
+    exe.write_text("#!/bin/sh\nexec '" + target.replace("'", "'\\''") + "' \"$@\"\n")
+    exe.chmod(0o755)
     return folder
 
 
