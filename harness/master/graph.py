@@ -52,13 +52,13 @@ def find_algebraic_loops(slaves: Sequence[Slave], connections: Sequence[Connecti
     for c in connections:
         graph.setdefault(f"{c.src}.{c.src_var}", []).append(f"{c.dst}.{c.dst_var}")
     loops = []
-    for scc in _strongly_connected(graph):
+    for scc in strongly_connected(graph):
         if len(scc) > 1:
             loops.append(_cycle_in(graph, scc))
     return loops
 
 
-def _strongly_connected(graph: Mapping[str, Sequence[str]]) -> list[list[str]]:
+def strongly_connected(graph: Mapping[str, Sequence[str]]) -> list[list[str]]:
     """Tarjan's algorithm, iterative; SCCs in a deterministic order."""
     index: dict[str, int] = {}
     low: dict[str, int] = {}
@@ -142,7 +142,7 @@ def gauss_seidel_order(slaves: Sequence[Slave], connections: Sequence[Connection
         if _feeds_through(c, by_name[c.dst]):
             edges[c.src].add(c.dst)
     # condense cycles of the component graph, then Kahn with declaration priority
-    sccs = _strongly_connected({k: sorted(v) for k, v in edges.items()})
+    sccs = strongly_connected({k: sorted(v) for k, v in edges.items()})
     group = {n: min(scc, key=decl.__getitem__) for scc in sccs for n in scc}
     members: dict[str, list[str]] = {}
     for n in sorted(decl, key=decl.__getitem__):

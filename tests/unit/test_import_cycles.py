@@ -16,6 +16,8 @@ import ast
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
+from harness.master.graph import strongly_connected
+
 ROOT = Path(__file__).resolve().parents[2]
 #: the repository's own top-level folders of Python code
 PACKAGES = ("harness", "fmus", "studies", "buildtools", "bench", "ssp")
@@ -78,46 +80,9 @@ def import_graph(root: Path, packages: Iterable[str] = PACKAGES) -> dict[str, se
 
 
 def cycles(graph: Mapping[str, Iterable[str]]) -> list[list[str]]:
-    """The strongly connected components with more than one module (Tarjan, iterative), sorted."""
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on_stack: set[str] = set()
-    result: list[list[str]] = []
-    succ = {n: sorted(graph.get(n, ())) for n in graph}
-    for root in sorted(graph):
-        if root in index:
-            continue
-        work = [(root, 0)]
-        while work:
-            node, i = work.pop()
-            if i == 0:
-                index[node] = low[node] = len(index)
-                stack.append(node)
-                on_stack.add(node)
-            targets = succ.get(node, [])
-            if i < len(targets):
-                work.append((node, i + 1))
-                w = targets[i]
-                if w not in index:
-                    work.append((w, 0))
-                elif w in on_stack:
-                    low[node] = min(low[node], index[w])
-                continue
-            if low[node] == index[node]:
-                scc = []
-                while True:
-                    w = stack.pop()
-                    on_stack.discard(w)
-                    scc.append(w)
-                    if w == node:
-                        break
-                if len(scc) > 1:
-                    result.append(sorted(scc))
-            if work:
-                parent = work[-1][0]
-                low[parent] = min(low[parent], low[node])
-    return sorted(result)
+    """The strongly connected components with more than one module (the master's Tarjan), sorted."""
+    sccs = strongly_connected({n: sorted(graph[n]) for n in sorted(graph)})
+    return sorted(sorted(scc) for scc in sccs if len(scc) > 1)
 
 
 def test_the_repository_has_no_import_cycle():
